@@ -1,0 +1,54 @@
+//! The `facetfit` command line: one file per subcommand, each a `clap::Args` struct and a `run`
+//! function. This is the crate's edge: errors become `anyhow` here and nowhere else.
+//!
+//! Owns: argument parsing and printing. Must not touch: library logic (it calls the modules).
+
+pub mod bench;
+pub mod eval;
+pub mod fit;
+pub mod info;
+pub mod score;
+pub mod serve;
+pub mod synth;
+
+use clap::{Parser, Subcommand};
+
+/// Fit measured BRDFs with microfacet models, and serve the fits.
+#[derive(Debug, Parser)]
+#[command(name = "facetfit", version, about, long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Evaluate a model's terms (D, Λ, G1, G, F, f) at one pair of directions.
+    Eval(eval::EvalArgs),
+    /// Write a MERL file from an analytic model or an NBRDF network.
+    Synth(synth::SynthArgs),
+    /// Describe a MERL file: size, header, sha256, valid cells, per-channel statistics.
+    Info(info::InfoArgs),
+    /// Score a parameter set against a MERL file (ε, RMSE, N).
+    Score(score::ScoreArgs),
+    /// Fit models to a MERL file.
+    Fit(fit::FitArgs),
+    /// Benchmark presets: wall time against ε per preset, model and material.
+    Bench(bench::BenchArgs),
+    /// Run the HTTP fitting service.
+    Serve(serve::ServeArgs),
+}
+
+/// Run the parsed command line.
+pub fn run(cli: Cli) -> anyhow::Result<()> {
+    match cli.command {
+        Command::Eval(a) => eval::run(a),
+        Command::Synth(a) => synth::run(a),
+        Command::Info(a) => info::run(a),
+        Command::Score(a) => score::run(a),
+        Command::Fit(a) => fit::run(a),
+        Command::Bench(a) => bench::run(a),
+        Command::Serve(a) => serve::run(a),
+    }
+}

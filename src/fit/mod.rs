@@ -1,0 +1,9 @@
+//! Fitting: sample sets, the ε and RMSE metrics, the paper's genetic algorithm and the fast
+//! preset. CPU-parallel with rayon, reproducible for a given seed.
+//!
+//! Owns: everything between a parsed MERL file and a set of fitted parameters. Must not touch:
+//! async runtimes, storage, HTTP.
+
+mod api;
+
+pub use api::{FitError, FitOptions, ModelFit, Preset, Progress, fit_material};
