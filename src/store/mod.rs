@@ -1,4 +1,458 @@
-//! Storage: the SQLite database (sqlx, WAL, migrations in `migrations/`) and the material bytes,
-//! content-addressed by sha256.
+//! Storage: the SQLite database (sqlx, WAL, `busy_timeout`, migrations in `migrations/sqlite`)
+//! and the material bytes, content-addressed by sha256 under the data directory.
 //!
-//! Owns: SQL and files in the data directory. Must not touch: fitting internals, HTTP.
+//! Owns: SQL and files in the data directory. Must not touch: fitting internals, HTTP. Values are
+//! stored as the strings and JSON the layers above hand in; this module decides no policy beyond
+//! the job queue's state transitions, which must be atomic and so live next to their SQL.
+
+mod objects;
+mod queue;
+
+pub use objects::is_sha256_hex;
+pub use queue::{JobStatus, NewJob};
+
+use serde::Serialize;
+use sqlx::sqlite::{
+    SqliteConnectOptions, SqliteJournalMode, SqlitePool, SqlitePoolOptions, SqliteSynchronous,
+};
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+/// Errors of the store.
+#[derive(Debug, thiserror::Error)]
+pub enum StoreError {
+    /// The database failed (I/O, constraint, busy past the timeout).
+    #[error("database error: {0}")]
+    Db(#[from] sqlx::Error),
+    /// A migration failed at start-up.
+    #[error("database migration failed: {0}")]
+    Migrate(#[from] sqlx::migrate::MigrateError),
+    /// Reading or writing the data directory failed.
+    #[error("data directory I/O error: {0}")]
+    Io(#[from] std::io::Error),
+    /// An identifier that cannot name anything in this store.
+    #[error("{0}")]
+    BadId(String),
+    /// The operation conflicts with the current state (e.g. deleting a material a job runs on).
+    #[error("{0}")]
+    Conflict(String),
+    /// A blocking task panicked or was cancelled.
+    #[error("background task failed: {0}")]
+    Task(String),
+}
+
+/// Milliseconds since the Unix epoch: every timestamp in the database.
+pub fn now_ms() -> i64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_millis() as i64)
+        .unwrap_or(0)
+}
+
+/// A stored material (its bytes are the object named `sha256`).
+#[derive(Debug, Clone, PartialEq, Serialize, sqlx::FromRow)]
+pub struct MaterialRow {
+    /// sha256 of the bytes, lowercase hex: the material's id.
+    pub sha256: String,
+    /// The name given at upload (`?name=`), if any.
+    pub name: Option<String>,
+    /// Size in bytes.
+    pub bytes: i64,
+    /// Upload time, Unix ms.
+    pub created_at: i64,
+}
+
+/// A job row, as stored.
+#[derive(Debug, Clone, PartialEq, sqlx::FromRow)]
+pub struct JobRow {
+    /// Job id.
+    pub id: i64,
+    /// The material fitted.
+    pub material_sha256: String,
+    /// Normalised FitOptions JSON (all requested models).
+    pub options: String,
+    /// Normalised options without the model list.
+    pub fit_key: String,
+    /// sha256 of (material, normalised options).
+    pub request_hash: String,
+    /// Preset name.
+    pub preset: String,
+    /// JSON array of the models still to fit.
+    pub pending_models: String,
+    /// Status name (see [`JobStatus`]).
+    pub status: String,
+    /// Claims so far.
+    pub attempts: i64,
+    /// Claims allowed before the job fails for good.
+    pub max_attempts: i64,
+    /// Not claimable before this time (retry back-off), Unix ms.
+    pub run_after: i64,
+    /// Worker holding the lease.
+    pub lease_owner: Option<String>,
+    /// Lease expiry, Unix ms.
+    pub lease_expires_at: Option<i64>,
+    /// A cancel was requested while running.
+    pub cancel_requested: bool,
+    /// JSON progress of the running fit.
+    pub progress: Option<String>,
+    /// Last error (kept when a retry succeeds later, for the record).
+    pub error: Option<String>,
+    /// Creation time, Unix ms.
+    pub created_at: i64,
+    /// First claim, Unix ms.
+    pub started_at: Option<i64>,
+    /// Terminal time, Unix ms.
+    pub finished_at: Option<i64>,
+}
+
+/// A fit to store (one model of one job).
+#[derive(Debug, Clone, PartialEq)]
+pub struct NewFit {
+    /// Model name.
+    pub model: String,
+    /// JSON ModelParams.
+    pub params: String,
+    /// ε.
+    pub eps: f64,
+    /// RMSE.
+    pub rmse: f64,
+    /// Pairs used.
+    pub n_pairs: i64,
+    /// Wall time, s.
+    pub wall_s: f64,
+    /// Evaluations spent.
+    pub evaluations: i64,
+    /// JSON array of warnings.
+    pub warnings: String,
+}
+
+/// A stored fit.
+#[derive(Debug, Clone, PartialEq, sqlx::FromRow)]
+pub struct FitRow {
+    /// Fit id.
+    pub id: i64,
+    /// Material.
+    pub material_sha256: String,
+    /// Model name.
+    pub model: String,
+    /// Preset name.
+    pub preset: String,
+    /// Normalised options without the model list.
+    pub fit_key: String,
+    /// Job that produced it.
+    pub job_id: Option<i64>,
+    /// JSON ModelParams.
+    pub params: String,
+    /// ε.
+    pub eps: f64,
+    /// RMSE.
+    pub rmse: f64,
+    /// Pairs used.
+    pub n_pairs: i64,
+    /// Wall time, s.
+    pub wall_s: f64,
+    /// Evaluations spent.
+    pub evaluations: i64,
+    /// JSON array of warnings.
+    pub warnings: String,
+    /// Time stored, Unix ms.
+    pub created_at: i64,
+}
+
+/// Filters of the fits table; `None` matches everything.
+#[derive(Debug, Clone, Default)]
+pub struct FitFilter {
+    /// Material sha256.
+    pub material: Option<String>,
+    /// Model name.
+    pub model: Option<String>,
+    /// Preset name.
+    pub preset: Option<String>,
+}
+
+/// The store of one data directory. Cheap to clone (a pool handle and two paths).
+#[derive(Debug, Clone)]
+pub struct Store {
+    pub(crate) pool: SqlitePool,
+    objects: objects::Objects,
+    data_dir: PathBuf,
+}
+
+impl Store {
+    /// Open (creating if needed) the store in `data_dir`: the database `facetfit.sqlite3` in WAL
+    /// mode with a 5 s busy timeout, migrated to the current schema, and the object directory.
+    pub async fn open(data_dir: &Path) -> Result<Self, StoreError> {
+        std::fs::create_dir_all(data_dir)?;
+        let objects = objects::Objects::open(data_dir)?;
+        let opts = SqliteConnectOptions::new()
+            .filename(data_dir.join("facetfit.sqlite3"))
+            .create_if_missing(true)
+            .journal_mode(SqliteJournalMode::Wal)
+            .synchronous(SqliteSynchronous::Normal)
+            .busy_timeout(Duration::from_secs(5))
+            .foreign_keys(true);
+        let pool = SqlitePoolOptions::new()
+            .max_connections(8)
+            .connect_with(opts)
+            .await?;
+        sqlx::migrate!("migrations/sqlite").run(&pool).await?;
+        Ok(Self {
+            pool,
+            objects,
+            data_dir: data_dir.to_path_buf(),
+        })
+    }
+
+    /// The data directory this store lives in.
+    pub fn data_dir(&self) -> &Path {
+        &self.data_dir
+    }
+
+    /// Close the pool (waits for connections to be returned).
+    pub async fn close(&self) {
+        self.pool.close().await;
+    }
+
+    /// Write the material bytes `bytes` as object `sha` (temp file, fsync, rename), off the
+    /// async runtime.
+    pub async fn put_object(
+        &self,
+        sha: &str,
+        bytes: std::sync::Arc<Vec<u8>>,
+    ) -> Result<(), StoreError> {
+        let objects = self.objects.clone();
+        let sha = sha.to_string();
+        tokio::task::spawn_blocking(move || objects.put_blocking(&sha, &bytes))
+            .await
+            .map_err(|e| StoreError::Task(e.to_string()))?
+    }
+
+    /// Read the bytes of object `sha`.
+    pub async fn read_object(&self, sha: &str) -> Result<Vec<u8>, StoreError> {
+        Ok(tokio::fs::read(self.objects.path(sha)?).await?)
+    }
+
+    /// Record a material whose object is already written. Returns the row and whether it is new
+    /// (false: the same bytes were uploaded before, and the first row is returned unchanged).
+    pub async fn insert_material(
+        &self,
+        sha: &str,
+        name: Option<&str>,
+        bytes: i64,
+    ) -> Result<(MaterialRow, bool), StoreError> {
+        let inserted: Option<MaterialRow> = sqlx::query_as(
+            "INSERT INTO materials (sha256, name, bytes, created_at) VALUES (?, ?, ?, ?) \
+             ON CONFLICT DO NOTHING RETURNING *",
+        )
+        .bind(sha)
+        .bind(name)
+        .bind(bytes)
+        .bind(now_ms())
+        .fetch_optional(&self.pool)
+        .await?;
+        match inserted {
+            Some(row) => Ok((row, true)),
+            None => {
+                let row = self
+                    .get_material(sha)
+                    .await?
+                    .ok_or_else(|| StoreError::Conflict(format!("material {sha} vanished")))?;
+                Ok((row, false))
+            }
+        }
+    }
+
+    /// One material.
+    pub async fn get_material(&self, sha: &str) -> Result<Option<MaterialRow>, StoreError> {
+        Ok(sqlx::query_as("SELECT * FROM materials WHERE sha256 = ?")
+            .bind(sha)
+            .fetch_optional(&self.pool)
+            .await?)
+    }
+
+    /// A page of materials, newest first, and the total count.
+    pub async fn list_materials(
+        &self,
+        limit: i64,
+        offset: i64,
+    ) -> Result<(Vec<MaterialRow>, i64), StoreError> {
+        let rows = sqlx::query_as(
+            "SELECT * FROM materials ORDER BY created_at DESC, sha256 LIMIT ? OFFSET ?",
+        )
+        .bind(limit)
+        .bind(offset)
+        .fetch_all(&self.pool)
+        .await?;
+        let total: i64 = sqlx::query_scalar("SELECT COUNT(*) FROM materials")
+            .fetch_one(&self.pool)
+            .await?;
+        Ok((rows, total))
+    }
+
+    /// Delete a material with its jobs and fits, then its bytes. Refused while a job on it is
+    /// queued or running (cancel the job first). Returns false when there is no such material.
+    pub async fn delete_material(&self, sha: &str) -> Result<bool, StoreError> {
+        let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await?;
+        let live: i64 = sqlx::query_scalar(
+            "SELECT COUNT(*) FROM jobs WHERE material_sha256 = ? AND status IN ('queued','running')",
+        )
+        .bind(sha)
+        .fetch_one(&mut *tx)
+        .await?;
+        if live > 0 {
+            return Err(StoreError::Conflict(format!(
+                "material {sha} has {live} queued or running job(s); cancel them \
+                 (DELETE /v1/jobs/{{id}}) and delete the material again"
+            )));
+        }
+        let deleted = sqlx::query("DELETE FROM materials WHERE sha256 = ?")
+            .bind(sha)
+            .execute(&mut *tx)
+            .await?
+            .rows_affected();
+        tx.commit().await?;
+        if deleted == 0 {
+            return Ok(false);
+        }
+        let objects = self.objects.clone();
+        let sha = sha.to_string();
+        tokio::task::spawn_blocking(move || objects.remove_blocking(&sha))
+            .await
+            .map_err(|e| StoreError::Task(e.to_string()))??;
+        Ok(true)
+    }
+
+    /// Models already fitted for (material, options key).
+    pub async fn fitted_models(
+        &self,
+        material: &str,
+        fit_key: &str,
+    ) -> Result<Vec<String>, StoreError> {
+        Ok(sqlx::query_scalar(
+            "SELECT model FROM fits WHERE material_sha256 = ? AND fit_key = ? ORDER BY model",
+        )
+        .bind(material)
+        .bind(fit_key)
+        .fetch_all(&self.pool)
+        .await?)
+    }
+
+    /// The stored fits of (material, options key), all models.
+    pub async fn fits_for_key(
+        &self,
+        material: &str,
+        fit_key: &str,
+    ) -> Result<Vec<FitRow>, StoreError> {
+        Ok(sqlx::query_as(
+            "SELECT * FROM fits WHERE material_sha256 = ? AND fit_key = ? ORDER BY id",
+        )
+        .bind(material)
+        .bind(fit_key)
+        .fetch_all(&self.pool)
+        .await?)
+    }
+
+    /// A page of fits matching `filter`, in id order, and the total matching count.
+    pub async fn list_fits(
+        &self,
+        filter: &FitFilter,
+        limit: i64,
+        offset: i64,
+    ) -> Result<(Vec<FitRow>, i64), StoreError> {
+        let rows = sqlx::query_as(
+            "SELECT * FROM fits WHERE (?1 IS NULL OR material_sha256 = ?1) \
+             AND (?2 IS NULL OR model = ?2) AND (?3 IS NULL OR preset = ?3) \
+             ORDER BY id LIMIT ?4 OFFSET ?5",
+        )
+        .bind(&filter.material)
+        .bind(&filter.model)
+        .bind(&filter.preset)
+        .bind(limit)
+        .bind(offset)
+        .fetch_all(&self.pool)
+        .await?;
+        let total: i64 = sqlx::query_scalar(
+            "SELECT COUNT(*) FROM fits WHERE (?1 IS NULL OR material_sha256 = ?1) \
+             AND (?2 IS NULL OR model = ?2) AND (?3 IS NULL OR preset = ?3)",
+        )
+        .bind(&filter.material)
+        .bind(&filter.model)
+        .bind(&filter.preset)
+        .fetch_one(&self.pool)
+        .await?;
+        Ok((rows, total))
+    }
+
+    /// One fit.
+    pub async fn get_fit(&self, id: i64) -> Result<Option<FitRow>, StoreError> {
+        Ok(sqlx::query_as("SELECT * FROM fits WHERE id = ?")
+            .bind(id)
+            .fetch_optional(&self.pool)
+            .await?)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[tokio::test]
+    async fn material_rows_dedupe_and_objects_round_trip() {
+        let dir = tempfile::tempdir().unwrap();
+        let store = Store::open(dir.path()).await.unwrap();
+        let sha = "ab".repeat(32);
+        let bytes = std::sync::Arc::new(vec![7u8; 1000]);
+        store.put_object(&sha, bytes.clone()).await.unwrap();
+        let (row, new) = store.insert_material(&sha, Some("a"), 1000).await.unwrap();
+        assert!(new);
+        let (again, new2) = store.insert_material(&sha, Some("b"), 1000).await.unwrap();
+        assert!(!new2);
+        assert_eq!(
+            row, again,
+            "a re-upload must return the first row unchanged"
+        );
+        assert_eq!(store.read_object(&sha).await.unwrap(), *bytes);
+        // the object sits at its content address
+        assert!(
+            dir.path()
+                .join("objects")
+                .join("ab")
+                .join("ab".repeat(31))
+                .is_file()
+        );
+        assert!(store.delete_material(&sha).await.unwrap());
+        assert!(store.get_material(&sha).await.unwrap().is_none());
+        assert!(store.read_object(&sha).await.is_err());
+        assert!(!store.delete_material(&sha).await.unwrap());
+    }
+
+    #[tokio::test]
+    async fn object_names_must_be_sha256() {
+        let dir = tempfile::tempdir().unwrap();
+        let store = Store::open(dir.path()).await.unwrap();
+        let err = store.read_object("../../etc/passwd").await.unwrap_err();
+        assert!(matches!(err, StoreError::BadId(_)));
+    }
+
+    #[tokio::test]
+    async fn reopening_keeps_data_and_uses_wal() {
+        let dir = tempfile::tempdir().unwrap();
+        {
+            let store = Store::open(dir.path()).await.unwrap();
+            store
+                .insert_material(&"cd".repeat(32), None, 5)
+                .await
+                .unwrap();
+            let mode: String = sqlx::query_scalar("PRAGMA journal_mode")
+                .fetch_one(&store.pool)
+                .await
+                .unwrap();
+            assert_eq!(mode, "wal");
+            store.close().await;
+        }
+        let store = Store::open(dir.path()).await.unwrap();
+        let (rows, total) = store.list_materials(10, 0).await.unwrap();
+        assert_eq!(total, 1);
+        assert_eq!(rows[0].bytes, 5);
+    }
+}

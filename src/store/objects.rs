@@ -1,0 +1,81 @@
+//! The content-addressed material bytes: `objects/ab/cdef…` under the data directory, named by
+//! the sha256 of their content and written through a temporary file, fsync and rename so a crash
+//! never leaves a half-written object under a real name.
+//!
+//! Owns: files under `objects/` and `tmp/`. Must not touch: the database.
+
+use super::StoreError;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// The object directory of one data directory.
+#[derive(Debug, Clone)]
+pub(crate) struct Objects {
+    root: PathBuf,
+    tmp: PathBuf,
+}
+
+/// Whether `sha` is a lowercase hex sha256 (64 characters): the only names this store writes or
+/// reads, so a path built from it can never leave the object directory.
+pub fn is_sha256_hex(sha: &str) -> bool {
+    sha.len() == 64
+        && sha
+            .bytes()
+            .all(|b| b.is_ascii_digit() || (b'a'..=b'f').contains(&b))
+}
+
+impl Objects {
+    /// Create `objects/` and `tmp/` under `data_dir` and clear temporaries a crash left behind.
+    pub(crate) fn open(data_dir: &Path) -> Result<Self, StoreError> {
+        let root = data_dir.join("objects");
+        let tmp = data_dir.join("tmp");
+        std::fs::create_dir_all(&root)?;
+        std::fs::create_dir_all(&tmp)?;
+        for entry in std::fs::read_dir(&tmp)? {
+            let entry = entry?;
+            // A temporary is never referenced by the database: removing it loses nothing.
+            let _ = std::fs::remove_file(entry.path());
+        }
+        Ok(Self { root, tmp })
+    }
+
+    /// The path of the object named `sha`.
+    pub(crate) fn path(&self, sha: &str) -> Result<PathBuf, StoreError> {
+        if !is_sha256_hex(sha) {
+            return Err(StoreError::BadId(format!(
+                "'{sha}' is not a sha256 (64 lowercase hex digits)"
+            )));
+        }
+        Ok(self.root.join(&sha[..2]).join(&sha[2..]))
+    }
+
+    /// Write `bytes` as the object `sha` (the caller computed the hash): temp file, fsync,
+    /// rename, fsync of the directory. An existing object of the right size is kept as is.
+    pub(crate) fn put_blocking(&self, sha: &str, bytes: &[u8]) -> Result<(), StoreError> {
+        let path = self.path(sha)?;
+        if let Ok(meta) = std::fs::metadata(&path)
+            && meta.len() == bytes.len() as u64
+        {
+            return Ok(());
+        }
+        let dir = path
+            .parent()
+            .ok_or_else(|| StoreError::BadId(sha.to_string()))?;
+        std::fs::create_dir_all(dir)?;
+        let mut tmp = tempfile::NamedTempFile::new_in(&self.tmp)?;
+        tmp.write_all(bytes)?;
+        tmp.as_file().sync_all()?;
+        tmp.persist(&path).map_err(|e| StoreError::Io(e.error))?;
+        std::fs::File::open(dir)?.sync_all()?;
+        Ok(())
+    }
+
+    /// Remove the object `sha` if present.
+    pub(crate) fn remove_blocking(&self, sha: &str) -> Result<(), StoreError> {
+        match std::fs::remove_file(self.path(sha)?) {
+            Ok(()) => Ok(()),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
+            Err(e) => Err(e.into()),
+        }
+    }
+}

@@ -1,0 +1,660 @@
+//! The lease-based job queue in SQLite: insert (with the identical-request dedupe index), claim
+//! (one `UPDATE … WHERE id = (SELECT … LIMIT 1)` inside `BEGIN IMMEDIATE`), heartbeat (extends
+//! the lease, persists progress, returns the cancel flag), completion (fits and the status in
+//! one transaction, so a fit is stored exactly once), bounded retries, release on shutdown and
+//! recovery of expired leases at start-up.
+//!
+//! Owns: every job state transition. Must not touch: what a job computes.
+
+use super::{FitRow, JobRow, NewFit, Store, StoreError, now_ms};
+
+/// The states of a job. `queued → running → succeeded | failed | cancelled`, with
+/// `running → queued` on a retry, a shutdown or an expired lease.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum JobStatus {
+    /// Waiting to be claimed.
+    Queued,
+    /// Claimed by a worker holding a lease.
+    Running,
+    /// Every requested model has a stored fit.
+    Succeeded,
+    /// Failed on every allowed attempt; the error is recorded.
+    Failed,
+    /// Cancelled by a user.
+    Cancelled,
+}
+
+impl JobStatus {
+    /// All states, in lifecycle order.
+    pub const ALL: [JobStatus; 5] = [
+        JobStatus::Queued,
+        JobStatus::Running,
+        JobStatus::Succeeded,
+        JobStatus::Failed,
+        JobStatus::Cancelled,
+    ];
+
+    /// The name stored in the database and shown by the API.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            JobStatus::Queued => "queued",
+            JobStatus::Running => "running",
+            JobStatus::Succeeded => "succeeded",
+            JobStatus::Failed => "failed",
+            JobStatus::Cancelled => "cancelled",
+        }
+    }
+
+    /// Parse a stored name.
+    pub fn parse(s: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|st| st.as_str() == s)
+    }
+
+    /// Whether no further transition happens.
+    pub fn is_terminal(self) -> bool {
+        matches!(
+            self,
+            JobStatus::Succeeded | JobStatus::Failed | JobStatus::Cancelled
+        )
+    }
+}
+
+/// A job to insert.
+#[derive(Debug, Clone)]
+pub struct NewJob {
+    /// Material sha256.
+    pub material_sha256: String,
+    /// Normalised options JSON.
+    pub options: String,
+    /// Normalised options without the model list.
+    pub fit_key: String,
+    /// sha256 of (material, options).
+    pub request_hash: String,
+    /// Preset name.
+    pub preset: String,
+    /// JSON array of models to fit; empty means every model is stored already and the job is
+    /// inserted as succeeded.
+    pub pending_models: Vec<String>,
+    /// Claims allowed.
+    pub max_attempts: i64,
+}
+
+impl Store {
+    /// The live or succeeded job of an identical request, if any.
+    pub async fn job_by_request(&self, request_hash: &str) -> Result<Option<JobRow>, StoreError> {
+        Ok(sqlx::query_as(
+            "SELECT * FROM jobs WHERE request_hash = ? \
+             AND status IN ('queued','running','succeeded') ORDER BY id DESC LIMIT 1",
+        )
+        .bind(request_hash)
+        .fetch_optional(&self.pool)
+        .await?)
+    }
+
+    /// Insert a job unless an identical request is queued, running or succeeded. Returns the
+    /// job and whether it was inserted (false: the existing one).
+    pub async fn insert_job(&self, job: &NewJob) -> Result<(JobRow, bool), StoreError> {
+        let now = now_ms();
+        let (status, finished) = if job.pending_models.is_empty() {
+            (JobStatus::Succeeded, Some(now))
+        } else {
+            (JobStatus::Queued, None)
+        };
+        let pending = serde_json::to_string(&job.pending_models)
+            .map_err(|e| StoreError::Conflict(e.to_string()))?;
+        let inserted: Option<JobRow> = sqlx::query_as(
+            "INSERT INTO jobs (material_sha256, options, fit_key, request_hash, preset, \
+             pending_models, status, max_attempts, run_after, created_at, finished_at) \
+             VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) ON CONFLICT DO NOTHING RETURNING *",
+        )
+        .bind(&job.material_sha256)
+        .bind(&job.options)
+        .bind(&job.fit_key)
+        .bind(&job.request_hash)
+        .bind(&job.preset)
+        .bind(pending)
+        .bind(status.as_str())
+        .bind(job.max_attempts)
+        .bind(now)
+        .bind(now)
+        .bind(finished)
+        .fetch_optional(&self.pool)
+        .await?;
+        match inserted {
+            Some(row) => Ok((row, true)),
+            None => match self.job_by_request(&job.request_hash).await? {
+                Some(row) => Ok((row, false)),
+                None => Err(StoreError::Conflict(
+                    "the identical job changed state during the insert; retry".into(),
+                )),
+            },
+        }
+    }
+
+    /// One job.
+    pub async fn get_job(&self, id: i64) -> Result<Option<JobRow>, StoreError> {
+        Ok(sqlx::query_as("SELECT * FROM jobs WHERE id = ?")
+            .bind(id)
+            .fetch_optional(&self.pool)
+            .await?)
+    }
+
+    /// Claim the next runnable job for `owner` with a lease of `lease_ms`: a queued job whose
+    /// back-off has passed, or a running one whose lease expired with attempts left. The claim
+    /// counts as an attempt.
+    pub async fn claim_job(
+        &self,
+        owner: &str,
+        lease_ms: i64,
+    ) -> Result<Option<JobRow>, StoreError> {
+        let now = now_ms();
+        let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await?;
+        let row: Option<JobRow> = sqlx::query_as(
+            "UPDATE jobs SET status = 'running', lease_owner = ?1, lease_expires_at = ?2, \
+             attempts = attempts + 1, cancel_requested = 0, \
+             started_at = COALESCE(started_at, ?3) \
+             WHERE id = (SELECT id FROM jobs WHERE \
+               (status = 'queued' AND run_after <= ?3) OR \
+               (status = 'running' AND lease_expires_at < ?3 AND attempts < max_attempts) \
+               ORDER BY run_after, id LIMIT 1) \
+             RETURNING *",
+        )
+        .bind(owner)
+        .bind(now + lease_ms)
+        .bind(now)
+        .fetch_optional(&mut *tx)
+        .await?;
+        tx.commit().await?;
+        Ok(row)
+    }
+
+    /// Extend `owner`'s lease on job `id` and persist `progress` (JSON). Returns
+    /// `Some(cancel_requested)`, or `None` when the lease is lost (the job is no longer this
+    /// worker's: stop working on it).
+    pub async fn heartbeat(
+        &self,
+        id: i64,
+        owner: &str,
+        lease_ms: i64,
+        progress: Option<&str>,
+    ) -> Result<Option<bool>, StoreError> {
+        Ok(sqlx::query_scalar(
+            "UPDATE jobs SET lease_expires_at = ?1, progress = COALESCE(?2, progress) \
+             WHERE id = ?3 AND lease_owner = ?4 AND status = 'running' \
+             RETURNING cancel_requested",
+        )
+        .bind(now_ms() + lease_ms)
+        .bind(progress)
+        .bind(id)
+        .bind(owner)
+        .fetch_optional(&self.pool)
+        .await?)
+    }
+
+    /// Store `fits` and mark the job succeeded, atomically, if `owner` still holds it. A fit of
+    /// the same (material, model, options key) stored earlier is kept and not duplicated.
+    /// Returns false when the lease was lost (nothing is written).
+    pub async fn complete_job(
+        &self,
+        id: i64,
+        owner: &str,
+        fits: &[NewFit],
+    ) -> Result<bool, StoreError> {
+        let now = now_ms();
+        let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await?;
+        let job: Option<JobRow> = sqlx::query_as(
+            "SELECT * FROM jobs WHERE id = ? AND lease_owner = ? AND status = 'running'",
+        )
+        .bind(id)
+        .bind(owner)
+        .fetch_optional(&mut *tx)
+        .await?;
+        let Some(job) = job else {
+            return Ok(false);
+        };
+        for fit in fits {
+            sqlx::query(
+                "INSERT INTO fits (material_sha256, model, preset, fit_key, job_id, params, eps, \
+                 rmse, n_pairs, wall_s, evaluations, warnings, created_at) \
+                 VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) ON CONFLICT DO NOTHING",
+            )
+            .bind(&job.material_sha256)
+            .bind(&fit.model)
+            .bind(&job.preset)
+            .bind(&job.fit_key)
+            .bind(id)
+            .bind(&fit.params)
+            .bind(fit.eps)
+            .bind(fit.rmse)
+            .bind(fit.n_pairs)
+            .bind(fit.wall_s)
+            .bind(fit.evaluations)
+            .bind(&fit.warnings)
+            .bind(now)
+            .execute(&mut *tx)
+            .await?;
+        }
+        sqlx::query(
+            "UPDATE jobs SET status = 'succeeded', lease_owner = NULL, lease_expires_at = NULL, \
+             pending_models = '[]', finished_at = ? WHERE id = ?",
+        )
+        .bind(now)
+        .bind(id)
+        .execute(&mut *tx)
+        .await?;
+        tx.commit().await?;
+        Ok(true)
+    }
+
+    /// Record a failed attempt: back to `queued` after `retry_delay_ms` while attempts remain,
+    /// else `failed`. Returns the new status, or `None` when the lease was lost.
+    pub async fn fail_job(
+        &self,
+        id: i64,
+        owner: &str,
+        error: &str,
+        retry_delay_ms: i64,
+    ) -> Result<Option<JobStatus>, StoreError> {
+        let now = now_ms();
+        let status: Option<String> = sqlx::query_scalar(
+            "UPDATE jobs SET \
+               status = CASE WHEN attempts < max_attempts THEN 'queued' ELSE 'failed' END, \
+               run_after = ?1, error = ?2, lease_owner = NULL, lease_expires_at = NULL, \
+               finished_at = CASE WHEN attempts < max_attempts THEN NULL ELSE ?3 END \
+             WHERE id = ?4 AND lease_owner = ?5 AND status = 'running' RETURNING status",
+        )
+        .bind(now + retry_delay_ms)
+        .bind(error)
+        .bind(now)
+        .bind(id)
+        .bind(owner)
+        .fetch_optional(&self.pool)
+        .await?;
+        Ok(status.as_deref().and_then(JobStatus::parse))
+    }
+
+    /// Mark a running job cancelled (its fit stopped on the cancel flag).
+    pub async fn cancel_running(&self, id: i64, owner: &str) -> Result<bool, StoreError> {
+        Ok(sqlx::query(
+            "UPDATE jobs SET status = 'cancelled', lease_owner = NULL, lease_expires_at = NULL, \
+             finished_at = ? WHERE id = ? AND lease_owner = ? AND status = 'running'",
+        )
+        .bind(now_ms())
+        .bind(id)
+        .bind(owner)
+        .execute(&self.pool)
+        .await?
+        .rows_affected()
+            == 1)
+    }
+
+    /// Put a running job back in the queue without counting the attempt (a shutdown, not the
+    /// job's fault).
+    pub async fn release_job(&self, id: i64, owner: &str) -> Result<bool, StoreError> {
+        Ok(sqlx::query(
+            "UPDATE jobs SET status = 'queued', lease_owner = NULL, lease_expires_at = NULL, \
+             attempts = MAX(attempts - 1, 0), run_after = ? \
+             WHERE id = ? AND lease_owner = ? AND status = 'running'",
+        )
+        .bind(now_ms())
+        .bind(id)
+        .bind(owner)
+        .execute(&self.pool)
+        .await?
+        .rows_affected()
+            == 1)
+    }
+
+    /// Ask for a job to stop: a queued job is cancelled at once, a running one gets the cancel
+    /// flag its worker reads on the next heartbeat. Returns the job after the change (`None`:
+    /// no such job); terminal jobs are returned unchanged.
+    pub async fn request_cancel(&self, id: i64) -> Result<Option<JobRow>, StoreError> {
+        let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await?;
+        sqlx::query(
+            "UPDATE jobs SET status = 'cancelled', finished_at = ?, cancel_requested = 1 \
+             WHERE id = ? AND status = 'queued'",
+        )
+        .bind(now_ms())
+        .bind(id)
+        .execute(&mut *tx)
+        .await?;
+        sqlx::query("UPDATE jobs SET cancel_requested = 1 WHERE id = ? AND status = 'running'")
+            .bind(id)
+            .execute(&mut *tx)
+            .await?;
+        let row = sqlx::query_as("SELECT * FROM jobs WHERE id = ?")
+            .bind(id)
+            .fetch_optional(&mut *tx)
+            .await?;
+        tx.commit().await?;
+        Ok(row)
+    }
+
+    /// Start-up recovery: every running job whose lease expired, or whose lease belongs to an
+    /// earlier process of this node (`owner_prefix`, which crashed), goes back to `queued`
+    /// while attempts remain, else to `failed` with the reason. Returns (requeued, failed).
+    pub async fn recover_leases(&self, owner_prefix: &str) -> Result<(u64, u64), StoreError> {
+        let now = now_ms();
+        let pattern = format!("{owner_prefix}%");
+        let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await?;
+        let failed = sqlx::query(
+            "UPDATE jobs SET status = 'failed', lease_owner = NULL, lease_expires_at = NULL, \
+             finished_at = ?1, error = COALESCE(error || '; ', '') || \
+               'the worker stopped during attempt ' || attempts || ' of ' || max_attempts \
+             WHERE status = 'running' AND (lease_expires_at < ?1 OR lease_owner LIKE ?2) \
+             AND attempts >= max_attempts",
+        )
+        .bind(now)
+        .bind(&pattern)
+        .execute(&mut *tx)
+        .await?
+        .rows_affected();
+        let requeued = sqlx::query(
+            "UPDATE jobs SET status = 'queued', lease_owner = NULL, lease_expires_at = NULL, \
+             run_after = ?1 \
+             WHERE status = 'running' AND (lease_expires_at < ?1 OR lease_owner LIKE ?2)",
+        )
+        .bind(now)
+        .bind(&pattern)
+        .execute(&mut *tx)
+        .await?
+        .rows_affected();
+        tx.commit().await?;
+        Ok((requeued, failed))
+    }
+
+    /// Jobs per status (every status present, zero included).
+    pub async fn job_counts(&self) -> Result<Vec<(JobStatus, i64)>, StoreError> {
+        let rows: Vec<(String, i64)> =
+            sqlx::query_as("SELECT status, COUNT(*) FROM jobs GROUP BY status")
+                .fetch_all(&self.pool)
+                .await?;
+        Ok(JobStatus::ALL
+            .into_iter()
+            .map(|st| {
+                let n = rows
+                    .iter()
+                    .find(|(s, _)| s == st.as_str())
+                    .map_or(0, |(_, n)| *n);
+                (st, n)
+            })
+            .collect())
+    }
+
+    /// The fits a job asked for (its models under its options key), stored by it or earlier.
+    pub async fn fits_of_job(&self, job: &JobRow) -> Result<Vec<FitRow>, StoreError> {
+        let models: Vec<String> = serde_json::from_str::<serde_json::Value>(&job.options)
+            .ok()
+            .and_then(|v| v.get("models").cloned())
+            .and_then(|m| serde_json::from_value(m).ok())
+            .unwrap_or_default();
+        let all = self
+            .fits_for_key(&job.material_sha256, &job.fit_key)
+            .await?;
+        Ok(all
+            .into_iter()
+            .filter(|f| models.contains(&f.model))
+            .collect())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    async fn store_with_material() -> (tempfile::TempDir, Store, String) {
+        let dir = tempfile::tempdir().unwrap();
+        let store = Store::open(dir.path()).await.unwrap();
+        let sha = "ef".repeat(32);
+        store.insert_material(&sha, None, 1).await.unwrap();
+        (dir, store, sha)
+    }
+
+    fn job(sha: &str, hash: &str, models: &[&str], max_attempts: i64) -> NewJob {
+        NewJob {
+            material_sha256: sha.into(),
+            options: format!(
+                r#"{{"models":{},"preset":"fast","seed":1}}"#,
+                serde_json::to_string(models).unwrap()
+            ),
+            fit_key: r#"{"preset":"fast","seed":1}"#.into(),
+            request_hash: hash.into(),
+            preset: "fast".into(),
+            pending_models: models.iter().map(|s| s.to_string()).collect(),
+            max_attempts,
+        }
+    }
+
+    fn fit(model: &str) -> NewFit {
+        NewFit {
+            model: model.into(),
+            params: "{}".into(),
+            eps: 0.1,
+            rmse: 0.2,
+            n_pairs: 10,
+            wall_s: 0.5,
+            evaluations: 100,
+            warnings: "[]".into(),
+        }
+    }
+
+    #[tokio::test]
+    async fn identical_requests_dedupe_until_the_job_fails() {
+        let (_d, store, sha) = store_with_material().await;
+        let (a, new_a) = store
+            .insert_job(&job(&sha, "h1", &["ggx"], 1))
+            .await
+            .unwrap();
+        let (b, new_b) = store
+            .insert_job(&job(&sha, "h1", &["ggx"], 1))
+            .await
+            .unwrap();
+        assert!(new_a && !new_b);
+        assert_eq!(a.id, b.id);
+        let claimed = store.claim_job("w1", 60_000).await.unwrap().unwrap();
+        assert_eq!(claimed.id, a.id);
+        let st = store.fail_job(a.id, "w1", "boom", 0).await.unwrap();
+        assert_eq!(
+            st,
+            Some(JobStatus::Failed),
+            "1 attempt allowed: failed for good"
+        );
+        let failed = store.get_job(a.id).await.unwrap().unwrap();
+        assert_eq!(failed.error.as_deref(), Some("boom"));
+        // a failed job does not block a new identical request
+        let (c, new_c) = store
+            .insert_job(&job(&sha, "h1", &["ggx"], 1))
+            .await
+            .unwrap();
+        assert!(new_c);
+        assert_ne!(c.id, a.id);
+    }
+
+    #[tokio::test]
+    async fn claim_heartbeat_complete_stores_each_fit_once() {
+        let (_d, store, sha) = store_with_material().await;
+        let (j, _) = store
+            .insert_job(&job(&sha, "h", &["ggx", "std"], 3))
+            .await
+            .unwrap();
+        assert!(store.claim_job("w2", 60_000).await.unwrap().is_some());
+        assert!(
+            store.claim_job("w3", 60_000).await.unwrap().is_none(),
+            "one claim per job"
+        );
+        assert_eq!(
+            store
+                .heartbeat(j.id, "w2", 60_000, Some(r#"{"generation":3}"#))
+                .await
+                .unwrap(),
+            Some(false)
+        );
+        assert_eq!(
+            store.heartbeat(j.id, "other", 60_000, None).await.unwrap(),
+            None
+        );
+        let row = store.get_job(j.id).await.unwrap().unwrap();
+        assert_eq!(row.progress.as_deref(), Some(r#"{"generation":3}"#));
+        assert!(
+            store
+                .complete_job(j.id, "w2", &[fit("ggx"), fit("std")])
+                .await
+                .unwrap()
+        );
+        assert!(
+            !store.complete_job(j.id, "w2", &[fit("ggx")]).await.unwrap(),
+            "no lease"
+        );
+        let row = store.get_job(j.id).await.unwrap().unwrap();
+        assert_eq!(row.status, "succeeded");
+        assert_eq!(store.fits_of_job(&row).await.unwrap().len(), 2);
+        // a second job on the same key storing an overlapping fit does not duplicate it
+        let (k, _) = store
+            .insert_job(&job(&sha, "h2", &["ggx", "low"], 3))
+            .await
+            .unwrap();
+        store.claim_job("w2", 60_000).await.unwrap().unwrap();
+        assert!(
+            store
+                .complete_job(k.id, "w2", &[fit("ggx"), fit("low")])
+                .await
+                .unwrap()
+        );
+        let models = store.fitted_models(&sha, &row.fit_key).await.unwrap();
+        assert_eq!(models, vec!["ggx", "low", "std"]);
+    }
+
+    #[tokio::test]
+    async fn retries_are_bounded_and_back_off() {
+        let (_d, store, sha) = store_with_material().await;
+        let (j, _) = store
+            .insert_job(&job(&sha, "h", &["ggx"], 2))
+            .await
+            .unwrap();
+        store.claim_job("w", 60_000).await.unwrap().unwrap();
+        let st = store.fail_job(j.id, "w", "first", 60_000).await.unwrap();
+        assert_eq!(st, Some(JobStatus::Queued));
+        assert!(
+            store.claim_job("w", 60_000).await.unwrap().is_none(),
+            "not claimable during the back-off"
+        );
+        sqlx::query("UPDATE jobs SET run_after = 0")
+            .execute(&store.pool)
+            .await
+            .unwrap();
+        let again = store.claim_job("w", 60_000).await.unwrap().unwrap();
+        assert_eq!(again.attempts, 2);
+        let st = store.fail_job(j.id, "w", "second", 0).await.unwrap();
+        assert_eq!(st, Some(JobStatus::Failed));
+        assert!(store.claim_job("w", 60_000).await.unwrap().is_none());
+        let row = store.get_job(j.id).await.unwrap().unwrap();
+        assert_eq!(row.error.as_deref(), Some("second"));
+        assert!(row.finished_at.is_some());
+    }
+
+    #[tokio::test]
+    async fn expired_leases_are_reclaimed_and_recovered() {
+        let (_d, store, sha) = store_with_material().await;
+        let (a, _) = store
+            .insert_job(&job(&sha, "ha", &["ggx"], 3))
+            .await
+            .unwrap();
+        let (b, _) = store
+            .insert_job(&job(&sha, "hb", &["std"], 1))
+            .await
+            .unwrap();
+        let (c, _) = store
+            .insert_job(&job(&sha, "hc", &["low"], 3))
+            .await
+            .unwrap();
+        assert_eq!(
+            store.claim_job("dead:1", 60_000).await.unwrap().unwrap().id,
+            a.id
+        );
+        // b: this node's previous process, no attempts left
+        assert_eq!(
+            store
+                .claim_job("node-x:9", 60_000)
+                .await
+                .unwrap()
+                .unwrap()
+                .id,
+            b.id
+        );
+        // c: a live lease of another node: must be left alone
+        assert_eq!(
+            store
+                .claim_job("node-y:1", 60_000)
+                .await
+                .unwrap()
+                .unwrap()
+                .id,
+            c.id
+        );
+        // a: its lease expires (a dead worker elsewhere)
+        sqlx::query("UPDATE jobs SET lease_expires_at = 0 WHERE id = ?")
+            .bind(a.id)
+            .execute(&store.pool)
+            .await
+            .unwrap();
+        // an expired lease with attempts left is claimable by anyone
+        let stolen = store.claim_job("w", 60_000).await.unwrap().unwrap();
+        assert_eq!(stolen.id, a.id);
+        assert_eq!(stolen.attempts, 2);
+        assert_eq!(
+            store.heartbeat(a.id, "dead:1", 1000, None).await.unwrap(),
+            None
+        );
+        assert!(store.release_job(a.id, "w").await.unwrap());
+        let (requeued, failed) = store.recover_leases("node-x:").await.unwrap();
+        assert_eq!((requeued, failed), (0, 1));
+        let b_row = store.get_job(b.id).await.unwrap().unwrap();
+        assert_eq!(b_row.status, "failed");
+        assert!(b_row.error.unwrap().contains("attempt 1 of 1"));
+        assert_eq!(
+            store.get_job(c.id).await.unwrap().unwrap().status,
+            "running"
+        );
+        let a_row = store.get_job(a.id).await.unwrap().unwrap();
+        assert_eq!((a_row.status.as_str(), a_row.attempts), ("queued", 1));
+        // recovery of a crashed process of this node with attempts left
+        store.claim_job("node-x:10", 60_000).await.unwrap().unwrap();
+        assert_eq!(store.recover_leases("node-x:").await.unwrap(), (1, 0));
+    }
+
+    #[tokio::test]
+    async fn cancel_queued_at_once_running_by_flag() {
+        let (_d, store, sha) = store_with_material().await;
+        let (a, _) = store
+            .insert_job(&job(&sha, "ha", &["ggx"], 3))
+            .await
+            .unwrap();
+        let (b, _) = store
+            .insert_job(&job(&sha, "hb", &["std"], 3))
+            .await
+            .unwrap();
+        store.claim_job("w", 60_000).await.unwrap().unwrap();
+        let b_row = store.request_cancel(b.id).await.unwrap().unwrap();
+        assert_eq!(b_row.status, "cancelled");
+        let a_row = store.request_cancel(a.id).await.unwrap().unwrap();
+        assert_eq!(a_row.status, "running");
+        assert_eq!(
+            store.heartbeat(a.id, "w", 60_000, None).await.unwrap(),
+            Some(true)
+        );
+        assert!(store.cancel_running(a.id, "w").await.unwrap());
+        assert!(store.request_cancel(999).await.unwrap().is_none());
+        let counts = store.job_counts().await.unwrap();
+        assert!(counts.contains(&(JobStatus::Cancelled, 2)));
+        assert!(counts.contains(&(JobStatus::Queued, 0)));
+    }
+
+    #[tokio::test]
+    async fn a_job_with_nothing_to_fit_is_born_succeeded() {
+        let (_d, store, sha) = store_with_material().await;
+        let (j, new) = store.insert_job(&job(&sha, "h", &[], 3)).await.unwrap();
+        assert!(new);
+        assert_eq!(j.status, "succeeded");
+        assert!(store.claim_job("w", 60_000).await.unwrap().is_none());
+    }
+}
