@@ -1,4 +1,335 @@
-//! The HTTP API: axum routes, `application/problem+json` errors, the OpenAPI document.
+//! The HTTP API: axum routes, `application/problem+json` errors, the OpenAPI document (generated
+//! from the handlers' annotations with utoipa), and [`serve`], which runs the whole service on a
+//! listener it is given until a shutdown future completes (so tests run it on port 0).
 //!
 //! Owns: request parsing and response shapes. Must not touch: SQL or fitting internals (it calls
 //! [`crate::store`] and [`crate::jobs`]).
+
+pub mod error;
+mod fits;
+mod jobs;
+mod materials;
+pub mod types;
+
+use crate::jobs::{Fitter, JobsConfig, Metrics, Runner};
+use crate::store::{Store, StoreError};
+use axum::Router;
+use axum::extract::State;
+use axum::http::{HeaderValue, Request, StatusCode, header};
+use axum::response::{IntoResponse, Response};
+use error::{ApiError, Json, Problem};
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Duration;
+use tokio_util::sync::CancellationToken;
+use tower_http::request_id::{MakeRequestUuid, PropagateRequestIdLayer, SetRequestIdLayer};
+use tower_http::trace::TraceLayer;
+use types::Health;
+use utoipa::OpenApi;
+use utoipa_axum::router::OpenApiRouter;
+use utoipa_axum::routes;
+
+/// Everything a handler needs.
+#[derive(Debug, Clone)]
+pub struct AppState {
+    store: Store,
+    runner: Runner,
+    metrics: Arc<Metrics>,
+    shutdown: CancellationToken,
+    max_upload_bytes: usize,
+    max_attempts: i64,
+    sse_poll: Duration,
+}
+
+/// Configuration of one service instance.
+#[derive(Debug, Clone)]
+pub struct ServerConfig {
+    /// The data directory (database and material bytes).
+    pub data_dir: PathBuf,
+    /// Queue and worker-pool tuning.
+    pub jobs: JobsConfig,
+    /// Upload size limit (default 36 MiB: one MERL file and some slack).
+    pub max_upload_bytes: usize,
+    /// How often an SSE stream looks at its job.
+    pub sse_poll: Duration,
+    /// The hard deadline of a shutdown: past it, open connections are dropped.
+    pub shutdown_deadline: Duration,
+}
+
+impl ServerConfig {
+    /// Defaults for `data_dir`.
+    pub fn new(data_dir: impl Into<PathBuf>) -> Self {
+        Self {
+            data_dir: data_dir.into(),
+            jobs: JobsConfig::default(),
+            max_upload_bytes: 36 * 1024 * 1024,
+            sse_poll: Duration::from_millis(250),
+            shutdown_deadline: Duration::from_secs(8),
+        }
+    }
+}
+
+/// Errors that stop the server.
+#[derive(Debug, thiserror::Error)]
+pub enum ServeError {
+    /// The store failed to open or migrate.
+    #[error("{0}")]
+    Store(#[from] StoreError),
+    /// The fit thread pool could not be built.
+    #[error("building the fit thread pool failed: {0}")]
+    Pool(#[from] rayon::ThreadPoolBuildError),
+    /// The listener failed.
+    #[error("the HTTP listener failed: {0}")]
+    Io(#[from] std::io::Error),
+}
+
+#[derive(OpenApi)]
+#[openapi(
+    info(
+        title = "facetfit",
+        description = "Fit measured BRDFs (MERL .binary files) with STD, GGX, Beckmann \
+                       Cook–Torrance and Löw models: upload a material, queue a fit job, poll \
+                       it, read the fits table as JSON or CSV. Errors are \
+                       application/problem+json with an actionable `detail`.",
+        license(name = "MIT OR Apache-2.0")
+    ),
+    tags(
+        (name = "materials", description = "MERL files, content-addressed by sha256"),
+        (name = "jobs", description = "Fit jobs: queue, progress, events, cancel"),
+        (name = "fits", description = "The stored fits table"),
+        (name = "ops", description = "Health, metrics, this document"),
+    )
+)]
+struct ApiDoc;
+
+/// The routes and the OpenAPI document they generate.
+fn routes() -> (Router<AppState>, utoipa::openapi::OpenApi) {
+    OpenApiRouter::with_openapi(ApiDoc::openapi())
+        .routes(routes!(
+            materials::list_materials,
+            materials::upload_material
+        ))
+        .routes(routes!(materials::get_material, materials::delete_material))
+        .routes(routes!(jobs::create_job))
+        .routes(routes!(jobs::get_job, jobs::cancel_job))
+        .routes(routes!(jobs::job_events))
+        .routes(routes!(fits::list_fits))
+        .routes(routes!(fits::get_fit))
+        .routes(routes!(healthz))
+        .routes(routes!(metrics))
+        .routes(routes!(openapi_yaml))
+        .split_for_parts()
+}
+
+/// The OpenAPI document as YAML: what `openapi.yaml` at the repository root must contain.
+/// Regenerate the file with `cargo run -- serve --print-openapi > openapi.yaml`.
+pub fn openapi_yaml_text() -> String {
+    routes()
+        .1
+        .to_yaml()
+        .unwrap_or_else(|e| format!("# error: {e}\n"))
+}
+
+/// The full application with its layers.
+fn app(state: AppState) -> Router {
+    let (router, _) = routes();
+    router
+        .fallback(error::not_found_fallback)
+        .layer(axum::middleware::from_fn(error::problem_for_plain_errors))
+        .layer(tower_http::catch_panic::CatchPanicLayer::custom(
+            |_: Box<dyn std::any::Any + Send>| {
+                error::problem_response(
+                    StatusCode::INTERNAL_SERVER_ERROR,
+                    "the handler panicked; the error is in the server log",
+                )
+            },
+        ))
+        .layer(
+            TraceLayer::new_for_http().make_span_with(|req: &Request<axum::body::Body>| {
+                let id = req
+                    .headers()
+                    .get("x-request-id")
+                    .and_then(|v| v.to_str().ok())
+                    .unwrap_or("-");
+                tracing::info_span!("request", id, method = %req.method(), path = %req.uri().path())
+            }),
+        )
+        .layer(PropagateRequestIdLayer::x_request_id())
+        .layer(SetRequestIdLayer::x_request_id(MakeRequestUuid))
+        .with_state(state)
+}
+
+/// Liveness and readiness: the database answers.
+#[utoipa::path(
+    get,
+    path = "/healthz",
+    tag = "ops",
+    responses(
+        (status = 200, description = "OK", body = Health),
+        (status = 503, description = "The database does not answer", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+async fn healthz(State(st): State<AppState>) -> Result<Json<Health>, ApiError> {
+    match st.store.ping().await {
+        Ok(()) => Ok(Json(Health {
+            status: "ok".into(),
+        })),
+        Err(e) => Err(ApiError::new(
+            StatusCode::SERVICE_UNAVAILABLE,
+            format!("the database does not answer: {e}"),
+        )),
+    }
+}
+
+/// Prometheus metrics: jobs by status, queue depth, fit and attempt durations.
+#[utoipa::path(
+    get,
+    path = "/metrics",
+    tag = "ops",
+    responses((status = 200, description = "Prometheus text format 0.0.4", content_type = "text/plain", body = String))
+)]
+async fn metrics(State(st): State<AppState>) -> Result<Response, ApiError> {
+    use std::fmt::Write;
+    let counts = st.store.job_counts().await?;
+    let (fits, attempts_h, outcomes) = st.metrics.snapshot();
+    let mut out = String::new();
+    let w = &mut out;
+    let _ = writeln!(
+        w,
+        "# HELP facetfit_jobs Jobs by status.\n# TYPE facetfit_jobs gauge"
+    );
+    for (status, n) in &counts {
+        let _ = writeln!(w, "facetfit_jobs{{status=\"{}\"}} {n}", status.as_str());
+    }
+    let queued = counts
+        .iter()
+        .find(|(s, _)| *s == crate::store::JobStatus::Queued)
+        .map_or(0, |(_, n)| *n);
+    let _ = writeln!(
+        w,
+        "# HELP facetfit_queue_depth Jobs waiting for a worker.\n# TYPE facetfit_queue_depth gauge\nfacetfit_queue_depth {queued}"
+    );
+    let _ = writeln!(
+        w,
+        "# HELP facetfit_fit_duration_seconds Wall time of stored fits, per model.\n# TYPE facetfit_fit_duration_seconds histogram"
+    );
+    for (model, h) in &fits {
+        write_histogram(
+            w,
+            "facetfit_fit_duration_seconds",
+            &format!("model=\"{model}\""),
+            h,
+        );
+    }
+    let _ = writeln!(
+        w,
+        "# HELP facetfit_job_attempt_duration_seconds Run time of job attempts.\n# TYPE facetfit_job_attempt_duration_seconds histogram"
+    );
+    write_histogram(w, "facetfit_job_attempt_duration_seconds", "", &attempts_h);
+    let _ = writeln!(
+        w,
+        "# HELP facetfit_job_attempts_total Job attempts by outcome.\n# TYPE facetfit_job_attempts_total counter"
+    );
+    for (outcome, n) in &outcomes {
+        let _ = writeln!(
+            w,
+            "facetfit_job_attempts_total{{outcome=\"{outcome}\"}} {n}"
+        );
+    }
+    Ok((
+        [(
+            header::CONTENT_TYPE,
+            HeaderValue::from_static("text/plain; version=0.0.4; charset=utf-8"),
+        )],
+        out,
+    )
+        .into_response())
+}
+
+fn write_histogram(w: &mut String, name: &str, labels: &str, h: &crate::jobs::Histogram) {
+    use std::fmt::Write;
+    let sep = if labels.is_empty() { "" } else { "," };
+    for (bound, n) in crate::jobs::BUCKETS_S.iter().zip(h.buckets) {
+        let _ = writeln!(w, "{name}_bucket{{{labels}{sep}le=\"{bound}\"}} {n}");
+    }
+    let _ = writeln!(w, "{name}_bucket{{{labels}{sep}le=\"+Inf\"}} {}", h.count);
+    let braces = if labels.is_empty() {
+        String::new()
+    } else {
+        format!("{{{labels}}}")
+    };
+    let _ = writeln!(w, "{name}_sum{braces} {}", h.sum);
+    let _ = writeln!(w, "{name}_count{braces} {}", h.count);
+}
+
+/// This API's OpenAPI 3.1 document.
+#[utoipa::path(
+    get,
+    path = "/openapi.yaml",
+    tag = "ops",
+    responses((status = 200, description = "The OpenAPI document", content_type = "application/yaml", body = String))
+)]
+async fn openapi_yaml() -> Response {
+    (
+        [(
+            header::CONTENT_TYPE,
+            HeaderValue::from_static("application/yaml"),
+        )],
+        openapi_yaml_text(),
+    )
+        .into_response()
+}
+
+/// Run the service on `listener` until `shutdown` completes: open (and migrate) the store,
+/// recover jobs a dead process left running, start the worker pool and serve HTTP. On shutdown
+/// the pool stops claiming and puts its running jobs back, SSE streams close, in-flight
+/// requests drain, and the call returns within `cfg.shutdown_deadline` plus the pool's grace.
+pub async fn serve(
+    listener: tokio::net::TcpListener,
+    cfg: ServerConfig,
+    fitter: Arc<dyn Fitter>,
+    shutdown: impl std::future::Future<Output = ()> + Send + 'static,
+) -> Result<(), ServeError> {
+    let store = Store::open(&cfg.data_dir).await?;
+    let mut cfg = cfg;
+    cfg.jobs.node_id = store.node_id()?;
+    let metrics = Arc::new(Metrics::default());
+    let runner = Runner::new(store.clone(), fitter, cfg.jobs.clone(), metrics.clone())?;
+    runner.recover().await?;
+    let token = CancellationToken::new();
+    let workers = runner.start(token.clone());
+    let state = AppState {
+        store: store.clone(),
+        runner,
+        metrics,
+        shutdown: token.clone(),
+        max_upload_bytes: cfg.max_upload_bytes,
+        max_attempts: cfg.jobs.max_attempts,
+        sse_poll: cfg.sse_poll,
+    };
+    let addr = listener.local_addr()?;
+    tracing::info!(%addr, data_dir = %cfg.data_dir.display(), "facetfit serving");
+    let signal_token = token.clone();
+    let server = axum::serve(listener, app(state)).with_graceful_shutdown(async move {
+        shutdown.await;
+        tracing::info!("shutting down: no new claims, running jobs go back to the queue");
+        signal_token.cancel();
+    });
+    let deadline_token = token.clone();
+    let deadline = cfg.shutdown_deadline;
+    tokio::select! {
+        r = server => r?,
+        _ = async move {
+            deadline_token.cancelled().await;
+            tokio::time::sleep(deadline).await;
+        } => tracing::warn!("connections still open at the shutdown deadline; dropping them"),
+    }
+    token.cancel();
+    let grace = cfg.jobs.stop_grace + Duration::from_secs(1);
+    if tokio::time::timeout(grace, workers).await.is_err() {
+        tracing::warn!("workers did not stop in time");
+    }
+    store.close().await;
+    tracing::info!("facetfit stopped");
+    Ok(())
+}

@@ -208,6 +208,29 @@ impl Store {
         &self.data_dir
     }
 
+    /// This data directory's node id (created on first use): the prefix of the leases its
+    /// processes take, so a restart recognises the leases of a process that died.
+    pub fn node_id(&self) -> Result<String, StoreError> {
+        let path = self.data_dir.join("node-id");
+        if let Ok(id) = std::fs::read_to_string(&path) {
+            let id = id.trim().to_string();
+            if !id.is_empty() && id.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'-') {
+                return Ok(id);
+            }
+        }
+        use sha2::Digest;
+        let seed = format!("{:?} {} {}", self.data_dir, std::process::id(), now_ms());
+        let id = format!("node-{}", &hex::encode(sha2::Sha256::digest(seed))[..12]);
+        std::fs::write(&path, &id)?;
+        Ok(id)
+    }
+
+    /// Check that the database answers.
+    pub async fn ping(&self) -> Result<(), StoreError> {
+        sqlx::query("SELECT 1").execute(&self.pool).await?;
+        Ok(())
+    }
+
     /// Close the pool (waits for connections to be returned).
     pub async fn close(&self) {
         self.pool.close().await;

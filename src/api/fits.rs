@@ -1,0 +1,152 @@
+//! `/v1/fits`: the result table (filters, pagination, JSON or CSV) and single fits.
+//!
+//! Owns: the table's shapes and content negotiation. Must not touch: SQL.
+
+use super::AppState;
+use super::error::{ApiError, Json, Problem, Query};
+use super::materials::page;
+use super::types::{FITS_CSV_HEADER, Fit, FitPage, ModelName, PresetName};
+use crate::store::FitFilter;
+use axum::extract::{Path, State};
+use axum::http::{HeaderMap, header};
+use axum::response::{IntoResponse, Response};
+use serde::Deserialize;
+use utoipa::{IntoParams, ToSchema};
+
+/// Response format of the table.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, ToSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum Format {
+    /// JSON (the default).
+    Json,
+    /// CSV with a header line.
+    Csv,
+}
+
+/// Query of `GET /v1/fits`.
+#[derive(Debug, Deserialize, IntoParams)]
+pub struct FitsQuery {
+    /// Only this material (its sha256).
+    pub material: Option<String>,
+    /// Only this model.
+    pub model: Option<ModelName>,
+    /// Only this preset.
+    pub preset: Option<PresetName>,
+    /// Page size, 1–1000 (default 100).
+    #[param(minimum = 1, maximum = 1000)]
+    pub limit: Option<i64>,
+    /// Rows to skip (default 0).
+    #[param(minimum = 0)]
+    pub offset: Option<i64>,
+    /// `csv` for CSV (same as `Accept: text/csv`), `json` for JSON.
+    pub format: Option<Format>,
+}
+
+fn name_of<T: serde::Serialize>(v: T) -> Option<String> {
+    serde_json::to_value(v)
+        .ok()
+        .and_then(|v| v.as_str().map(String::from))
+}
+
+fn wants_csv(format: Option<Format>, headers: &HeaderMap) -> bool {
+    match format {
+        Some(Format::Csv) => true,
+        Some(Format::Json) => false,
+        None => headers
+            .get(header::ACCEPT)
+            .and_then(|v| v.to_str().ok())
+            .is_some_and(|a| a.contains("text/csv")),
+    }
+}
+
+/// The fits table: ρ, specular factor (ρs or A), ni, σ, γ (or B, C), ε, RMSE, N, wall time and
+/// evaluations per (material, model, preset), as JSON or CSV.
+#[utoipa::path(
+    get,
+    path = "/v1/fits",
+    tag = "fits",
+    params(FitsQuery),
+    responses(
+        (status = 200, description = "The table", content(
+            (FitPage = "application/json"),
+            (String = "text/csv"),
+        )),
+        (status = 422, description = "Invalid request, with the reason", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn list_fits(
+    State(st): State<AppState>,
+    Query(q): Query<FitsQuery>,
+    headers: HeaderMap,
+) -> Result<Response, ApiError> {
+    let (limit, offset) = page(q.limit, q.offset)?;
+    if let Some(m) = &q.material
+        && !crate::store::is_sha256_hex(m)
+    {
+        return Err(ApiError::unprocessable(format!(
+            "material must be a sha256 (64 lowercase hex digits); got '{m}'"
+        )));
+    }
+    let filter = FitFilter {
+        material: q.material.clone(),
+        model: q.model.and_then(name_of),
+        preset: q.preset.and_then(name_of),
+    };
+    let (rows, total) = st.store.list_fits(&filter, limit, offset).await?;
+    let items = rows
+        .into_iter()
+        .map(Fit::from_row)
+        .collect::<Result<Vec<_>, _>>()?;
+    if wants_csv(q.format, &headers) {
+        let mut out = String::from(FITS_CSV_HEADER);
+        out.push('\n');
+        for f in &items {
+            out.push_str(&f.csv_line());
+            out.push('\n');
+        }
+        return Ok((
+            [
+                (header::CONTENT_TYPE, "text/csv; charset=utf-8".to_string()),
+                (
+                    header::HeaderName::from_static("x-total-count"),
+                    total.to_string(),
+                ),
+            ],
+            out,
+        )
+            .into_response());
+    }
+    Ok(Json(FitPage {
+        items,
+        total,
+        limit,
+        offset,
+    })
+    .into_response())
+}
+
+/// One stored fit.
+#[utoipa::path(
+    get,
+    path = "/v1/fits/{id}",
+    tag = "fits",
+    params(("id" = i64, Path, description = "Fit id")),
+    responses(
+        (status = 200, description = "OK", body = Fit),
+        (status = 404, description = "No such resource", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn get_fit(
+    State(st): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Json<Fit>, ApiError> {
+    let n = id.parse::<i64>().ok().filter(|n| *n > 0).ok_or_else(|| {
+        ApiError::not_found(format!("no fit '{id}': fit ids are positive integers"))
+    })?;
+    let row = st
+        .store
+        .get_fit(n)
+        .await?
+        .ok_or_else(|| ApiError::not_found(format!("no fit {n}")))?;
+    Ok(Json(Fit::from_row(row)?))
+}

@@ -1,0 +1,272 @@
+//! `/v1/jobs`: queue a fit (with the identical-request shortcut and reuse of models already
+//! fitted), read its status and progress, follow it as server-sent events, cancel it.
+//!
+//! Owns: the HTTP side of jobs. Must not touch: SQL, the worker pool's internals.
+
+use super::AppState;
+use super::error::{ApiError, Json, Problem};
+use super::types::{Job, JobRequest};
+use crate::brdf::ModelKind;
+use crate::store::{JobRow, NewJob};
+use axum::extract::{Path, State};
+use axum::http::{StatusCode, header};
+use axum::response::sse::{Event, KeepAlive, Sse};
+use axum::response::{IntoResponse, Response};
+use futures_util::{Stream, StreamExt};
+use std::convert::Infallible;
+use std::time::Duration;
+
+/// The view of a job with its stored fits (when it succeeded).
+pub(crate) async fn job_view(st: &AppState, row: JobRow) -> Result<Job, ApiError> {
+    let fits = if row.status == "succeeded" {
+        st.store
+            .fits_of_job(&row)
+            .await?
+            .into_iter()
+            .map(|f| f.id)
+            .collect()
+    } else {
+        Vec::new()
+    };
+    Job::from_row(row, fits)
+}
+
+fn parse_job_id(id: &str) -> Result<i64, ApiError> {
+    id.parse::<i64>()
+        .ok()
+        .filter(|n| *n > 0)
+        .ok_or_else(|| ApiError::not_found(format!("no job '{id}': job ids are positive integers")))
+}
+
+async fn load_job(st: &AppState, id: &str) -> Result<JobRow, ApiError> {
+    let n = parse_job_id(id)?;
+    st.store
+        .get_job(n)
+        .await?
+        .ok_or_else(|| ApiError::not_found(format!("no job {n}")))
+}
+
+fn with_location(status: StatusCode, job: Job) -> Response {
+    let loc = job.links.self_.clone();
+    (status, [(header::LOCATION, loc)], Json(job)).into_response()
+}
+
+/// Queue a fit of a stored material.
+///
+/// An identical request (same material bytes, same normalised options) returns the existing
+/// job (200) instead of fitting again; models already fitted with the same options are reused
+/// and only the missing ones run. A request whose models are all stored already returns a
+/// succeeded job at once (200).
+#[utoipa::path(
+    post,
+    path = "/v1/jobs",
+    tag = "jobs",
+    request_body = JobRequest,
+    responses(
+        (status = 202, description = "Queued", body = Job,
+            links(("GetJob" = (operation_id = "get_job", parameters(("id" = "$response.body#/id")))))),
+        (status = 200, description = "An identical request exists, or every model is fitted already", body = Job),
+        (status = 404, description = "No such material", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "Invalid request, with the reason", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn create_job(
+    State(st): State<AppState>,
+    Json(req): Json<JobRequest>,
+) -> Result<Response, ApiError> {
+    if !crate::store::is_sha256_hex(&req.material) {
+        return Err(ApiError::unprocessable(format!(
+            "`material` must be a material id (the sha256 returned by POST /v1/materials); got '{}'",
+            req.material
+        )));
+    }
+    if st.store.get_material(&req.material).await?.is_none() {
+        return Err(ApiError::not_found(format!(
+            "no material {}; upload it with POST /v1/materials first",
+            req.material
+        )));
+    }
+    let models = req
+        .models
+        .map(|m| m.into_iter().map(ModelKind::from).collect::<Vec<_>>());
+    let norm = crate::jobs::normalise(
+        &req.material,
+        models,
+        req.preset.map(Into::into),
+        req.seed,
+        req.options,
+    )
+    .map_err(ApiError::unprocessable)?;
+
+    if let Some(existing) = st.store.job_by_request(&norm.request_hash).await? {
+        return Ok(with_location(
+            StatusCode::OK,
+            job_view(&st, existing).await?,
+        ));
+    }
+    let fitted = st.store.fitted_models(&req.material, &norm.fit_key).await?;
+    let pending: Vec<String> = norm
+        .models
+        .iter()
+        .map(|m| m.name().to_string())
+        .filter(|m| !fitted.contains(m))
+        .collect();
+    let preset = serde_json::to_value(norm.options.preset)
+        .ok()
+        .and_then(|v| v.as_str().map(String::from))
+        .unwrap_or_else(|| "fast".into());
+    let (row, inserted) = st
+        .store
+        .insert_job(&NewJob {
+            material_sha256: req.material.clone(),
+            options: norm.options_json.clone(),
+            fit_key: norm.fit_key.clone(),
+            request_hash: norm.request_hash.clone(),
+            preset,
+            pending_models: pending,
+            max_attempts: st.max_attempts,
+        })
+        .await?;
+    let status = if inserted && row.status == "queued" {
+        st.runner.wake();
+        tracing::info!(job = row.id, "job queued");
+        StatusCode::ACCEPTED
+    } else {
+        StatusCode::OK
+    };
+    Ok(with_location(status, job_view(&st, row).await?))
+}
+
+/// A job: status, progress, timings and, once succeeded, its fits.
+#[utoipa::path(
+    get,
+    path = "/v1/jobs/{id}",
+    tag = "jobs",
+    operation_id = "get_job",
+    params(("id" = i64, Path, description = "Job id")),
+    responses(
+        (status = 200, description = "OK", body = Job),
+        (status = 404, description = "No such resource", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn get_job(
+    State(st): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Json<Job>, ApiError> {
+    let row = load_job(&st, &id).await?;
+    Ok(Json(job_view(&st, row).await?))
+}
+
+/// Cancel a job: a queued job is cancelled at once (200); a running one stops within one
+/// generation (202, `cancel_requested` is true until it has).
+#[utoipa::path(
+    delete,
+    path = "/v1/jobs/{id}",
+    tag = "jobs",
+    params(("id" = i64, Path, description = "Job id")),
+    responses(
+        (status = 200, description = "Cancelled", body = Job),
+        (status = 202, description = "Running; it stops within one generation", body = Job),
+        (status = 404, description = "No such resource", body = Problem, content_type = "application/problem+json"),
+        (status = 409, description = "Already finished", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn cancel_job(
+    State(st): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Response, ApiError> {
+    let n = parse_job_id(&id)?;
+    let before = st
+        .store
+        .get_job(n)
+        .await?
+        .ok_or_else(|| ApiError::not_found(format!("no job {n}")))?;
+    if matches!(before.status.as_str(), "succeeded" | "failed") {
+        return Err(ApiError::new(
+            StatusCode::CONFLICT,
+            format!(
+                "job {n} already {}; there is nothing to cancel",
+                before.status
+            ),
+        ));
+    }
+    let row = st
+        .store
+        .request_cancel(n)
+        .await?
+        .ok_or_else(|| ApiError::not_found(format!("no job {n}")))?;
+    let status = if row.status == "running" {
+        StatusCode::ACCEPTED
+    } else {
+        StatusCode::OK
+    };
+    Ok((status, Json(job_view(&st, row).await?)).into_response())
+}
+
+/// The job as server-sent events: an `job` event whenever its status or progress changes,
+/// then a `done` event with the final state, and the stream ends. Streams close when the
+/// server shuts down.
+#[utoipa::path(
+    get,
+    path = "/v1/jobs/{id}/events",
+    tag = "jobs",
+    params(("id" = i64, Path, description = "Job id")),
+    responses(
+        (status = 200, description = "`job` events with the Job JSON, then one `done` event", content_type = "text/event-stream", body = String),
+        (status = 404, description = "No such resource", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn job_events(
+    State(st): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Sse<impl Stream<Item = Result<Event, Infallible>>>, ApiError> {
+    let first = load_job(&st, &id).await?;
+    let id = first.id;
+    let stop = st.shutdown.clone();
+    let poll = st.sse_poll;
+    // State: (last JSON sent, finished, first poll done).
+    let stream = futures_util::stream::unfold(
+        (st, None::<String>, false, false),
+        move |(st, last, done, started)| async move {
+            if done {
+                return None;
+            }
+            let mut started = started;
+            loop {
+                if started {
+                    tokio::time::sleep(poll).await;
+                }
+                started = true;
+                let row = match st.store.get_job(id).await {
+                    Ok(Some(r)) => r,
+                    Ok(None) => {
+                        let ev = Event::default()
+                            .event("done")
+                            .data("{\"status\":\"deleted\"}");
+                        return Some((Ok(ev), (st, last, true, true)));
+                    }
+                    Err(e) => {
+                        tracing::warn!(error = %e, "SSE poll failed");
+                        continue;
+                    }
+                };
+                let Ok(view) = job_view(&st, row).await else {
+                    continue;
+                };
+                let Ok(json) = serde_json::to_string(&view) else {
+                    continue;
+                };
+                if view.is_terminal() {
+                    let ev = Event::default().event("done").data(json);
+                    return Some((Ok(ev), (st, None, true, true)));
+                }
+                if last.as_deref() != Some(json.as_str()) {
+                    let ev = Event::default().event("job").data(json.clone());
+                    return Some((Ok(ev), (st, Some(json), false, true)));
+                }
+            }
+        },
+    )
+    .take_until(stop.cancelled_owned());
+    Ok(Sse::new(stream).keep_alive(KeepAlive::new().interval(Duration::from_secs(15))))
+}

@@ -1,0 +1,232 @@
+//! `/v1/materials`: upload (raw MERL bytes, streamed, hashed and validated before anything is
+//! committed), list, get, delete.
+//!
+//! Owns: the upload's size limit and status codes. Must not touch: SQL (calls the store).
+
+use super::AppState;
+use super::error::{ApiError, Json, Problem, Query};
+use super::types::{Material, MaterialPage};
+use axum::body::Body;
+use axum::extract::{Path, State};
+use axum::http::{HeaderMap, StatusCode, header};
+use axum::response::IntoResponse;
+use futures_util::StreamExt;
+use serde::Deserialize;
+use sha2::{Digest, Sha256};
+use std::sync::Arc;
+use utoipa::IntoParams;
+
+/// Query of `POST /v1/materials`.
+#[derive(Debug, Deserialize, IntoParams)]
+pub struct UploadQuery {
+    /// A human name for the material (kept from the first upload of these bytes).
+    #[param(max_length = 200)]
+    pub name: Option<String>,
+}
+
+/// Query of the list endpoints.
+#[derive(Debug, Deserialize, IntoParams)]
+pub struct PageQuery {
+    /// Page size, 1–1000 (default 100).
+    #[param(minimum = 1, maximum = 1000)]
+    pub limit: Option<i64>,
+    /// Items to skip (default 0).
+    #[param(minimum = 0)]
+    pub offset: Option<i64>,
+}
+
+/// Check pagination parameters.
+pub(crate) fn page(limit: Option<i64>, offset: Option<i64>) -> Result<(i64, i64), ApiError> {
+    let limit = limit.unwrap_or(100);
+    let offset = offset.unwrap_or(0);
+    if !(1..=1000).contains(&limit) {
+        return Err(ApiError::unprocessable(format!(
+            "limit must be between 1 and 1000; got {limit}"
+        )));
+    }
+    if offset < 0 {
+        return Err(ApiError::unprocessable(format!(
+            "offset must be 0 or more; got {offset}"
+        )));
+    }
+    Ok((limit, offset))
+}
+
+fn too_large(limit: usize) -> ApiError {
+    ApiError::new(
+        StatusCode::PAYLOAD_TOO_LARGE,
+        format!(
+            "the upload is larger than the limit of {limit} bytes; a MERL .binary file is \
+             exactly {} bytes",
+            crate::jobs::MERL_FILE_BYTES
+        ),
+    )
+}
+
+/// Upload a MERL `.binary` file as the raw request body.
+#[utoipa::path(
+    post,
+    path = "/v1/materials",
+    tag = "materials",
+    params(UploadQuery),
+    request_body(
+        content = Vec<u8>,
+        content_type = "application/octet-stream",
+        description = "The MERL .binary file: a 12-byte header (int32 90, 90, 180) and \
+                       3 × 1,458,000 little-endian doubles, 34,992,012 bytes in all."
+    ),
+    responses(
+        (status = 201, description = "New bytes, stored", body = Material),
+        (status = 200, description = "The same bytes were uploaded before", body = Material),
+        (status = 413, description = "Larger than the limit", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "Not a valid MERL file, with the reason", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn upload_material(
+    State(st): State<AppState>,
+    Query(q): Query<UploadQuery>,
+    headers: HeaderMap,
+    body: Body,
+) -> Result<impl IntoResponse, ApiError> {
+    let limit = st.max_upload_bytes;
+    if let Some(name) = &q.name
+        && name.chars().count() > 200
+    {
+        return Err(ApiError::unprocessable(
+            "name is longer than 200 characters",
+        ));
+    }
+    // Refuse before reading the body (curl's `Expect: 100-continue` then never sends it).
+    let declared = headers
+        .get(header::CONTENT_LENGTH)
+        .and_then(|v| v.to_str().ok())
+        .and_then(|v| v.parse::<u64>().ok());
+    if declared.is_some_and(|n| n > limit as u64) {
+        return Err(too_large(limit));
+    }
+    let mut buf: Vec<u8> =
+        Vec::with_capacity(declared.map_or(crate::jobs::MERL_FILE_BYTES, |n| n as usize));
+    let mut hasher = Sha256::new();
+    let mut stream = body.into_data_stream();
+    while let Some(chunk) = stream.next().await {
+        let chunk = chunk.map_err(|e| {
+            ApiError::new(
+                StatusCode::BAD_REQUEST,
+                format!("the upload body could not be read: {e}"),
+            )
+        })?;
+        if buf.len() + chunk.len() > limit {
+            return Err(too_large(limit));
+        }
+        hasher.update(&chunk);
+        buf.extend_from_slice(&chunk);
+    }
+    let sha = hex::encode(hasher.finalize());
+    let buf = Arc::new(buf);
+    let check = buf.clone();
+    tokio::task::spawn_blocking(move || crate::jobs::parse_merl(&check).map(|_| ()))
+        .await
+        .map_err(ApiError::internal)?
+        .map_err(|reason| ApiError::unprocessable(format!("not a valid MERL file: {reason}")))?;
+    let len = buf.len() as i64;
+    st.store.put_object(&sha, buf).await?;
+    let (row, created) = st
+        .store
+        .insert_material(&sha, q.name.as_deref(), len)
+        .await?;
+    tracing::info!(sha = %sha, created, "material uploaded");
+    let status = if created {
+        StatusCode::CREATED
+    } else {
+        StatusCode::OK
+    };
+    let location = format!("/v1/materials/{sha}");
+    Ok((
+        status,
+        [(header::LOCATION, location)],
+        Json(Material::from(row)),
+    ))
+}
+
+/// List materials, newest first.
+#[utoipa::path(
+    get,
+    path = "/v1/materials",
+    tag = "materials",
+    params(PageQuery),
+    responses(
+        (status = 200, description = "OK", body = MaterialPage),
+        (status = 422, description = "Invalid request, with the reason", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn list_materials(
+    State(st): State<AppState>,
+    Query(q): Query<PageQuery>,
+) -> Result<Json<MaterialPage>, ApiError> {
+    let (limit, offset) = page(q.limit, q.offset)?;
+    let (rows, total) = st.store.list_materials(limit, offset).await?;
+    Ok(Json(MaterialPage {
+        items: rows.into_iter().map(Material::from).collect(),
+        total,
+        limit,
+        offset,
+    }))
+}
+
+fn check_sha(id: &str) -> Result<(), ApiError> {
+    if crate::store::is_sha256_hex(id) {
+        Ok(())
+    } else {
+        Err(ApiError::not_found(format!(
+            "no material '{id}': material ids are the sha256 of the bytes, 64 lowercase hex digits"
+        )))
+    }
+}
+
+/// One material.
+#[utoipa::path(
+    get,
+    path = "/v1/materials/{id}",
+    tag = "materials",
+    params(("id" = String, Path, description = "The material's sha256")),
+    responses(
+        (status = 200, description = "OK", body = Material),
+        (status = 404, description = "No such resource", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn get_material(
+    State(st): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Json<Material>, ApiError> {
+    check_sha(&id)?;
+    match st.store.get_material(&id).await? {
+        Some(row) => Ok(Json(Material::from(row))),
+        None => Err(ApiError::not_found(format!(
+            "no material {id}; upload it with POST /v1/materials"
+        ))),
+    }
+}
+
+/// Delete a material, its jobs and its fits.
+#[utoipa::path(
+    delete,
+    path = "/v1/materials/{id}",
+    tag = "materials",
+    params(("id" = String, Path, description = "The material's sha256")),
+    responses(
+        (status = 204, description = "Deleted"),
+        (status = 404, description = "No such resource", body = Problem, content_type = "application/problem+json"),
+        (status = 409, description = "A job on it is queued or running", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn delete_material(
+    State(st): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<StatusCode, ApiError> {
+    check_sha(&id)?;
+    if st.store.delete_material(&id).await? {
+        Ok(StatusCode::NO_CONTENT)
+    } else {
+        Err(ApiError::not_found(format!("no material {id}")))
+    }
+}

@@ -1,0 +1,455 @@
+//! The JSON shapes of the API (what the OpenAPI document describes) and their conversion from
+//! stored rows.
+//!
+//! Owns: response and request bodies. Must not touch: SQL, fitting internals.
+
+use super::error::ApiError;
+use crate::brdf::{ModelKind, ModelParams};
+use crate::fit::{Preset, Progress};
+use crate::store::{FitRow, JobRow, MaterialRow};
+use serde::{Deserialize, Serialize};
+use utoipa::ToSchema;
+
+/// A model name.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum ModelName {
+    /// Cook–Torrance with the STD distribution (σ, γ).
+    Std,
+    /// Cook–Torrance with GGX.
+    Ggx,
+    /// Cook–Torrance with Beckmann.
+    Beckmann,
+    /// Löw's ABC model.
+    Low,
+}
+
+impl From<ModelName> for ModelKind {
+    fn from(m: ModelName) -> Self {
+        match m {
+            ModelName::Std => ModelKind::Std,
+            ModelName::Ggx => ModelKind::Ggx,
+            ModelName::Beckmann => ModelKind::Beckmann,
+            ModelName::Low => ModelKind::Low,
+        }
+    }
+}
+
+/// A preset name.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum PresetName {
+    /// Reach the paper preset's ε or lower in the least time (the default).
+    Fast,
+    /// The seed's genetic algorithm exactly.
+    Paper,
+}
+
+impl From<PresetName> for Preset {
+    fn from(p: PresetName) -> Self {
+        match p {
+            PresetName::Fast => Preset::Fast,
+            PresetName::Paper => Preset::Paper,
+        }
+    }
+}
+
+/// A stored material.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct Material {
+    /// The sha256 of the bytes (lowercase hex): the material's id.
+    pub id: String,
+    /// The name given at upload (`?name=`).
+    pub name: Option<String>,
+    /// Size in bytes.
+    pub bytes: i64,
+    /// Upload time, Unix milliseconds.
+    pub created_at_ms: i64,
+    /// Related resources.
+    pub links: MaterialLinks,
+}
+
+/// Links of a material.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct MaterialLinks {
+    /// This material.
+    #[serde(rename = "self")]
+    pub self_: String,
+    /// Its stored fits.
+    pub fits: String,
+}
+
+impl From<MaterialRow> for Material {
+    fn from(r: MaterialRow) -> Self {
+        Material {
+            links: MaterialLinks {
+                self_: format!("/v1/materials/{}", r.sha256),
+                fits: format!("/v1/fits?material={}", r.sha256),
+            },
+            id: r.sha256,
+            name: r.name,
+            bytes: r.bytes,
+            created_at_ms: r.created_at,
+        }
+    }
+}
+
+/// A page of materials.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct MaterialPage {
+    /// The materials, newest first.
+    pub items: Vec<Material>,
+    /// Materials in total.
+    pub total: i64,
+    /// Page size used.
+    pub limit: i64,
+    /// Offset used.
+    pub offset: i64,
+}
+
+/// `POST /v1/jobs`: what to fit.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct JobRequest {
+    /// The material's id (sha256), as returned by `POST /v1/materials`.
+    pub material: String,
+    /// Models to fit (default: all four). Order and duplicates do not matter.
+    #[serde(default)]
+    pub models: Option<Vec<ModelName>>,
+    /// Preset (default `fast`).
+    #[serde(default)]
+    pub preset: Option<PresetName>,
+    /// Seed of every random stream (default 0): the same seed gives the same fit.
+    #[serde(default)]
+    #[schema(minimum = 0)]
+    pub seed: Option<u64>,
+    /// Further fitting options (sample counts, budgets, …) by name; unknown names are
+    /// rejected with the list of known ones.
+    #[serde(default)]
+    #[schema(value_type = Option<Object>)]
+    pub options: Option<serde_json::Map<String, serde_json::Value>>,
+}
+
+/// Progress of a running fit.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct JobProgress {
+    /// Model being fitted.
+    pub model: ModelName,
+    /// Channel: 0 red, 1 green, 2 blue.
+    pub channel: u8,
+    /// Generation (or iteration) within the channel.
+    pub generation: u32,
+    /// Model evaluations so far in this model's fit.
+    pub evaluations: u64,
+    /// Best ε of this channel so far.
+    pub best_eps: f64,
+}
+
+fn model_name(m: ModelKind) -> ModelName {
+    match m {
+        ModelKind::Std => ModelName::Std,
+        ModelKind::Ggx => ModelName::Ggx,
+        ModelKind::Beckmann => ModelName::Beckmann,
+        ModelKind::Low => ModelName::Low,
+    }
+}
+
+impl From<Progress> for JobProgress {
+    fn from(p: Progress) -> Self {
+        JobProgress {
+            model: model_name(p.model),
+            channel: p.channel,
+            generation: p.generation,
+            evaluations: p.evaluations,
+            best_eps: p.best_eps,
+        }
+    }
+}
+
+/// Status of a job.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum JobState {
+    /// Waiting for a worker.
+    Queued,
+    /// A worker is fitting it.
+    Running,
+    /// Every requested model has a stored fit (see `fits`).
+    Succeeded,
+    /// Failed on every allowed attempt (see `error`).
+    Failed,
+    /// Cancelled.
+    Cancelled,
+}
+
+/// A fit job.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct Job {
+    /// Job id.
+    pub id: i64,
+    /// Status.
+    pub status: JobState,
+    /// The material's id.
+    pub material: String,
+    /// The models requested.
+    pub models: Vec<ModelName>,
+    /// The models this job fits itself (the others were stored already).
+    pub pending_models: Vec<ModelName>,
+    /// The normalised options the fit runs with (defaults filled in).
+    #[schema(value_type = Object)]
+    pub options: serde_json::Value,
+    /// Claims so far.
+    pub attempts: i64,
+    /// Claims allowed.
+    pub max_attempts: i64,
+    /// A cancel was requested and the worker will stop within one generation.
+    pub cancel_requested: bool,
+    /// Progress of the running fit (persisted every second or so).
+    pub progress: Option<JobProgress>,
+    /// The last attempt's error.
+    pub error: Option<String>,
+    /// Creation time, Unix ms.
+    pub created_at_ms: i64,
+    /// First start, Unix ms.
+    pub started_at_ms: Option<i64>,
+    /// End, Unix ms.
+    pub finished_at_ms: Option<i64>,
+    /// Ids of the stored fits of this request (when succeeded).
+    pub fits: Vec<i64>,
+    /// Related resources.
+    pub links: JobLinks,
+}
+
+/// Links of a job.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct JobLinks {
+    /// This job.
+    #[serde(rename = "self")]
+    pub self_: String,
+    /// Its server-sent event stream.
+    pub events: String,
+    /// Its material.
+    pub material: String,
+    /// The fits table of its material.
+    pub fits: String,
+}
+
+fn models_of(json: &str) -> Vec<ModelName> {
+    serde_json::from_str::<Vec<ModelKind>>(json)
+        .unwrap_or_default()
+        .into_iter()
+        .map(model_name)
+        .collect()
+}
+
+impl Job {
+    /// Build the view of `row` with the ids of its stored fits.
+    pub fn from_row(row: JobRow, fits: Vec<i64>) -> Result<Self, ApiError> {
+        let options: serde_json::Value =
+            serde_json::from_str(&row.options).map_err(ApiError::internal)?;
+        let models = options
+            .get("models")
+            .map(|m| models_of(&m.to_string()))
+            .unwrap_or_default();
+        let status = match crate::store::JobStatus::parse(&row.status) {
+            Some(crate::store::JobStatus::Queued) => JobState::Queued,
+            Some(crate::store::JobStatus::Running) => JobState::Running,
+            Some(crate::store::JobStatus::Succeeded) => JobState::Succeeded,
+            Some(crate::store::JobStatus::Failed) => JobState::Failed,
+            Some(crate::store::JobStatus::Cancelled) => JobState::Cancelled,
+            None => return Err(ApiError::internal(format!("bad status {}", row.status))),
+        };
+        let progress = row
+            .progress
+            .as_deref()
+            .and_then(|p| serde_json::from_str::<Progress>(p).ok())
+            .map(JobProgress::from);
+        Ok(Job {
+            links: JobLinks {
+                self_: format!("/v1/jobs/{}", row.id),
+                events: format!("/v1/jobs/{}/events", row.id),
+                material: format!("/v1/materials/{}", row.material_sha256),
+                fits: format!("/v1/fits?material={}", row.material_sha256),
+            },
+            id: row.id,
+            status,
+            pending_models: models_of(&row.pending_models),
+            material: row.material_sha256,
+            models,
+            options,
+            attempts: row.attempts,
+            max_attempts: row.max_attempts,
+            cancel_requested: row.cancel_requested,
+            progress,
+            error: row.error,
+            created_at_ms: row.created_at,
+            started_at_ms: row.started_at,
+            finished_at_ms: row.finished_at,
+            fits,
+        })
+    }
+
+    /// Whether the job will not change any more.
+    pub fn is_terminal(&self) -> bool {
+        matches!(
+            self.status,
+            JobState::Succeeded | JobState::Failed | JobState::Cancelled
+        )
+    }
+}
+
+/// One stored fit: the seed's table row.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct Fit {
+    /// Fit id.
+    pub id: i64,
+    /// The material's id.
+    pub material: String,
+    /// Model.
+    pub model: ModelName,
+    /// Preset.
+    pub preset: PresetName,
+    /// Diffuse albedo ρ (R, G, B).
+    pub rho: [f64; 3],
+    /// Which specular factor `specular` holds: `ks` (ρs, Cook–Torrance) or `A` (Löw).
+    pub specular_kind: String,
+    /// Specular factor (R, G, B): ρs for Cook–Torrance models, A for Löw.
+    pub specular: [f64; 3],
+    /// Refractive index of the Fresnel term.
+    pub ni: f64,
+    /// Roughness σ (Cook–Torrance).
+    pub sigma: Option<f64>,
+    /// STD shape γ (2 for GGX, null for Beckmann: γ = ∞).
+    pub gamma: Option<f64>,
+    /// Löw's B.
+    #[serde(rename = "B")]
+    pub b: Option<f64>,
+    /// Löw's C.
+    #[serde(rename = "C")]
+    pub c: Option<f64>,
+    /// Normalised distance ε (seed eq. 4).
+    pub eps: f64,
+    /// RMSE (seed eq. 5).
+    pub rmse: f64,
+    /// Direction pairs used (N).
+    pub n_pairs: i64,
+    /// Wall time of the fit, s.
+    pub wall_s: f64,
+    /// Model evaluations spent.
+    pub evaluations: i64,
+    /// Warnings of the fit.
+    pub warnings: Vec<String>,
+    /// The options the fit ran with (without the model list).
+    #[schema(value_type = Object)]
+    pub options: serde_json::Value,
+    /// The job that produced it.
+    pub job_id: Option<i64>,
+    /// Time stored, Unix ms.
+    pub created_at_ms: i64,
+}
+
+impl Fit {
+    /// Build the view of a stored fit.
+    pub fn from_row(r: FitRow) -> Result<Self, ApiError> {
+        let params: ModelParams = serde_json::from_str(&r.params).map_err(ApiError::internal)?;
+        let (specular_kind, specular) = match (params.ks, params.a) {
+            (Some(ks), _) => ("ks", ks),
+            (None, Some(a)) => ("A", a),
+            (None, None) => ("ks", [0.0; 3]),
+        };
+        let preset = match r.preset.as_str() {
+            "paper" => PresetName::Paper,
+            _ => PresetName::Fast,
+        };
+        Ok(Fit {
+            id: r.id,
+            material: r.material_sha256,
+            model: model_name(params.model),
+            preset,
+            rho: params.rho,
+            specular_kind: specular_kind.into(),
+            specular,
+            ni: params.ni,
+            sigma: params.sigma,
+            gamma: params.gamma,
+            b: params.b,
+            c: params.c,
+            eps: r.eps,
+            rmse: r.rmse,
+            n_pairs: r.n_pairs,
+            wall_s: r.wall_s,
+            evaluations: r.evaluations,
+            warnings: serde_json::from_str(&r.warnings).unwrap_or_default(),
+            options: serde_json::from_str(&r.fit_key).unwrap_or(serde_json::Value::Null),
+            job_id: r.job_id,
+            created_at_ms: r.created_at,
+        })
+    }
+}
+
+/// A page of fits.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct FitPage {
+    /// The fits, in id order.
+    pub items: Vec<Fit>,
+    /// Fits matching the filters in total.
+    pub total: i64,
+    /// Page size used.
+    pub limit: i64,
+    /// Offset used.
+    pub offset: i64,
+}
+
+/// The CSV header of the fits table.
+pub const FITS_CSV_HEADER: &str = "id,material,model,preset,rho_r,rho_g,rho_b,specular_kind,\
+specular_r,specular_g,specular_b,ni,sigma,gamma,B,C,eps,rmse,n,wall_s,evaluations";
+
+fn opt(v: Option<f64>) -> String {
+    v.map(|x| x.to_string()).unwrap_or_default()
+}
+
+impl Fit {
+    /// This fit as one CSV line (no newline). Empty cells are parameters the model does not
+    /// have (and γ of Beckmann, which is ∞).
+    pub fn csv_line(&self) -> String {
+        let model = serde_json::to_value(self.model)
+            .ok()
+            .and_then(|v| v.as_str().map(String::from))
+            .unwrap_or_default();
+        let preset = serde_json::to_value(self.preset)
+            .ok()
+            .and_then(|v| v.as_str().map(String::from))
+            .unwrap_or_default();
+        [
+            self.id.to_string(),
+            self.material.clone(),
+            model,
+            preset,
+            self.rho[0].to_string(),
+            self.rho[1].to_string(),
+            self.rho[2].to_string(),
+            self.specular_kind.clone(),
+            self.specular[0].to_string(),
+            self.specular[1].to_string(),
+            self.specular[2].to_string(),
+            self.ni.to_string(),
+            opt(self.sigma),
+            opt(self.gamma),
+            opt(self.b),
+            opt(self.c),
+            self.eps.to_string(),
+            self.rmse.to_string(),
+            self.n_pairs.to_string(),
+            self.wall_s.to_string(),
+            self.evaluations.to_string(),
+        ]
+        .join(",")
+    }
+}
+
+/// `GET /healthz`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct Health {
+    /// `ok` when the database answers.
+    pub status: String,
+}

@@ -1,0 +1,351 @@
+//! The worker pool: N slots, each claiming a job with a lease, running its fit on a dedicated
+//! rayon pool (a oneshot channel brings the result back to tokio), heartbeating every second or
+//! so (lease extension, progress persistence, the cancel flag), and settling the job: stored,
+//! retried, failed, cancelled or — on shutdown — put back in the queue.
+//!
+//! Owns: the lifetime of a claimed job. Must not touch: HTTP.
+
+use super::{Fitter, JobsConfig, Metrics, check_finite};
+use crate::brdf::ModelKind;
+use crate::fit::{FitError, FitOptions, ModelFit, Progress};
+use crate::store::{JobRow, JobStatus, NewFit, Store, StoreError};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+use tokio::sync::{Notify, oneshot, watch};
+use tokio_util::sync::CancellationToken;
+use tracing::Instrument;
+
+/// The worker pool of one server process.
+#[derive(Clone)]
+pub struct Runner {
+    inner: Arc<Inner>,
+}
+
+struct Inner {
+    store: Store,
+    fitter: Arc<dyn Fitter>,
+    pool: rayon::ThreadPool,
+    cfg: JobsConfig,
+    wake: Notify,
+    metrics: Arc<Metrics>,
+    owner_base: String,
+}
+
+impl std::fmt::Debug for Runner {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Runner")
+            .field("cfg", &self.inner.cfg)
+            .field("owner", &self.inner.owner_base)
+            .finish()
+    }
+}
+
+/// How an attempt ended, for the log and the metrics.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Outcome {
+    Succeeded,
+    Retried,
+    Failed,
+    Cancelled,
+    Released,
+    LeaseLost,
+}
+
+impl Outcome {
+    fn name(self) -> &'static str {
+        match self {
+            Outcome::Succeeded => "succeeded",
+            Outcome::Retried => "retried",
+            Outcome::Failed => "failed",
+            Outcome::Cancelled => "cancelled",
+            Outcome::Released => "released",
+            Outcome::LeaseLost => "lease_lost",
+        }
+    }
+}
+
+impl Runner {
+    /// Build the pool (its rayon threads are named `fit-N`).
+    pub fn new(
+        store: Store,
+        fitter: Arc<dyn Fitter>,
+        cfg: JobsConfig,
+        metrics: Arc<Metrics>,
+    ) -> Result<Self, rayon::ThreadPoolBuildError> {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(cfg.fit_threads)
+            .thread_name(|i| format!("fit-{i}"))
+            .build()?;
+        let owner_base = format!(
+            "{}:{}-{}",
+            cfg.node_id,
+            std::process::id(),
+            crate::store::now_ms()
+        );
+        Ok(Self {
+            inner: Arc::new(Inner {
+                store,
+                fitter,
+                pool,
+                cfg,
+                wake: Notify::new(),
+                metrics,
+                owner_base,
+            }),
+        })
+    }
+
+    /// Wake an idle slot (a job was queued).
+    pub fn wake(&self) {
+        self.inner.wake.notify_one();
+    }
+
+    /// Put back every job a dead process of this node (or anyone, if the lease expired) left
+    /// `running`. Call before [`Runner::start`].
+    pub async fn recover(&self) -> Result<(u64, u64), StoreError> {
+        let prefix = format!("{}:", self.inner.cfg.node_id);
+        let (requeued, failed) = self.inner.store.recover_leases(&prefix).await?;
+        if requeued + failed > 0 {
+            tracing::info!(
+                requeued,
+                failed,
+                "recovered jobs left running by a stopped process"
+            );
+        }
+        Ok((requeued, failed))
+    }
+
+    /// Start the slots. They stop claiming when `shutdown` is cancelled, put their running job
+    /// back, and the returned handle completes when all have.
+    pub fn start(&self, shutdown: CancellationToken) -> tokio::task::JoinHandle<()> {
+        let mut set = tokio::task::JoinSet::new();
+        for slot in 0..self.inner.cfg.concurrent_jobs.max(1) {
+            let inner = self.inner.clone();
+            let token = shutdown.clone();
+            set.spawn(async move { inner.slot_loop(slot, token).await });
+        }
+        tokio::spawn(async move { while set.join_next().await.is_some() {} })
+    }
+}
+
+impl Inner {
+    async fn slot_loop(self: Arc<Self>, slot: usize, shutdown: CancellationToken) {
+        let owner = format!("{}:{slot}", self.owner_base);
+        let lease_ms = self.cfg.lease.as_millis() as i64;
+        while !shutdown.is_cancelled() {
+            match self.store.claim_job(&owner, lease_ms).await {
+                Ok(Some(job)) => self.run_job(job, &owner, &shutdown).await,
+                Ok(None) => {
+                    tokio::select! {
+                        _ = self.wake.notified() => {}
+                        _ = tokio::time::sleep(self.cfg.poll) => {}
+                        _ = shutdown.cancelled() => {}
+                    }
+                }
+                Err(e) => {
+                    tracing::warn!(error = %e, "claiming a job failed; retrying");
+                    tokio::select! {
+                        _ = tokio::time::sleep(self.cfg.poll) => {}
+                        _ = shutdown.cancelled() => {}
+                    }
+                }
+            }
+        }
+    }
+
+    /// Run one claimed job to its next state.
+    async fn run_job(&self, job: JobRow, owner: &str, shutdown: &CancellationToken) {
+        let started = Instant::now();
+        let span = tracing::info_span!("job", id = job.id, attempt = job.attempts);
+        let outcome = self
+            .attempt(&job, owner, shutdown)
+            .instrument(span.clone())
+            .await;
+        let _enter = span.enter();
+        let outcome = match outcome {
+            Ok(o) => o,
+            Err(e) => {
+                tracing::error!(error = %e, "the store failed while settling the job");
+                Outcome::LeaseLost
+            }
+        };
+        let secs = started.elapsed().as_secs_f64();
+        self.metrics.observe_attempt(outcome.name(), secs);
+        tracing::info!(
+            outcome = outcome.name(),
+            seconds = secs,
+            "job attempt ended"
+        );
+    }
+
+    async fn attempt(
+        &self,
+        job: &JobRow,
+        owner: &str,
+        shutdown: &CancellationToken,
+    ) -> Result<Outcome, StoreError> {
+        tracing::info!(material = %job.material_sha256, models = %job.pending_models, "job claimed");
+        let retry_ms = self.cfg.retry_delay.as_millis() as i64;
+        let opts = match job_options(job) {
+            Ok(o) => o,
+            Err(e) => return self.fail(job, owner, &e, retry_ms).await,
+        };
+        let bytes = match self.store.read_object(&job.material_sha256).await {
+            Ok(b) => b,
+            Err(e) => {
+                let msg = format!("the material's bytes could not be read: {e}");
+                return self.fail(job, owner, &msg, retry_ms).await;
+            }
+        };
+
+        let cancel = Arc::new(AtomicBool::new(false));
+        let (progress_tx, progress_rx) = watch::channel::<Option<Progress>>(None);
+        let (done_tx, mut done_rx) = oneshot::channel();
+        {
+            let fitter = self.fitter.clone();
+            let cancel = cancel.clone();
+            self.pool.spawn(move || {
+                let report = |p: &Progress| {
+                    progress_tx.send_replace(Some(p.clone()));
+                };
+                let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                    fitter.fit(&bytes, &opts, &report, &cancel)
+                }));
+                // The receiver is gone only if the slot gave the job up; nothing to do then.
+                let _ = done_tx.send(result);
+            });
+        }
+
+        let lease_ms = self.cfg.lease.as_millis() as i64;
+        let mut beat = tokio::time::interval(self.cfg.heartbeat);
+        beat.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+        let mut stopping = false;
+        let mut user_cancel = false;
+        let mut last_sent: Option<Progress> = None;
+        let result = loop {
+            tokio::select! {
+                r = &mut done_rx => break r.ok(),
+                _ = beat.tick() => {
+                    let current = progress_rx.borrow().clone();
+                    let json = if current != last_sent {
+                        current.as_ref().and_then(|p| serde_json::to_string(p).ok())
+                    } else {
+                        None
+                    };
+                    match self.store.heartbeat(job.id, owner, lease_ms, json.as_deref()).await {
+                        Ok(Some(cancel_requested)) => {
+                            last_sent = current;
+                            if cancel_requested && !user_cancel {
+                                tracing::info!("cancel requested");
+                                user_cancel = true;
+                                cancel.store(true, Ordering::Relaxed);
+                            }
+                        }
+                        Ok(None) => {
+                            tracing::warn!("lease lost; abandoning the fit");
+                            cancel.store(true, Ordering::Relaxed);
+                            return Ok(Outcome::LeaseLost);
+                        }
+                        Err(e) => tracing::warn!(error = %e, "heartbeat failed"),
+                    }
+                }
+                _ = shutdown.cancelled(), if !stopping => {
+                    stopping = true;
+                    cancel.store(true, Ordering::Relaxed);
+                    match tokio::time::timeout(self.cfg.stop_grace, &mut done_rx).await {
+                        Ok(r) => break r.ok(),
+                        Err(_) => {
+                            tracing::warn!("the fit did not stop in time; putting the job back");
+                            self.store.release_job(job.id, owner).await?;
+                            return Ok(Outcome::Released);
+                        }
+                    }
+                }
+            }
+        };
+
+        match result {
+            None => {
+                self.fail(job, owner, "the fit's worker thread vanished", retry_ms)
+                    .await
+            }
+            Some(Err(panic)) => {
+                let what = panic
+                    .downcast_ref::<&str>()
+                    .map(|s| s.to_string())
+                    .or_else(|| panic.downcast_ref::<String>().cloned())
+                    .unwrap_or_else(|| "unknown panic".into());
+                let msg = format!("the fit panicked: {what}");
+                self.fail(job, owner, &msg, retry_ms).await
+            }
+            Some(Ok(Err(FitError::Cancelled))) if stopping => {
+                self.store.release_job(job.id, owner).await?;
+                Ok(Outcome::Released)
+            }
+            Some(Ok(Err(FitError::Cancelled))) if user_cancel => {
+                self.store.cancel_running(job.id, owner).await?;
+                Ok(Outcome::Cancelled)
+            }
+            Some(Ok(Err(e))) => self.fail(job, owner, &e.to_string(), retry_ms).await,
+            Some(Ok(Ok(fits))) => match to_new_fits(&fits) {
+                Ok(new) => {
+                    if self.store.complete_job(job.id, owner, &new).await? {
+                        for f in &fits {
+                            self.metrics.observe_fit(f.params.model.name(), f.wall_s);
+                        }
+                        Ok(Outcome::Succeeded)
+                    } else {
+                        Ok(Outcome::LeaseLost)
+                    }
+                }
+                Err(e) => self.fail(job, owner, &e, retry_ms).await,
+            },
+        }
+    }
+
+    async fn fail(
+        &self,
+        job: &JobRow,
+        owner: &str,
+        error: &str,
+        retry_ms: i64,
+    ) -> Result<Outcome, StoreError> {
+        tracing::warn!(error, "job attempt failed");
+        Ok(
+            match self.store.fail_job(job.id, owner, error, retry_ms).await? {
+                Some(JobStatus::Queued) => Outcome::Retried,
+                Some(_) => Outcome::Failed,
+                None => Outcome::LeaseLost,
+            },
+        )
+    }
+}
+
+/// The options a claimed job runs with: its stored options, restricted to the pending models.
+fn job_options(job: &JobRow) -> Result<FitOptions, String> {
+    let mut opts: FitOptions = serde_json::from_str(&job.options)
+        .map_err(|e| format!("the stored options no longer parse: {e}"))?;
+    let pending: Vec<ModelKind> = serde_json::from_str(&job.pending_models)
+        .map_err(|e| format!("the stored model list no longer parses: {e}"))?;
+    opts.models = pending;
+    Ok(opts)
+}
+
+fn to_new_fits(fits: &[ModelFit]) -> Result<Vec<NewFit>, String> {
+    fits.iter()
+        .map(|f| {
+            check_finite(f)?;
+            Ok(NewFit {
+                model: f.params.model.name().to_string(),
+                params: serde_json::to_string(&f.params).map_err(|e| e.to_string())?,
+                eps: f.eps,
+                rmse: f.rmse,
+                n_pairs: f.n_pairs as i64,
+                wall_s: f.wall_s,
+                evaluations: f.evaluations as i64,
+                warnings: serde_json::to_string(&f.warnings).map_err(|e| e.to_string())?,
+            })
+        })
+        .collect()
+}
