@@ -1,0 +1,265 @@
+//! Shared helpers of the service integration tests: MERL files written byte by byte, a server
+//! started in-process on port 0 over a tempdir data directory, and a fitter with a chosen
+//! duration for the queue's own behaviour (progress, cancel, shutdown).
+#![allow(dead_code)]
+
+use facetfit::api::{ServerConfig, serve};
+use facetfit::brdf::{ModelKind, ModelParams};
+use facetfit::fit::{FitError, FitOptions, ModelFit, Progress};
+use facetfit::jobs::Fitter;
+use sha2::{Digest, Sha256};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::time::{Duration, Instant};
+
+/// Bytes of a MERL file.
+pub const MERL_BYTES: usize = 12 + 3 * 1_458_000 * 8;
+
+/// A MERL file of a Lambertian material with albedo `rho` (each cell holds ρ/π, channel-major).
+pub fn lambertian_merl(rho: [f64; 3]) -> Vec<u8> {
+    let mut out = Vec::with_capacity(MERL_BYTES);
+    for d in [90i32, 90, 180] {
+        out.extend_from_slice(&d.to_le_bytes());
+    }
+    for r in rho {
+        let v = (r / std::f64::consts::PI).to_le_bytes();
+        for _ in 0..1_458_000 {
+            out.extend_from_slice(&v);
+        }
+    }
+    out
+}
+
+/// sha256 hex of `bytes`.
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    hex::encode(Sha256::digest(bytes))
+}
+
+/// A fitter for the queue's behaviour: `5 + seed` generations of `gen_ms` each per model,
+/// reporting progress every generation and honouring the cancel flag between generations. Its
+/// result is a Lambertian fit read straight off the first cell of each channel, so a test can
+/// check the stored numbers against the file it wrote.
+pub struct PacedFitter {
+    pub gen_ms: u64,
+    pub calls: AtomicUsize,
+    /// Fail the first `fail_first` calls with this message.
+    pub fail_first: usize,
+}
+
+impl PacedFitter {
+    pub fn new(gen_ms: u64) -> Self {
+        Self {
+            gen_ms,
+            calls: AtomicUsize::new(0),
+            fail_first: 0,
+        }
+    }
+}
+
+impl Fitter for PacedFitter {
+    fn fit(
+        &self,
+        material: &[u8],
+        opts: &FitOptions,
+        progress: &(dyn Fn(&Progress) + Sync),
+        cancel: &AtomicBool,
+    ) -> Result<Vec<ModelFit>, FitError> {
+        let call = self.calls.fetch_add(1, Ordering::SeqCst);
+        if call < self.fail_first {
+            return Err(FitError::NotFittable(format!(
+                "induced failure {}",
+                call + 1
+            )));
+        }
+        let cell = |ch: usize| {
+            let o = 12 + ch * 1_458_000 * 8;
+            let mut b = [0u8; 8];
+            b.copy_from_slice(&material[o..o + 8]);
+            f64::from_le_bytes(b) * std::f64::consts::PI
+        };
+        let rho = [cell(0), cell(1), cell(2)];
+        let mut fits = Vec::new();
+        for &model in &opts.models {
+            let t0 = Instant::now();
+            let gens = 5 + opts.seed as u32;
+            for g in 0..gens {
+                if cancel.load(Ordering::Relaxed) {
+                    return Err(FitError::Cancelled);
+                }
+                std::thread::sleep(Duration::from_millis(self.gen_ms));
+                progress(&Progress {
+                    model,
+                    channel: 0,
+                    generation: g + 1,
+                    evaluations: u64::from(g + 1) * 100,
+                    best_eps: 1.0 / f64::from(g + 2),
+                });
+            }
+            let low = model == ModelKind::Low;
+            fits.push(ModelFit {
+                params: ModelParams {
+                    model,
+                    rho,
+                    ks: (!low).then_some([0.0; 3]),
+                    a: low.then_some([0.0; 3]),
+                    ni: 1.5,
+                    sigma: (!low).then_some(0.1),
+                    gamma: match model {
+                        ModelKind::Std => Some(3.0),
+                        ModelKind::Ggx => Some(2.0),
+                        _ => None,
+                    },
+                    b: low.then_some(1.0),
+                    c: low.then_some(0.5),
+                },
+                eps: 0.01,
+                rmse: 0.02,
+                n_pairs: 49_160,
+                wall_s: t0.elapsed().as_secs_f64(),
+                evaluations: u64::from(gens) * 100,
+                warnings: vec![],
+            });
+        }
+        Ok(fits)
+    }
+}
+
+/// A server running in this process.
+pub struct TestServer {
+    pub base: String,
+    pub client: reqwest::Client,
+    pub dir: Arc<tempfile::TempDir>,
+    stop: Option<tokio::sync::oneshot::Sender<()>>,
+    handle: tokio::task::JoinHandle<Result<(), facetfit::api::ServeError>>,
+}
+
+/// Test-speed queue settings: fast heartbeats and polls.
+pub fn fast_config(dir: &std::path::Path) -> ServerConfig {
+    let mut cfg = ServerConfig::new(dir);
+    cfg.jobs.heartbeat = Duration::from_millis(200);
+    cfg.jobs.poll = Duration::from_millis(50);
+    cfg.jobs.retry_delay = Duration::from_millis(100);
+    cfg.jobs.fit_threads = 2;
+    cfg.sse_poll = Duration::from_millis(50);
+    cfg
+}
+
+impl TestServer {
+    /// Start a server on 127.0.0.1:0 over `dir` (a fresh tempdir when `None`).
+    pub async fn start(
+        fitter: Arc<dyn Fitter>,
+        dir: Option<Arc<tempfile::TempDir>>,
+        tweak: impl FnOnce(&mut ServerConfig),
+    ) -> TestServer {
+        let dir = dir.unwrap_or_else(|| Arc::new(tempfile::tempdir().unwrap()));
+        let mut cfg = fast_config(dir.path());
+        tweak(&mut cfg);
+        let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+        let addr = listener.local_addr().unwrap();
+        let (tx, rx) = tokio::sync::oneshot::channel::<()>();
+        let handle = tokio::spawn(serve(listener, cfg, fitter, async move {
+            let _ = rx.await;
+        }));
+        let base = format!("http://{addr}");
+        let client = reqwest::Client::new();
+        // wait until it answers
+        for _ in 0..100 {
+            if let Ok(r) = client.get(format!("{base}/healthz")).send().await
+                && r.status() == 200
+            {
+                break;
+            }
+            tokio::time::sleep(Duration::from_millis(20)).await;
+        }
+        TestServer {
+            base,
+            client,
+            dir,
+            stop: Some(tx),
+            handle,
+        }
+    }
+
+    pub fn url(&self, path: &str) -> String {
+        format!("{}{}", self.base, path)
+    }
+
+    /// Ask the server to stop and wait for it; returns how long it took.
+    pub async fn stop(mut self) -> Duration {
+        let t0 = Instant::now();
+        if let Some(tx) = self.stop.take() {
+            let _ = tx.send(());
+        }
+        let r = tokio::time::timeout(Duration::from_secs(20), &mut self.handle)
+            .await
+            .expect("server did not stop within 20 s")
+            .expect("server task panicked");
+        r.expect("server returned an error");
+        t0.elapsed()
+    }
+
+    pub async fn upload(&self, bytes: Vec<u8>) -> reqwest::Response {
+        self.client
+            .post(self.url("/v1/materials"))
+            .header("content-type", "application/octet-stream")
+            .body(bytes)
+            .send()
+            .await
+            .unwrap()
+    }
+
+    pub async fn post_job(&self, body: serde_json::Value) -> reqwest::Response {
+        self.client
+            .post(self.url("/v1/jobs"))
+            .json(&body)
+            .send()
+            .await
+            .unwrap()
+    }
+
+    pub async fn get_json(&self, path: &str) -> (u16, serde_json::Value) {
+        let r = self.client.get(self.url(path)).send().await.unwrap();
+        let status = r.status().as_u16();
+        (status, r.json().await.unwrap_or(serde_json::Value::Null))
+    }
+
+    /// Poll a job until `pred` holds on it or `timeout` passes.
+    pub async fn wait_job(
+        &self,
+        id: i64,
+        timeout: Duration,
+        pred: impl Fn(&serde_json::Value) -> bool,
+    ) -> serde_json::Value {
+        let t0 = Instant::now();
+        loop {
+            let (s, j) = self.get_json(&format!("/v1/jobs/{id}")).await;
+            assert_eq!(s, 200, "{j}");
+            if pred(&j) {
+                return j;
+            }
+            assert!(
+                t0.elapsed() < timeout,
+                "job {id} never reached the state: {j}"
+            );
+            tokio::time::sleep(Duration::from_millis(20)).await;
+        }
+    }
+}
+
+/// Assert a problem+json response with `status` whose detail contains `needle`.
+pub async fn assert_problem(resp: reqwest::Response, status: u16, needle: &str) {
+    assert_eq!(resp.status().as_u16(), status);
+    let ct = resp
+        .headers()
+        .get("content-type")
+        .map(|v| v.to_str().unwrap().to_string())
+        .unwrap_or_default();
+    assert_eq!(ct, "application/problem+json");
+    let body: serde_json::Value = resp.json().await.unwrap();
+    assert_eq!(body["status"], status);
+    let detail = body["detail"].as_str().unwrap();
+    assert!(
+        detail.contains(needle),
+        "detail {detail:?} does not mention {needle:?}"
+    );
+}
