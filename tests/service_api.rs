@@ -406,7 +406,7 @@ async fn every_4xx_is_a_problem_with_an_actionable_detail() {
     // chunked (no Content-Length) past the limit: 413 too
     let chunks: Vec<Result<Vec<u8>, std::io::Error>> =
         (0..40).map(|_| Ok(vec![0u8; 1024 * 1024])).collect();
-    let r = c
+    let r = reqwest::Client::new()
         .post(srv.url("/v1/materials"))
         .body(reqwest::Body::wrap_stream(futures_util::stream::iter(
             chunks,

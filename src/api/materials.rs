@@ -9,7 +9,7 @@ use super::types::{Material, MaterialPage};
 use axum::body::Body;
 use axum::extract::{Path, State};
 use axum::http::{HeaderMap, StatusCode, header};
-use axum::response::IntoResponse;
+use axum::response::{IntoResponse, Response};
 use futures_util::StreamExt;
 use serde::Deserialize;
 use sha2::{Digest, Sha256};
@@ -87,7 +87,7 @@ pub async fn upload_material(
     Query(q): Query<UploadQuery>,
     headers: HeaderMap,
     body: Body,
-) -> Result<impl IntoResponse, ApiError> {
+) -> Result<Response, ApiError> {
     let limit = st.max_upload_bytes;
     if let Some(name) = &q.name
         && name.chars().count() > 200
@@ -116,7 +116,13 @@ pub async fn upload_material(
             )
         })?;
         if buf.len() + chunk.len() > limit {
-            return Err(too_large(limit));
+            // The rest of the body is never read: the connection cannot be reused.
+            let mut resp = too_large(limit).into_response();
+            resp.headers_mut().insert(
+                header::CONNECTION,
+                header::HeaderValue::from_static("close"),
+            );
+            return Ok(resp);
         }
         hasher.update(&chunk);
         buf.extend_from_slice(&chunk);
@@ -145,7 +151,8 @@ pub async fn upload_material(
         status,
         [(header::LOCATION, location)],
         Json(Material::from(row)),
-    ))
+    )
+        .into_response())
 }
 
 /// List materials, newest first.
