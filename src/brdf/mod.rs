@@ -4,7 +4,50 @@
 //!
 //! Owns: every formula of `std-math.md`. Must not touch: I/O, files, or any other module of the
 //! crate — everything here is a pure function of its arguments.
+//!
+//! Conventions (design.md): local frame with n = (0, 0, 1); i and o point away from the surface;
+//! h = (i+o)/‖i+o‖; denominators |i·n||o·n|; separable Smith by default; Löw's lobe divided by π.
 
+mod fresnel;
+mod model;
+mod ndf;
 mod params;
+pub mod special;
+mod vec3;
 
-pub use params::{ModelKind, ModelParams};
+pub use fresnel::{fresnel_dielectric, g_ts};
+pub use model::{CookTorrance, Low, Model, Smith, Terms};
+pub use ndf::{Beckmann, Distribution, Ggx, Std};
+pub use params::{ModelKind, ModelParams, domain};
+pub use vec3::Vec3;
+
+/// Why a parameter set or a distribution could not be built.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum BrdfError {
+    /// A value outside its allowed range (or not finite).
+    #[error("parameter {name} = {value} is outside the allowed range {range}")]
+    OutOfRange {
+        /// The parameter, e.g. `sigma` or `rho (green)`.
+        name: String,
+        /// The rejected value.
+        value: f64,
+        /// The allowed range, as text.
+        range: &'static str,
+    },
+    /// A parameter the model needs is absent.
+    #[error("parameter {name} is required by model {model}")]
+    Missing {
+        /// The parameter.
+        name: &'static str,
+        /// The model.
+        model: &'static str,
+    },
+    /// A parameter the model does not use is present.
+    #[error("parameter {name} is not used by model {model}; leave it out")]
+    Unused {
+        /// The parameter.
+        name: &'static str,
+        /// The model.
+        model: &'static str,
+    },
+}

@@ -90,3 +90,272 @@ pub struct ModelParams {
     #[serde(rename = "C", default)]
     pub c: Option<f64>,
 }
+
+use super::BrdfError;
+use super::model::{CookTorrance, Low, Model, Smith};
+use super::ndf::{Beckmann, Distribution, Ggx, Std};
+
+/// The model domain of design.md, as `(name, lower, upper)`; the GA and the fast path search
+/// inside it. γ is the exception: the model accepts any finite γ > 3/2 (see
+/// [`ModelParams::check_user_range`]).
+pub mod domain {
+    /// ρ per channel.
+    pub const RHO: (f64, f64) = (0.0, 1.0);
+    /// ρs per channel.
+    pub const KS: (f64, f64) = (0.0, 3.0);
+    /// Refractive index.
+    pub const NI: (f64, f64) = (1.0, 3.0);
+    /// Roughness σ.
+    pub const SIGMA: (f64, f64) = (0.005, 1.0);
+    /// The user-facing γ range (1.5, 50] (the seed's fitted range); the lower end is open.
+    pub const GAMMA_USER: (f64, f64) = (1.5, 50.0);
+    /// Löw's A per channel.
+    pub const A: (f64, f64) = (0.0, 100.0);
+    /// Löw's B.
+    pub const B: (f64, f64) = (0.0, 1e5);
+    /// Löw's C.
+    pub const C: (f64, f64) = (0.0, 2.0);
+}
+
+const CHANNELS: [&str; 3] = ["red", "green", "blue"];
+
+fn check_closed(name: &str, v: f64, (lo, hi): (f64, f64)) -> Result<(), BrdfError> {
+    // NaN fails both comparisons and is rejected here too.
+    if v >= lo && v <= hi {
+        Ok(())
+    } else {
+        Err(BrdfError::OutOfRange {
+            name: name.to_string(),
+            value: v,
+            range: leak_range(lo, hi),
+        })
+    }
+}
+
+/// The closed ranges of [`domain`] as static text (a fixed, small set).
+fn leak_range(lo: f64, hi: f64) -> &'static str {
+    match (lo, hi) {
+        (0.0, 1.0) => "[0, 1]",
+        (0.0, 3.0) => "[0, 3]",
+        (1.0, 3.0) => "[1, 3]",
+        (0.005, 1.0) => "[0.005, 1]",
+        (0.0, 100.0) => "[0, 100]",
+        (0.0, 1e5) => "[0, 100000]",
+        (0.0, 2.0) => "[0, 2]",
+        _ => "the documented domain",
+    }
+}
+
+fn check_rgb(name: &str, v: &[f64; 3], range: (f64, f64)) -> Result<(), BrdfError> {
+    for (c, x) in CHANNELS.iter().zip(v) {
+        check_closed(&format!("{name} ({c})"), *x, range)?;
+    }
+    Ok(())
+}
+
+fn required<T: Copy>(v: Option<T>, name: &'static str, model: ModelKind) -> Result<T, BrdfError> {
+    v.ok_or(BrdfError::Missing {
+        name,
+        model: model.name(),
+    })
+}
+
+fn unused<T>(v: &Option<T>, name: &'static str, model: ModelKind) -> Result<(), BrdfError> {
+    if v.is_some() {
+        Err(BrdfError::Unused {
+            name,
+            model: model.name(),
+        })
+    } else {
+        Ok(())
+    }
+}
+
+impl ModelParams {
+    /// Validate every parameter against the model domain of design.md and build the evaluable
+    /// model, with the default separable Smith G.
+    ///
+    /// Domain: ρ ∈ [0,1], ρs ∈ [0,3], ni ∈ [1,3], σ ∈ [0.005,1], A ∈ [0,100], B ∈ [0,1e5],
+    /// C ∈ [0,2]; γ finite and > 1.5 for `std` (γ = null on `std` is the Beckmann limit and
+    /// uses the exact Beckmann code path), absent or 2 for `ggx`, absent for `beckmann`.
+    /// Fields that the model does not use must be absent. The error names the parameter and
+    /// its allowed range. γ above 50 is accepted here (the fitter may return it); see
+    /// [`Self::check_user_range`] for the narrower user-facing range.
+    pub fn to_model(&self) -> Result<Model, BrdfError> {
+        self.to_model_with(Smith::Separable)
+    }
+
+    /// [`Self::to_model`] with an explicit Smith G form (ignored by Löw's model).
+    pub fn to_model_with(&self, smith: Smith) -> Result<Model, BrdfError> {
+        let kind = self.model;
+        check_rgb("rho", &self.rho, domain::RHO)?;
+        check_closed("ni", self.ni, domain::NI)?;
+        if kind == ModelKind::Low {
+            unused(&self.ks, "ks", kind)?;
+            unused(&self.sigma, "sigma", kind)?;
+            unused(&self.gamma, "gamma", kind)?;
+            let a = required(self.a, "A", kind)?;
+            check_rgb("A", &a, domain::A)?;
+            let b = required(self.b, "B", kind)?;
+            check_closed("B", b, domain::B)?;
+            let c = required(self.c, "C", kind)?;
+            check_closed("C", c, domain::C)?;
+            return Ok(Model::Low(Low {
+                rho: self.rho,
+                a,
+                ni: self.ni,
+                b,
+                c,
+            }));
+        }
+        unused(&self.a, "A", kind)?;
+        unused(&self.b, "B", kind)?;
+        unused(&self.c, "C", kind)?;
+        let ks = required(self.ks, "ks", kind)?;
+        check_rgb("ks", &ks, domain::KS)?;
+        let sigma = required(self.sigma, "sigma", kind)?;
+        check_closed("sigma", sigma, domain::SIGMA)?;
+        let dist: Distribution = match (kind, self.gamma) {
+            (ModelKind::Std, Some(g)) => Std::isotropic(sigma, g)?.into(),
+            (ModelKind::Std, None) | (ModelKind::Beckmann, None) => {
+                Beckmann::isotropic(sigma)?.into()
+            }
+            (ModelKind::Ggx, None) => Ggx::isotropic(sigma)?.into(),
+            (ModelKind::Ggx, Some(2.0)) => Ggx::isotropic(sigma)?.into(),
+            (ModelKind::Ggx, Some(g)) => {
+                return Err(BrdfError::OutOfRange {
+                    name: "gamma".to_string(),
+                    value: g,
+                    range: "2 or null (GGX is STD at γ = 2)",
+                });
+            }
+            (ModelKind::Beckmann, Some(g)) => {
+                return Err(BrdfError::OutOfRange {
+                    name: "gamma".to_string(),
+                    value: g,
+                    range: "null (Beckmann is STD at γ = ∞)",
+                });
+            }
+            (ModelKind::Low, _) => unreachable!("handled above"),
+        };
+        Ok(Model::CookTorrance(CookTorrance {
+            rho: self.rho,
+            ks,
+            ni: self.ni,
+            dist,
+            smith,
+        }))
+    }
+
+    /// The user-facing γ range of design.md, γ ∈ (1.5, 50] (the seed's fitted range), for
+    /// parameters typed by a person or sent to the API. It is separate from [`Self::to_model`]
+    /// because the `fast` preset searches γ up to ∞ and its fits must stay evaluable.
+    pub fn check_user_range(&self) -> Result<(), BrdfError> {
+        if let (ModelKind::Std, Some(g)) = (self.model, self.gamma) {
+            let (lo, hi) = domain::GAMMA_USER;
+            if !(g > lo && g <= hi) {
+                return Err(BrdfError::OutOfRange {
+                    name: "gamma".to_string(),
+                    value: g,
+                    range: "(1.5, 50] (the user-facing range; null means Beckmann)",
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ct(kind: ModelKind, gamma: Option<f64>) -> ModelParams {
+        ModelParams {
+            model: kind,
+            rho: [0.1, 0.2, 0.3],
+            ks: Some([1.0, 1.0, 1.0]),
+            a: None,
+            ni: 1.5,
+            sigma: Some(0.3),
+            gamma,
+            b: None,
+            c: None,
+        }
+    }
+
+    #[test]
+    fn builds_each_model_and_rejects_outside_the_domain() {
+        let m = ct(ModelKind::Std, Some(1.6)).to_model().unwrap();
+        assert!(matches!(
+            m,
+            Model::CookTorrance(CookTorrance {
+                dist: Distribution::Std(_),
+                ..
+            })
+        ));
+        let m = ct(ModelKind::Std, None).to_model().unwrap();
+        assert!(matches!(
+            m,
+            Model::CookTorrance(CookTorrance {
+                dist: Distribution::Beckmann(_),
+                ..
+            })
+        ));
+        assert!(ct(ModelKind::Ggx, None).to_model().is_ok());
+        assert!(ct(ModelKind::Ggx, Some(3.0)).to_model().is_err());
+        assert!(ct(ModelKind::Beckmann, Some(3.0)).to_model().is_err());
+        // γ above the user range is a valid model but fails the user-range check.
+        let p = ct(ModelKind::Std, Some(1e4));
+        assert!(p.to_model().is_ok());
+        let e = p.check_user_range().unwrap_err().to_string();
+        assert!(e.contains("gamma") && e.contains("(1.5, 50]"), "{e}");
+        assert!(ct(ModelKind::Std, Some(1.5)).to_model().is_err());
+
+        let mut p = ct(ModelKind::Std, Some(2.0));
+        p.ni = 3.5;
+        let e = p.to_model().unwrap_err().to_string();
+        assert!(e.contains("ni") && e.contains("[1, 3]"), "{e}");
+        let mut p = ct(ModelKind::Std, Some(2.0));
+        p.sigma = Some(0.001);
+        let e = p.to_model().unwrap_err().to_string();
+        assert!(e.contains("sigma") && e.contains("[0.005, 1]"), "{e}");
+        let mut p = ct(ModelKind::Std, Some(2.0));
+        p.rho[1] = f64::NAN;
+        let e = p.to_model().unwrap_err().to_string();
+        assert!(e.contains("rho (green)"), "{e}");
+        let mut p = ct(ModelKind::Std, Some(2.0));
+        p.ks = Some([0.0, 3.1, 0.0]);
+        assert!(p.to_model().unwrap_err().to_string().contains("ks (green)"));
+
+        let low = ModelParams {
+            model: ModelKind::Low,
+            rho: [0.1, 0.1, 0.1],
+            ks: None,
+            a: Some([10.0, 10.0, 10.0]),
+            ni: 1.5,
+            sigma: None,
+            gamma: None,
+            b: Some(100.0),
+            c: Some(0.5),
+        };
+        assert!(matches!(low.to_model().unwrap(), Model::Low(_)));
+        let mut bad = low.clone();
+        bad.c = Some(2.5);
+        assert!(bad.to_model().unwrap_err().to_string().contains("C"));
+        let mut bad = low.clone();
+        bad.b = None;
+        assert!(bad.to_model().unwrap_err().to_string().contains("B"));
+        let mut bad = low;
+        bad.sigma = Some(0.3);
+        assert!(bad.to_model().unwrap_err().to_string().contains("sigma"));
+    }
+
+    #[test]
+    fn json_shape_round_trips() {
+        let p = ct(ModelKind::Std, None);
+        let s = serde_json::to_string(&p).unwrap();
+        assert!(s.contains("\"gamma\":null"), "{s}");
+        let back: ModelParams = serde_json::from_str(&s).unwrap();
+        assert_eq!(back, p);
+    }
+}

@@ -1,0 +1,228 @@
+//! The full reflectance models of design.md: Cook–Torrance (seed eq. 1) with any
+//! [`Distribution`] and a choice of Smith G, and Löw's ABC model (seed eq. 2–3) with the
+//! V-cavity term and the π normalisation; the enum [`Model`] evaluates either at (i, o) for RGB
+//! parameters.
+//!
+//! Owns: how the terms combine. Must not touch: parameter parsing (params.rs), I/O.
+
+use super::fresnel::{fresnel_dielectric, g_ts};
+use super::ndf::Distribution;
+use super::vec3::Vec3;
+use std::f64::consts::FRAC_1_PI;
+
+/// Which Smith geometric attenuation a Cook–Torrance model uses (std-math.md §3.6).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Smith {
+    /// G = G1(i, h)·G1(o, h): the default (design.md; bbm's `ribardiere`).
+    #[default]
+    Separable,
+    /// G = χ⁺(i·h)χ⁺(o·h)/(1 + Λ(i) + Λ(o)).
+    HeightCorrelated,
+}
+
+/// Cook–Torrance: f = ρ/π + ρs·F(|i·h|, ni)·D(h)·G(i,o,h)/(4|i·n||o·n|).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CookTorrance {
+    /// Diffuse albedo per channel.
+    pub rho: [f64; 3],
+    /// Specular factor ρs per channel.
+    pub ks: [f64; 3],
+    /// Real refractive index of the Fresnel term.
+    pub ni: f64,
+    /// The microfacet distribution of h.
+    pub dist: Distribution,
+    /// The Smith G form.
+    pub smith: Smith,
+}
+
+/// Löw et al.'s ABC model: f = ρ/π + F(|i·h|, ni)·A·(1 + B(1−|h·n|))^(−C)·G_TS/(π|i·n||o·n|).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Low {
+    /// Diffuse albedo per channel.
+    pub rho: [f64; 3],
+    /// Lobe height A per channel.
+    pub a: [f64; 3],
+    /// Real refractive index of the Fresnel term.
+    pub ni: f64,
+    /// Lobe sharpness B.
+    pub b: f64,
+    /// Lobe fall-off exponent C.
+    pub c: f64,
+}
+
+/// An evaluable model.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Model {
+    /// Cook–Torrance with STD, GGX or Beckmann.
+    CookTorrance(CookTorrance),
+    /// Löw's ABC model.
+    Low(Low),
+}
+
+/// Every term of one evaluation, for `facetfit eval` and for checking a value by hand.
+/// Cook–Torrance terms that Löw's model does not have are `None` there.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Terms {
+    /// The half vector h = (i+o)/‖i+o‖.
+    pub h: Vec3,
+    /// D(h) (Cook–Torrance only).
+    pub d: Option<f64>,
+    /// Λ(i) (Cook–Torrance only).
+    pub lambda_i: Option<f64>,
+    /// Λ(o) (Cook–Torrance only).
+    pub lambda_o: Option<f64>,
+    /// G1(i, h) (Cook–Torrance only).
+    pub g1_i: Option<f64>,
+    /// G1(o, h) (Cook–Torrance only).
+    pub g1_o: Option<f64>,
+    /// Löw's lobe shape (1 + B(1−h_z))^(−C) without A (Löw only).
+    pub s: Option<f64>,
+    /// The geometric term G (Smith for Cook–Torrance, V-cavity for Löw).
+    pub g: f64,
+    /// Fresnel F(|i·h|, ni).
+    pub f_fresnel: f64,
+    /// The RGB BRDF value f(i, o) in sr⁻¹.
+    pub f: [f64; 3],
+}
+
+/// The Fresnel cosine |i·h|, averaged over both sides so that f(i,o) = f(o,i) holds exactly
+/// under round-off (h itself is symmetric: i + o = o + i in floating point).
+#[inline]
+fn fresnel_cos(i: Vec3, o: Vec3, h: Vec3) -> f64 {
+    0.5 * (i.dot(h).abs() + o.dot(h).abs())
+}
+
+impl CookTorrance {
+    /// f(i, o) per channel; 0 when either direction is at or below the horizon.
+    pub fn eval(&self, i: Vec3, o: Vec3) -> [f64; 3] {
+        if i.z <= 0.0 || o.z <= 0.0 {
+            return [0.0; 3];
+        }
+        let h = (i + o).normalize();
+        let spec = self.specular(i, o, h, self.dist.lambda(i), self.dist.lambda(o));
+        std::array::from_fn(|c| self.rho[c] * FRAC_1_PI + self.ks[c] * spec)
+    }
+
+    /// F·D·G/(4 i_z o_z) for precomputed Λ(i), Λ(o): the hot path of a fitter that caches Λ
+    /// per direction. Requires i_z, o_z > 0 and h = normalize(i + o).
+    #[inline]
+    pub fn specular(&self, i: Vec3, o: Vec3, h: Vec3, lambda_i: f64, lambda_o: f64) -> f64 {
+        let g = self.g_from_lambdas(i, o, h, lambda_i, lambda_o);
+        fresnel_dielectric(fresnel_cos(i, o, h), self.ni) * self.dist.d(h) * g / (4.0 * i.z * o.z)
+    }
+
+    fn g_from_lambdas(&self, i: Vec3, o: Vec3, h: Vec3, li: f64, lo: f64) -> f64 {
+        if i.dot(h) <= 0.0 || o.dot(h) <= 0.0 {
+            return 0.0;
+        }
+        match self.smith {
+            Smith::Separable => 1.0 / ((1.0 + li) * (1.0 + lo)),
+            Smith::HeightCorrelated => 1.0 / (1.0 + li + lo),
+        }
+    }
+
+    /// Every term at (i, o); `None` when either direction is at or below the horizon.
+    pub fn eval_terms(&self, i: Vec3, o: Vec3) -> Option<Terms> {
+        if i.z <= 0.0 || o.z <= 0.0 {
+            return None;
+        }
+        let h = (i + o).normalize();
+        let li = self.dist.lambda(i);
+        let lo = self.dist.lambda(o);
+        let g = self.g_from_lambdas(i, o, h, li, lo);
+        let ff = fresnel_dielectric(fresnel_cos(i, o, h), self.ni);
+        let d = self.dist.d(h);
+        let spec = ff * d * g / (4.0 * i.z * o.z);
+        Some(Terms {
+            h,
+            d: Some(d),
+            lambda_i: Some(li),
+            lambda_o: Some(lo),
+            g1_i: Some(self.dist.g1(i, h)),
+            g1_o: Some(self.dist.g1(o, h)),
+            s: None,
+            g,
+            f_fresnel: ff,
+            f: std::array::from_fn(|c| self.rho[c] * FRAC_1_PI + self.ks[c] * spec),
+        })
+    }
+}
+
+impl Low {
+    /// The lobe shape (1 + B(1 − h_z))^(−C) = exp(−C·log1p(B(1 − h_z))), without A.
+    #[inline]
+    pub fn lobe(&self, hz: f64) -> f64 {
+        (-self.c * (self.b * (1.0 - hz)).ln_1p()).exp()
+    }
+
+    /// F·S/A·G_TS/(π i_z o_z): the part shared by all channels (multiply by A per channel).
+    #[inline]
+    pub fn specular(&self, i: Vec3, o: Vec3, h: Vec3) -> f64 {
+        fresnel_dielectric(fresnel_cos(i, o, h), self.ni)
+            * self.lobe(h.z)
+            * g_ts(i, o, h)
+            * FRAC_1_PI
+            / (i.z * o.z)
+    }
+
+    /// f(i, o) per channel; 0 when either direction is at or below the horizon.
+    pub fn eval(&self, i: Vec3, o: Vec3) -> [f64; 3] {
+        if i.z <= 0.0 || o.z <= 0.0 {
+            return [0.0; 3];
+        }
+        let h = (i + o).normalize();
+        let spec = self.specular(i, o, h);
+        std::array::from_fn(|c| self.rho[c] * FRAC_1_PI + self.a[c] * spec)
+    }
+
+    /// Every term at (i, o); `None` when either direction is at or below the horizon.
+    pub fn eval_terms(&self, i: Vec3, o: Vec3) -> Option<Terms> {
+        if i.z <= 0.0 || o.z <= 0.0 {
+            return None;
+        }
+        let h = (i + o).normalize();
+        let ff = fresnel_dielectric(fresnel_cos(i, o, h), self.ni);
+        let s = self.lobe(h.z);
+        let g = g_ts(i, o, h);
+        let spec = ff * s * g * FRAC_1_PI / (i.z * o.z);
+        Some(Terms {
+            h,
+            d: None,
+            lambda_i: None,
+            lambda_o: None,
+            g1_i: None,
+            g1_o: None,
+            s: Some(s),
+            g,
+            f_fresnel: ff,
+            f: std::array::from_fn(|c| self.rho[c] * FRAC_1_PI + self.a[c] * spec),
+        })
+    }
+}
+
+impl Model {
+    /// f(i, o) per channel (sr⁻¹); 0 when either direction is at or below the horizon.
+    #[inline]
+    pub fn eval(&self, i: Vec3, o: Vec3) -> [f64; 3] {
+        match self {
+            Model::CookTorrance(m) => m.eval(i, o),
+            Model::Low(m) => m.eval(i, o),
+        }
+    }
+
+    /// Every term at (i, o); `None` when either direction is at or below the horizon.
+    pub fn eval_terms(&self, i: Vec3, o: Vec3) -> Option<Terms> {
+        match self {
+            Model::CookTorrance(m) => m.eval_terms(i, o),
+            Model::Low(m) => m.eval_terms(i, o),
+        }
+    }
+
+    /// The diffuse albedo ρ per channel.
+    pub fn rho(&self) -> [f64; 3] {
+        match self {
+            Model::CookTorrance(m) => m.rho,
+            Model::Low(m) => m.rho,
+        }
+    }
+}
