@@ -35,9 +35,12 @@ impl Vec3 {
         Vec3::new(st * cp, st * sp, ct)
     }
 
-    /// The unit direction at polar angle and azimuth given in degrees.
+    /// The unit direction at polar angle and azimuth given in degrees. Multiples of 90° give
+    /// exact zeros (sin 180° is 0, not 1.2e-16), so in-plane directions stay in the plane.
     pub fn from_spherical_deg(theta_deg: f64, phi_deg: f64) -> Self {
-        Self::from_spherical(theta_deg.to_radians(), phi_deg.to_radians())
+        let (st, ct) = sin_cos_deg(theta_deg);
+        let (sp, cp) = sin_cos_deg(phi_deg);
+        Vec3::new(st * cp, st * sp, ct)
     }
 
     /// Dot product.
@@ -96,6 +99,22 @@ impl Vec3 {
     /// True when every component is finite.
     pub fn is_finite(self) -> bool {
         self.x.is_finite() && self.y.is_finite() && self.z.is_finite()
+    }
+}
+
+/// (sin, cos) of an angle in degrees, exact at multiples of 90°.
+fn sin_cos_deg(deg: f64) -> (f64, f64) {
+    let r = deg.rem_euclid(360.0);
+    if r == 0.0 {
+        (0.0, 1.0)
+    } else if r == 90.0 {
+        (1.0, 0.0)
+    } else if r == 180.0 {
+        (0.0, -1.0)
+    } else if r == 270.0 {
+        (-1.0, 0.0)
+    } else {
+        deg.to_radians().sin_cos()
     }
 }
 

@@ -25,7 +25,7 @@ pub struct Cli {
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Evaluate a model's terms (D, Λ, G1, G, F, f) at one pair of directions.
-    Eval(eval::EvalArgs),
+    Eval(Box<eval::EvalArgs>),
     /// Write a MERL file from an analytic model or an NBRDF network.
     Synth(synth::SynthArgs),
     /// Describe a MERL file: size, header, sha256, valid cells, per-channel statistics.
@@ -43,7 +43,7 @@ pub enum Command {
 /// Run the parsed command line.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
-        Command::Eval(a) => eval::run(a),
+        Command::Eval(a) => eval::run(*a),
         Command::Synth(a) => synth::run(a),
         Command::Info(a) => info::run(a),
         Command::Score(a) => score::run(a),
