@@ -12,6 +12,7 @@ mod fresnel;
 mod model;
 mod ndf;
 mod params;
+mod sample;
 pub mod special;
 mod vec3;
 
@@ -19,6 +20,7 @@ pub use fresnel::{fresnel_dielectric, g_ts};
 pub use model::{CookTorrance, Low, Model, Smith, Terms};
 pub use ndf::{Beckmann, Distribution, Ggx, Std};
 pub use params::{ModelKind, ModelParams, domain};
+pub use sample::pdf_reflected;
 pub use vec3::Vec3;
 
 /// Why a parameter set or a distribution could not be built.
