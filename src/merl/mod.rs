@@ -91,7 +91,7 @@ impl std::fmt::Display for ValuePos {
             "{} channel, cell {} (θh bin {ih}, θd bin {id}, φd bin {ip}), byte offset {}",
             CHANNELS.get(self.channel).copied().unwrap_or("?"),
             self.cell,
-            self.byte_offset()
+            grouped(self.byte_offset() as u64)
         )
     }
 }
@@ -109,11 +109,20 @@ fn grouped(n: u64) -> String {
     out
 }
 
+/// "1 byte", "1,000 bytes".
+fn nbytes(n: u64) -> String {
+    if n == 1 {
+        "1 byte".to_string()
+    } else {
+        format!("{} bytes", grouped(n))
+    }
+}
+
 fn header_hint(dims: &[i32; 3]) -> &'static str {
     let swapped = dims.map(i32::swap_bytes);
     if swapped == DIMS {
         " (these are (90, 90, 180) byte-swapped: the file was written big-endian)"
-    } else if dims.iter().map(|&d| i64::from(d)).product::<i64>() == CELLS as i64 {
+    } else if dims.iter().map(|&d| i128::from(d)).product::<i128>() == CELLS as i128 {
         " (the product is right but the order is not; MERL's order is (θh, θd, φd))"
     } else {
         ""
@@ -127,9 +136,9 @@ fn header_hint(dims: &[i32; 3]) -> &'static str {
 pub enum MerlError {
     /// Fewer bytes than a MERL file has.
     #[error(
-        "not a MERL file: it is {} bytes, {} bytes shorter than a MERL file (truncated?); {VALID_FILE}",
-        grouped(*len),
-        grouped(FILE_BYTES as u64 - len)
+        "not a MERL file: it is {}, {} shorter than a MERL file (truncated?); {VALID_FILE}",
+        nbytes(*len),
+        nbytes(FILE_BYTES as u64 - len)
     )]
     TooShort {
         /// The file's length.
@@ -137,9 +146,9 @@ pub enum MerlError {
     },
     /// More bytes than a MERL file has.
     #[error(
-        "not a MERL file: it is {} bytes, {} bytes longer than a MERL file; {VALID_FILE}",
-        grouped(*len),
-        grouped(len - FILE_BYTES as u64)
+        "not a MERL file: it is {}, {} longer than a MERL file; {VALID_FILE}",
+        nbytes(*len),
+        nbytes(len - FILE_BYTES as u64)
     )]
     TooLong {
         /// The file's length.
