@@ -219,7 +219,7 @@ async fn walkthrough_upload_jobs_progress_sse_table() {
         let cells: Vec<&str> = line.split(',').collect();
         assert_eq!(cells.len(), header.len());
         assert_eq!(cells[col("material")], sha);
-        assert_eq!(cells[col("rho_g")].parse::<f64>().unwrap(), 0.25);
+        assert!((cells[col("rho_g")].parse::<f64>().unwrap() - 0.25).abs() < 1e-12);
         assert_eq!(cells[col("n")], "49160");
         match cells[col("model")] {
             "low" => assert_eq!(
@@ -387,12 +387,12 @@ async fn every_4xx_is_a_problem_with_an_actionable_detail() {
     assert_problem(
         srv.upload(b"hello".to_vec()).await,
         422,
-        "exactly 34992012 bytes",
+        "shorter than a MERL file",
     )
     .await;
     let mut bad_header = lambertian_merl([0.1; 3]);
     bad_header[8..12].copy_from_slice(&360i32.to_le_bytes());
-    assert_problem(srv.upload(bad_header).await, 422, "(90, 90, 180)").await;
+    assert_problem(srv.upload(bad_header).await, 422, "not (90, 90, 180)").await;
     // Content-Length past the limit: 413 before the body is sent (as curl sees it, with
     // `Expect: 100-continue`)
     let head = raw_request(

@@ -130,10 +130,10 @@ pub async fn upload_material(
     let sha = hex::encode(hasher.finalize());
     let buf = Arc::new(buf);
     let check = buf.clone();
-    tokio::task::spawn_blocking(move || crate::jobs::parse_merl(&check).map(|_| ()))
+    tokio::task::spawn_blocking(move || crate::merl::Merl::from_bytes(&check).map(|_| ()))
         .await
         .map_err(ApiError::internal)?
-        .map_err(|reason| ApiError::unprocessable(format!("not a valid MERL file: {reason}")))?;
+        .map_err(|reason| ApiError::unprocessable(reason.to_string()))?;
     let len = buf.len() as i64;
     st.store.put_object(&sha, buf).await?;
     let (row, created) = st

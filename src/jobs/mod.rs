@@ -85,48 +85,14 @@ impl Fitter for Engine {
         progress: &(dyn Fn(&Progress) + Sync),
         cancel: &AtomicBool,
     ) -> Result<Vec<ModelFit>, FitError> {
-        let merl = parse_merl(material).map_err(FitError::NotFittable)?;
+        let merl = crate::merl::Merl::from_bytes(material)
+            .map_err(|e| FitError::NotFittable(e.to_string()))?;
         crate::fit::fit_material(&merl, opts, progress, cancel)
     }
 }
 
-/// The MERL header (θh, θd, φd resolutions) and the exact file size.
-const MERL_DIMS: [i32; 3] = [90, 90, 180];
-/// 12-byte header + 3 channels × 1,458,000 doubles.
-pub const MERL_FILE_BYTES: usize = 12 + 3 * 90 * 90 * 180 * 8;
-
-/// Parse and validate MERL bytes into the engine's type, with a reason a user can act on.
-///
-/// Interim: checks the size and the header only, until `Merl::from_bytes` lands in `merl`.
-pub(crate) fn parse_merl(bytes: &[u8]) -> Result<crate::merl::Merl, String> {
-    if bytes.len() != MERL_FILE_BYTES {
-        return Err(format!(
-            "a MERL .binary file is exactly {MERL_FILE_BYTES} bytes (12-byte header + 3 × \
-             1,458,000 little-endian doubles); this body has {} bytes",
-            bytes.len()
-        ));
-    }
-    let mut dims = [0i32; 3];
-    for (i, d) in dims.iter_mut().enumerate() {
-        let mut b = [0u8; 4];
-        b.copy_from_slice(&bytes[4 * i..4 * i + 4]);
-        *d = i32::from_le_bytes(b);
-    }
-    if dims != MERL_DIMS {
-        return Err(format!(
-            "the MERL header must be the little-endian int32 triple (90, 90, 180); found {dims:?}"
-        ));
-    }
-    let data = bytes[12..]
-        .chunks_exact(8)
-        .map(|c| {
-            let mut b = [0u8; 8];
-            b.copy_from_slice(c);
-            f64::from_le_bytes(b)
-        })
-        .collect();
-    Ok(crate::merl::Merl { data })
-}
+/// Size of a MERL file in bytes (the upload limit is set above it).
+pub const MERL_FILE_BYTES: usize = crate::merl::FILE_BYTES;
 
 /// A job request after normalisation: what is stored, hashed and run.
 #[derive(Debug, Clone, PartialEq)]
@@ -300,24 +266,5 @@ mod tests {
         let mut extra = serde_json::Map::new();
         extra.insert("seed".into(), serde_json::Value::from(1));
         assert!(normalise(&sha, None, None, None, Some(extra)).is_err());
-    }
-
-    #[test]
-    fn merl_size_and_header_are_checked() {
-        assert!(
-            parse_merl(&[0u8; 12])
-                .unwrap_err()
-                .contains("exactly 34992012 bytes")
-        );
-        let mut bytes = vec![0u8; MERL_FILE_BYTES];
-        for (i, d) in [90i32, 90, 180].iter().enumerate() {
-            bytes[4 * i..4 * i + 4].copy_from_slice(&d.to_le_bytes());
-        }
-        bytes[12..20].copy_from_slice(&0.25f64.to_le_bytes());
-        let m = parse_merl(&bytes).unwrap();
-        assert_eq!(m.data.len(), 3 * 1_458_000);
-        assert_eq!(m.data[0], 0.25);
-        bytes[8..12].copy_from_slice(&360i32.to_le_bytes());
-        assert!(parse_merl(&bytes).unwrap_err().contains("(90, 90, 180)"));
     }
 }

@@ -7,27 +7,43 @@ use facetfit::api::{ServerConfig, serve};
 use facetfit::brdf::{ModelKind, ModelParams};
 use facetfit::fit::{FitError, FitOptions, ModelFit, Progress};
 use facetfit::jobs::Fitter;
+use facetfit::merl::{Merl, SynthOptions, Vec3};
 use sha2::{Digest, Sha256};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 /// Bytes of a MERL file.
-pub const MERL_BYTES: usize = 12 + 3 * 1_458_000 * 8;
+pub const MERL_BYTES: usize = facetfit::merl::FILE_BYTES;
 
-/// A MERL file of a Lambertian material with albedo `rho` (each cell holds ρ/π, channel-major).
+/// A MERL file of a Lambertian material with albedo `rho`, written by the project's MERL
+/// writer (f = ρ/π in every cell above the horizon).
 pub fn lambertian_merl(rho: [f64; 3]) -> Vec<u8> {
-    let mut out = Vec::with_capacity(MERL_BYTES);
-    for d in [90i32, 90, 180] {
-        out.extend_from_slice(&d.to_le_bytes());
-    }
-    for r in rho {
-        let v = (r / std::f64::consts::PI).to_le_bytes();
-        for _ in 0..1_458_000 {
-            out.extend_from_slice(&v);
-        }
-    }
-    out
+    let pi = std::f64::consts::PI;
+    let f = move |_i: Vec3, _o: Vec3| [rho[0] / pi, rho[1] / pi, rho[2] / pi];
+    Merl::from_fn(f, &SynthOptions::default())
+        .expect("a Lambertian table is valid")
+        .to_bytes()
+}
+
+/// A MERL file of a GGX Cook–Torrance material, written by the project's writer.
+pub fn ggx_merl(sigma: f64) -> Vec<u8> {
+    let params = ModelParams {
+        model: ModelKind::Ggx,
+        rho: [0.1, 0.08, 0.05],
+        ks: Some([0.6, 0.5, 0.4]),
+        a: None,
+        ni: 1.5,
+        sigma: Some(sigma),
+        gamma: None,
+        b: None,
+        c: None,
+    };
+    let model = params.to_model().expect("valid parameters");
+    let v = |d: Vec3| facetfit::brdf::Vec3::new(d.x, d.y, d.z);
+    Merl::from_fn(|i, o| model.eval(v(i), v(o)), &SynthOptions::default())
+        .expect("a GGX table is valid")
+        .to_bytes()
 }
 
 /// sha256 hex of `bytes`.
@@ -71,13 +87,12 @@ impl Fitter for PacedFitter {
                 call + 1
             )));
         }
-        let cell = |ch: usize| {
-            let o = 12 + ch * 1_458_000 * 8;
-            let mut b = [0u8; 8];
-            b.copy_from_slice(&material[o..o + 8]);
-            f64::from_le_bytes(b) * std::f64::consts::PI
-        };
-        let rho = [cell(0), cell(1), cell(2)];
+        let merl = Merl::from_bytes(material).map_err(|e| FitError::NotFittable(e.to_string()))?;
+        let v = merl
+            .cell_value(0)
+            .ok_or_else(|| FitError::NotFittable("cell 0 is invalid".into()))?;
+        let pi = std::f64::consts::PI;
+        let rho = [v[0] * pi, v[1] * pi, v[2] * pi];
         let mut fits = Vec::new();
         for &model in &opts.models {
             let t0 = Instant::now();
