@@ -74,6 +74,16 @@ pub async fn create_job(
     State(st): State<AppState>,
     Json(req): Json<JobRequest>,
 ) -> Result<Response, ApiError> {
+    let (status, job) = queue_job(&st, req).await?;
+    Ok(with_location(status, job))
+}
+
+/// Queue `req` (or find its identical predecessor): 202 for a new queued job, 200 for an
+/// existing one or one whose every model is stored already.
+pub(crate) async fn queue_job(
+    st: &AppState,
+    req: JobRequest,
+) -> Result<(StatusCode, Job), ApiError> {
     if !crate::store::is_sha256_hex(&req.material) {
         return Err(ApiError::unprocessable(format!(
             "`material` must be a material id (the sha256 returned by POST /v1/materials); got '{}'",
@@ -99,10 +109,7 @@ pub async fn create_job(
     .map_err(ApiError::unprocessable)?;
 
     if let Some(existing) = st.store.job_by_request(&norm.request_hash).await? {
-        return Ok(with_location(
-            StatusCode::OK,
-            job_view(&st, existing).await?,
-        ));
+        return Ok((StatusCode::OK, job_view(st, existing).await?));
     }
     let fitted = st.store.fitted_models(&req.material, &norm.fit_key).await?;
     let pending: Vec<String> = norm
@@ -134,7 +141,7 @@ pub async fn create_job(
     } else {
         StatusCode::OK
     };
-    Ok(with_location(status, job_view(&st, row).await?))
+    Ok((status, job_view(st, row).await?))
 }
 
 /// A job: status, progress, timings and, once succeeded, its fits.

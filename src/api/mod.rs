@@ -5,6 +5,7 @@
 //! Owns: request parsing and response shapes. Must not touch: SQL or fitting internals (it calls
 //! [`crate::store`] and [`crate::jobs`]).
 
+mod demo;
 pub mod error;
 mod fits;
 mod jobs;
@@ -54,6 +55,8 @@ pub struct ServerConfig {
     pub sse_poll: Duration,
     /// The hard deadline of a shutdown: past it, open connections are dropped.
     pub shutdown_deadline: Duration,
+    /// Store a synthesised material and queue its fit at start-up (`serve --demo`).
+    pub demo: bool,
 }
 
 impl ServerConfig {
@@ -65,6 +68,7 @@ impl ServerConfig {
             max_upload_bytes: 36 * 1024 * 1024,
             sse_poll: Duration::from_millis(250),
             shutdown_deadline: Duration::from_secs(8),
+            demo: false,
         }
     }
 }
@@ -128,6 +132,14 @@ pub fn openapi_yaml_text() -> String {
         .1
         .to_yaml()
         .unwrap_or_else(|e| format!("# error: {e}\n"))
+}
+
+/// The OpenAPI document as JSON (same content as [`openapi_yaml_text`]).
+pub fn openapi_json_text() -> String {
+    routes()
+        .1
+        .to_pretty_json()
+        .unwrap_or_else(|e| format!("{{\"error\":\"{e}\"}}"))
 }
 
 /// The full application with its layers.
@@ -308,6 +320,17 @@ pub async fn serve(
         sse_poll: cfg.sse_poll,
     };
     let addr = listener.local_addr()?;
+    if cfg.demo {
+        match demo::seed(&state).await {
+            Ok((sha, job)) => tracing::info!(
+                material = %sha,
+                job,
+                "demo material queued: curl http://{addr}/v1/jobs/{job}, then \
+                 curl 'http://{addr}/v1/fits?material={sha}&format=csv'"
+            ),
+            Err(e) => tracing::warn!(detail = %e.detail, "the demo could not be set up"),
+        }
+    }
     tracing::info!(%addr, data_dir = %cfg.data_dir.display(), "facetfit serving");
     let signal_token = token.clone();
     let server = axum::serve(listener, app(state)).with_graceful_shutdown(async move {

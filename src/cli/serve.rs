@@ -56,10 +56,7 @@ pub fn run(args: ServeArgs) -> anyhow::Result<()> {
         let mut cfg = crate::api::ServerConfig::new(&args.data_dir);
         cfg.jobs.concurrent_jobs = args.concurrent_jobs;
         cfg.jobs.fit_threads = args.fit_threads;
-        if args.demo {
-            let addr = listener.local_addr()?;
-            tokio::spawn(demo(addr));
-        }
+        cfg.demo = args.demo;
         crate::api::serve(
             listener,
             cfg,
@@ -106,9 +103,4 @@ async fn shutdown_signal() {
         _ = ctrl_c => {}
         _ = term => {}
     }
-}
-
-/// `--demo`: not available until the MERL writer lands.
-async fn demo(addr: std::net::SocketAddr) {
-    tracing::warn!(%addr, "--demo needs the MERL writer, which this build does not have yet");
 }

@@ -1,0 +1,896 @@
+openapi: 3.1.0
+info:
+  title: facetfit
+  description: 'Fit measured BRDFs (MERL .binary files) with STD, GGX, Beckmann Cook–Torrance and Löw models: upload a material, queue a fit job, poll it, read the fits table as JSON or CSV. Errors are application/problem+json with an actionable `detail`.'
+  license:
+    name: MIT OR Apache-2.0
+  version: 0.1.0
+paths:
+  /healthz:
+    get:
+      tags:
+      - ops
+      summary: 'Liveness and readiness: the database answers.'
+      operationId: healthz
+      responses:
+        '200':
+          description: OK
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Health'
+        '503':
+          description: The database does not answer
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+  /metrics:
+    get:
+      tags:
+      - ops
+      summary: 'Prometheus metrics: jobs by status, queue depth, fit and attempt durations.'
+      operationId: metrics
+      responses:
+        '200':
+          description: Prometheus text format 0.0.4
+          content:
+            text/plain:
+              schema:
+                type: string
+  /openapi.yaml:
+    get:
+      tags:
+      - ops
+      summary: This API's OpenAPI 3.1 document.
+      operationId: openapi_yaml
+      responses:
+        '200':
+          description: The OpenAPI document
+          content:
+            application/yaml:
+              schema:
+                type: string
+  /v1/fits:
+    get:
+      tags:
+      - fits
+      summary: |-
+        The fits table: ρ, specular factor (ρs or A), ni, σ, γ (or B, C), ε, RMSE, N, wall time and
+        evaluations per (material, model, preset), as JSON or CSV.
+      operationId: list_fits
+      parameters:
+      - name: material
+        in: path
+        description: Only this material (its sha256).
+        required: true
+        schema:
+          type:
+          - string
+          - 'null'
+      - name: model
+        in: path
+        description: Only this model.
+        required: true
+        schema:
+          oneOf:
+          - $ref: '#/components/schemas/ModelName'
+          - type: 'null'
+      - name: preset
+        in: path
+        description: Only this preset.
+        required: true
+        schema:
+          oneOf:
+          - $ref: '#/components/schemas/PresetName'
+          - type: 'null'
+      - name: limit
+        in: path
+        description: Page size, 1–1000 (default 100).
+        required: true
+        schema:
+          type:
+          - integer
+          - 'null'
+          format: int64
+          maximum: 1000
+          minimum: 1
+      - name: offset
+        in: path
+        description: Rows to skip (default 0).
+        required: true
+        schema:
+          type:
+          - integer
+          - 'null'
+          format: int64
+          minimum: 0
+      - name: format
+        in: path
+        description: '`csv` for CSV (same as `Accept: text/csv`), `json` for JSON.'
+        required: true
+        schema:
+          oneOf:
+          - $ref: '#/components/schemas/Format'
+          - type: 'null'
+      responses:
+        '200':
+          description: The table
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/FitPage'
+            text/csv:
+              schema:
+                type: string
+        '422':
+          description: Invalid request, with the reason
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+  /v1/fits/{id}:
+    get:
+      tags:
+      - fits
+      summary: One stored fit.
+      operationId: get_fit
+      parameters:
+      - name: id
+        in: path
+        description: Fit id
+        required: true
+        schema:
+          type: integer
+          format: int64
+      responses:
+        '200':
+          description: OK
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Fit'
+        '404':
+          description: No such resource
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+  /v1/jobs:
+    post:
+      tags:
+      - jobs
+      summary: Queue a fit of a stored material.
+      description: |-
+        An identical request (same material bytes, same normalised options) returns the existing
+        job (200) instead of fitting again; models already fitted with the same options are reused
+        and only the missing ones run. A request whose models are all stored already returns a
+        succeeded job at once (200).
+      operationId: create_job
+      requestBody:
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/JobRequest'
+        required: true
+      responses:
+        '200':
+          description: An identical request exists, or every model is fitted already
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Job'
+        '202':
+          description: Queued
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Job'
+          links:
+            GetJob:
+              operationId: get_job
+              parameters:
+                id: $response.body#/id
+        '404':
+          description: No such material
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '422':
+          description: Invalid request, with the reason
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+  /v1/jobs/{id}:
+    get:
+      tags:
+      - jobs
+      summary: 'A job: status, progress, timings and, once succeeded, its fits.'
+      operationId: get_job
+      parameters:
+      - name: id
+        in: path
+        description: Job id
+        required: true
+        schema:
+          type: integer
+          format: int64
+      responses:
+        '200':
+          description: OK
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Job'
+        '404':
+          description: No such resource
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+    delete:
+      tags:
+      - jobs
+      summary: |-
+        Cancel a job: a queued job is cancelled at once (200); a running one stops within one
+        generation (202, `cancel_requested` is true until it has).
+      operationId: cancel_job
+      parameters:
+      - name: id
+        in: path
+        description: Job id
+        required: true
+        schema:
+          type: integer
+          format: int64
+      responses:
+        '200':
+          description: Cancelled
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Job'
+        '202':
+          description: Running; it stops within one generation
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Job'
+        '404':
+          description: No such resource
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '409':
+          description: Already finished
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+  /v1/jobs/{id}/events:
+    get:
+      tags:
+      - jobs
+      summary: |-
+        The job as server-sent events: an `job` event whenever its status or progress changes,
+        then a `done` event with the final state, and the stream ends. Streams close when the
+        server shuts down.
+      operationId: job_events
+      parameters:
+      - name: id
+        in: path
+        description: Job id
+        required: true
+        schema:
+          type: integer
+          format: int64
+      responses:
+        '200':
+          description: '`job` events with the Job JSON, then one `done` event'
+          content:
+            text/event-stream:
+              schema:
+                type: string
+        '404':
+          description: No such resource
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+  /v1/materials:
+    get:
+      tags:
+      - materials
+      summary: List materials, newest first.
+      operationId: list_materials
+      parameters:
+      - name: limit
+        in: path
+        description: Page size, 1–1000 (default 100).
+        required: true
+        schema:
+          type:
+          - integer
+          - 'null'
+          format: int64
+          maximum: 1000
+          minimum: 1
+      - name: offset
+        in: path
+        description: Items to skip (default 0).
+        required: true
+        schema:
+          type:
+          - integer
+          - 'null'
+          format: int64
+          minimum: 0
+      responses:
+        '200':
+          description: OK
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/MaterialPage'
+        '422':
+          description: Invalid request, with the reason
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+    post:
+      tags:
+      - materials
+      summary: Upload a MERL `.binary` file as the raw request body.
+      operationId: upload_material
+      parameters:
+      - name: name
+        in: path
+        description: A human name for the material (kept from the first upload of these bytes).
+        required: true
+        schema:
+          type:
+          - string
+          - 'null'
+          maxLength: 200
+      requestBody:
+        description: 'The MERL .binary file: a 12-byte header (int32 90, 90, 180) and 3 × 1,458,000 little-endian doubles, 34,992,012 bytes in all.'
+        content:
+          application/octet-stream:
+            schema:
+              type: array
+              items:
+                type: integer
+                format: int32
+                minimum: 0
+        required: true
+      responses:
+        '200':
+          description: The same bytes were uploaded before
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Material'
+        '201':
+          description: New bytes, stored
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Material'
+        '413':
+          description: Larger than the limit
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '422':
+          description: Not a valid MERL file, with the reason
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+  /v1/materials/{id}:
+    get:
+      tags:
+      - materials
+      summary: One material.
+      operationId: get_material
+      parameters:
+      - name: id
+        in: path
+        description: The material's sha256
+        required: true
+        schema:
+          type: string
+      responses:
+        '200':
+          description: OK
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Material'
+        '404':
+          description: No such resource
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+    delete:
+      tags:
+      - materials
+      summary: Delete a material, its jobs and its fits.
+      operationId: delete_material
+      parameters:
+      - name: id
+        in: path
+        description: The material's sha256
+        required: true
+        schema:
+          type: string
+      responses:
+        '204':
+          description: Deleted
+        '404':
+          description: No such resource
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '409':
+          description: A job on it is queued or running
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+components:
+  schemas:
+    Fit:
+      type: object
+      description: 'One stored fit: the seed''s table row.'
+      required:
+      - id
+      - material
+      - model
+      - preset
+      - rho
+      - specular_kind
+      - specular
+      - ni
+      - eps
+      - rmse
+      - n_pairs
+      - wall_s
+      - evaluations
+      - warnings
+      - options
+      - created_at_ms
+      properties:
+        B:
+          type:
+          - number
+          - 'null'
+          format: double
+          description: Löw's B.
+        C:
+          type:
+          - number
+          - 'null'
+          format: double
+          description: Löw's C.
+        created_at_ms:
+          type: integer
+          format: int64
+          description: Time stored, Unix ms.
+        eps:
+          type: number
+          format: double
+          description: Normalised distance ε (seed eq. 4).
+        evaluations:
+          type: integer
+          format: int64
+          description: Model evaluations spent.
+        gamma:
+          type:
+          - number
+          - 'null'
+          format: double
+          description: 'STD shape γ (2 for GGX, null for Beckmann: γ = ∞).'
+        id:
+          type: integer
+          format: int64
+          description: Fit id.
+        job_id:
+          type:
+          - integer
+          - 'null'
+          format: int64
+          description: The job that produced it.
+        material:
+          type: string
+          description: The material's id.
+        model:
+          $ref: '#/components/schemas/ModelName'
+          description: Model.
+        n_pairs:
+          type: integer
+          format: int64
+          description: Direction pairs used (N).
+        ni:
+          type: number
+          format: double
+          description: Refractive index of the Fresnel term.
+        options:
+          type: object
+          description: The options the fit ran with (without the model list).
+        preset:
+          $ref: '#/components/schemas/PresetName'
+          description: Preset.
+        rho:
+          type: array
+          items:
+            type: number
+            format: double
+          description: Diffuse albedo ρ (R, G, B).
+        rmse:
+          type: number
+          format: double
+          description: RMSE (seed eq. 5).
+        sigma:
+          type:
+          - number
+          - 'null'
+          format: double
+          description: Roughness σ (Cook–Torrance).
+        specular:
+          type: array
+          items:
+            type: number
+            format: double
+          description: 'Specular factor (R, G, B): ρs for Cook–Torrance models, A for Löw.'
+        specular_kind:
+          type: string
+          description: 'Which specular factor `specular` holds: `ks` (ρs, Cook–Torrance) or `A` (Löw).'
+        wall_s:
+          type: number
+          format: double
+          description: Wall time of the fit, s.
+        warnings:
+          type: array
+          items:
+            type: string
+          description: Warnings of the fit.
+    FitPage:
+      type: object
+      description: A page of fits.
+      required:
+      - items
+      - total
+      - limit
+      - offset
+      properties:
+        items:
+          type: array
+          items:
+            $ref: '#/components/schemas/Fit'
+          description: The fits, in id order.
+        limit:
+          type: integer
+          format: int64
+          description: Page size used.
+        offset:
+          type: integer
+          format: int64
+          description: Offset used.
+        total:
+          type: integer
+          format: int64
+          description: Fits matching the filters in total.
+    Health:
+      type: object
+      description: '`GET /healthz`.'
+      required:
+      - status
+      properties:
+        status:
+          type: string
+          description: '`ok` when the database answers.'
+    Job:
+      type: object
+      description: A fit job.
+      required:
+      - id
+      - status
+      - material
+      - models
+      - pending_models
+      - options
+      - attempts
+      - max_attempts
+      - cancel_requested
+      - created_at_ms
+      - fits
+      - links
+      properties:
+        attempts:
+          type: integer
+          format: int64
+          description: Claims so far.
+        cancel_requested:
+          type: boolean
+          description: A cancel was requested and the worker will stop within one generation.
+        created_at_ms:
+          type: integer
+          format: int64
+          description: Creation time, Unix ms.
+        error:
+          type:
+          - string
+          - 'null'
+          description: The last attempt's error.
+        finished_at_ms:
+          type:
+          - integer
+          - 'null'
+          format: int64
+          description: End, Unix ms.
+        fits:
+          type: array
+          items:
+            type: integer
+            format: int64
+          description: Ids of the stored fits of this request (when succeeded).
+        id:
+          type: integer
+          format: int64
+          description: Job id.
+        links:
+          $ref: '#/components/schemas/JobLinks'
+          description: Related resources.
+        material:
+          type: string
+          description: The material's id.
+        max_attempts:
+          type: integer
+          format: int64
+          description: Claims allowed.
+        models:
+          type: array
+          items:
+            $ref: '#/components/schemas/ModelName'
+          description: The models requested.
+        options:
+          type: object
+          description: The normalised options the fit runs with (defaults filled in).
+        pending_models:
+          type: array
+          items:
+            $ref: '#/components/schemas/ModelName'
+          description: The models this job fits itself (the others were stored already).
+        progress:
+          oneOf:
+          - $ref: '#/components/schemas/JobProgress'
+            description: Progress of the running fit (persisted every second or so).
+          - type: 'null'
+        started_at_ms:
+          type:
+          - integer
+          - 'null'
+          format: int64
+          description: First start, Unix ms.
+        status:
+          $ref: '#/components/schemas/JobState'
+          description: Status.
+    JobLinks:
+      type: object
+      description: Links of a job.
+      required:
+      - self
+      - events
+      - material
+      - fits
+      properties:
+        events:
+          type: string
+          description: Its server-sent event stream.
+        fits:
+          type: string
+          description: The fits table of its material.
+        material:
+          type: string
+          description: Its material.
+        self:
+          type: string
+          description: This job.
+    JobProgress:
+      type: object
+      description: Progress of a running fit.
+      required:
+      - model
+      - channel
+      - generation
+      - evaluations
+      - best_eps
+      properties:
+        best_eps:
+          type: number
+          format: double
+          description: Best ε of this channel so far.
+        channel:
+          type: integer
+          format: int32
+          description: 'Channel: 0 red, 1 green, 2 blue.'
+          minimum: 0
+        evaluations:
+          type: integer
+          format: int64
+          description: Model evaluations so far in this model's fit.
+          minimum: 0
+        generation:
+          type: integer
+          format: int32
+          description: Generation (or iteration) within the channel.
+          minimum: 0
+        model:
+          $ref: '#/components/schemas/ModelName'
+          description: Model being fitted.
+    JobRequest:
+      type: object
+      description: '`POST /v1/jobs`: what to fit.'
+      required:
+      - material
+      properties:
+        material:
+          type: string
+          description: The material's id (sha256), as returned by `POST /v1/materials`.
+        models:
+          type:
+          - array
+          - 'null'
+          items:
+            $ref: '#/components/schemas/ModelName'
+          description: 'Models to fit (default: all four). Order and duplicates do not matter.'
+        options:
+          type:
+          - object
+          - 'null'
+          description: |-
+            Further fitting options (sample counts, budgets, …) by name; unknown names are
+            rejected with the list of known ones.
+        preset:
+          oneOf:
+          - $ref: '#/components/schemas/PresetName'
+            description: Preset (default `fast`).
+          - type: 'null'
+        seed:
+          type:
+          - integer
+          - 'null'
+          format: int64
+          description: 'Seed of every random stream (default 0): the same seed gives the same fit.'
+          minimum: 0
+      additionalProperties: false
+    JobState:
+      type: string
+      description: Status of a job.
+      enum:
+      - queued
+      - running
+      - succeeded
+      - failed
+      - cancelled
+    Material:
+      type: object
+      description: A stored material.
+      required:
+      - id
+      - bytes
+      - created_at_ms
+      - links
+      properties:
+        bytes:
+          type: integer
+          format: int64
+          description: Size in bytes.
+        created_at_ms:
+          type: integer
+          format: int64
+          description: Upload time, Unix milliseconds.
+        id:
+          type: string
+          description: 'The sha256 of the bytes (lowercase hex): the material''s id.'
+        links:
+          $ref: '#/components/schemas/MaterialLinks'
+          description: Related resources.
+        name:
+          type:
+          - string
+          - 'null'
+          description: The name given at upload (`?name=`).
+    MaterialLinks:
+      type: object
+      description: Links of a material.
+      required:
+      - self
+      - fits
+      properties:
+        fits:
+          type: string
+          description: Its stored fits.
+        self:
+          type: string
+          description: This material.
+    MaterialPage:
+      type: object
+      description: A page of materials.
+      required:
+      - items
+      - total
+      - limit
+      - offset
+      properties:
+        items:
+          type: array
+          items:
+            $ref: '#/components/schemas/Material'
+          description: The materials, newest first.
+        limit:
+          type: integer
+          format: int64
+          description: Page size used.
+        offset:
+          type: integer
+          format: int64
+          description: Offset used.
+        total:
+          type: integer
+          format: int64
+          description: Materials in total.
+    ModelName:
+      type: string
+      description: A model name.
+      enum:
+      - std
+      - ggx
+      - beckmann
+      - low
+    PresetName:
+      type: string
+      description: A preset name.
+      enum:
+      - fast
+      - paper
+    Problem:
+      type: object
+      description: An RFC 9457 problem document.
+      required:
+      - type
+      - title
+      - status
+      - detail
+      properties:
+        detail:
+          type: string
+          description: What went wrong and what to do about it.
+        status:
+          type: integer
+          format: int32
+          description: The HTTP status code.
+          minimum: 0
+        title:
+          type: string
+          description: Short summary (the status's reason phrase).
+        type:
+          type: string
+          description: A URI naming the problem type; `about:blank` means "see the status code".
+tags:
+- name: materials
+  description: MERL files, content-addressed by sha256
+- name: jobs
+  description: 'Fit jobs: queue, progress, events, cancel'
+- name: fits
+  description: The stored fits table
+- name: ops
+  description: Health, metrics, this document
