@@ -50,7 +50,7 @@ paths:
           content:
             application/yaml:
               schema:
-                type: string
+                type: object
   /v1/fits:
     get:
       tags:
@@ -68,13 +68,20 @@ paths:
           type:
           - string
           - 'null'
+          pattern: ^[0-9a-f]{64}$
       - name: model
         in: path
         description: Only this model.
         required: true
         schema:
           oneOf:
-          - $ref: '#/components/schemas/ModelName'
+          - type: string
+            description: A model name.
+            enum:
+            - std
+            - ggx
+            - beckmann
+            - low
           - type: 'null'
       - name: preset
         in: path
@@ -82,7 +89,11 @@ paths:
         required: true
         schema:
           oneOf:
-          - $ref: '#/components/schemas/PresetName'
+          - type: string
+            description: A preset name.
+            enum:
+            - fast
+            - paper
           - type: 'null'
       - name: limit
         in: path
@@ -104,6 +115,7 @@ paths:
           - integer
           - 'null'
           format: int64
+          maximum: 1000000000
           minimum: 0
       - name: format
         in: path
@@ -111,7 +123,11 @@ paths:
         required: true
         schema:
           oneOf:
-          - $ref: '#/components/schemas/Format'
+          - type: string
+            description: Response format of the table.
+            enum:
+            - json
+            - csv
           - type: 'null'
       responses:
         '200':
@@ -180,6 +196,11 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/Job'
+          links:
+            GetJob:
+              operationId: get_job
+              parameters:
+                id: $response.body#/id
         '202':
           description: Queued
           content:
@@ -187,12 +208,38 @@ paths:
               schema:
                 $ref: '#/components/schemas/Job'
           links:
+            CancelJob:
+              operationId: cancel_job
+              parameters:
+                id: $response.body#/id
             GetJob:
               operationId: get_job
               parameters:
                 id: $response.body#/id
+            JobEvents:
+              operationId: job_events
+              parameters:
+                id: $response.body#/id
+        '400':
+          description: The body is not JSON
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
         '404':
           description: No such material
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '413':
+          description: The body is larger than 2 MiB
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '415':
+          description: The body is not declared application/json
           content:
             application/problem+json:
               schema:
@@ -327,6 +374,7 @@ paths:
           - integer
           - 'null'
           format: int64
+          maximum: 1000000000
           minimum: 0
       responses:
         '200':
@@ -374,12 +422,28 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/Material'
+          links:
+            GetMaterial:
+              operationId: get_material
+              parameters:
+                id: $response.body#/id
         '201':
           description: New bytes, stored
           content:
             application/json:
               schema:
                 $ref: '#/components/schemas/Material'
+          links:
+            GetMaterial:
+              operationId: get_material
+              parameters:
+                id: $response.body#/id
+        '400':
+          description: The body could not be read
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
         '413':
           description: Larger than the limit
           content:
@@ -745,6 +809,7 @@ components:
         material:
           type: string
           description: The material's id (sha256), as returned by `POST /v1/materials`.
+          pattern: ^[0-9a-f]{64}$
         models:
           type:
           - array
@@ -770,6 +835,7 @@ components:
           - 'null'
           format: int64
           description: 'Seed of every random stream (default 0): the same seed gives the same fit.'
+          maximum: 18446744073709551615
           minimum: 0
       additionalProperties: false
     JobState:

@@ -27,18 +27,22 @@ pub enum Format {
 #[derive(Debug, Deserialize, IntoParams)]
 pub struct FitsQuery {
     /// Only this material (its sha256).
+    #[param(pattern = "^[0-9a-f]{64}$")]
     pub material: Option<String>,
     /// Only this model.
+    #[param(inline)]
     pub model: Option<ModelName>,
     /// Only this preset.
+    #[param(inline)]
     pub preset: Option<PresetName>,
     /// Page size, 1–1000 (default 100).
     #[param(minimum = 1, maximum = 1000)]
     pub limit: Option<i64>,
     /// Rows to skip (default 0).
-    #[param(minimum = 0)]
+    #[param(minimum = 0, maximum = 1000000000)]
     pub offset: Option<i64>,
     /// `csv` for CSV (same as `Accept: text/csv`), `json` for JSON.
+    #[param(inline)]
     pub format: Option<Format>,
 }
 

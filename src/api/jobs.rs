@@ -64,8 +64,16 @@ fn with_location(status: StatusCode, job: Job) -> Response {
     request_body = JobRequest,
     responses(
         (status = 202, description = "Queued", body = Job,
+            links(
+                ("GetJob" = (operation_id = "get_job", parameters(("id" = "$response.body#/id")))),
+                ("JobEvents" = (operation_id = "job_events", parameters(("id" = "$response.body#/id")))),
+                ("CancelJob" = (operation_id = "cancel_job", parameters(("id" = "$response.body#/id")))),
+            )),
+        (status = 200, description = "An identical request exists, or every model is fitted already", body = Job,
             links(("GetJob" = (operation_id = "get_job", parameters(("id" = "$response.body#/id")))))),
-        (status = 200, description = "An identical request exists, or every model is fitted already", body = Job),
+        (status = 400, description = "The body is not JSON", body = Problem, content_type = "application/problem+json"),
+        (status = 413, description = "The body is larger than 2 MiB", body = Problem, content_type = "application/problem+json"),
+        (status = 415, description = "The body is not declared application/json", body = Problem, content_type = "application/problem+json"),
         (status = 404, description = "No such material", body = Problem, content_type = "application/problem+json"),
         (status = 422, description = "Invalid request, with the reason", body = Problem, content_type = "application/problem+json"),
     )
@@ -170,6 +178,7 @@ pub async fn get_job(
     delete,
     path = "/v1/jobs/{id}",
     tag = "jobs",
+    operation_id = "cancel_job",
     params(("id" = i64, Path, description = "Job id")),
     responses(
         (status = 200, description = "Cancelled", body = Job),
@@ -217,6 +226,7 @@ pub async fn cancel_job(
     get,
     path = "/v1/jobs/{id}/events",
     tag = "jobs",
+    operation_id = "job_events",
     params(("id" = i64, Path, description = "Job id")),
     responses(
         (status = 200, description = "`job` events with the Job JSON, then one `done` event", content_type = "text/event-stream", body = String),

@@ -31,7 +31,7 @@ pub struct PageQuery {
     #[param(minimum = 1, maximum = 1000)]
     pub limit: Option<i64>,
     /// Items to skip (default 0).
-    #[param(minimum = 0)]
+    #[param(minimum = 0, maximum = 1000000000)]
     pub offset: Option<i64>,
 }
 
@@ -44,9 +44,9 @@ pub(crate) fn page(limit: Option<i64>, offset: Option<i64>) -> Result<(i64, i64)
             "limit must be between 1 and 1000; got {limit}"
         )));
     }
-    if offset < 0 {
+    if !(0..=1_000_000_000).contains(&offset) {
         return Err(ApiError::unprocessable(format!(
-            "offset must be 0 or more; got {offset}"
+            "offset must be between 0 and 1000000000; got {offset}"
         )));
     }
     Ok((limit, offset))
@@ -76,8 +76,11 @@ fn too_large(limit: usize) -> ApiError {
                        3 × 1,458,000 little-endian doubles, 34,992,012 bytes in all."
     ),
     responses(
-        (status = 201, description = "New bytes, stored", body = Material),
-        (status = 200, description = "The same bytes were uploaded before", body = Material),
+        (status = 201, description = "New bytes, stored", body = Material,
+            links(("GetMaterial" = (operation_id = "get_material", parameters(("id" = "$response.body#/id")))))),
+        (status = 200, description = "The same bytes were uploaded before", body = Material,
+            links(("GetMaterial" = (operation_id = "get_material", parameters(("id" = "$response.body#/id")))))),
+        (status = 400, description = "The body could not be read", body = Problem, content_type = "application/problem+json"),
         (status = 413, description = "Larger than the limit", body = Problem, content_type = "application/problem+json"),
         (status = 422, description = "Not a valid MERL file, with the reason", body = Problem, content_type = "application/problem+json"),
     )
@@ -195,6 +198,7 @@ fn check_sha(id: &str) -> Result<(), ApiError> {
     get,
     path = "/v1/materials/{id}",
     tag = "materials",
+    operation_id = "get_material",
     params(("id" = String, Path, description = "The material's sha256")),
     responses(
         (status = 200, description = "OK", body = Material),

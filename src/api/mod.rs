@@ -279,7 +279,7 @@ fn write_histogram(w: &mut String, name: &str, labels: &str, h: &crate::jobs::Hi
     get,
     path = "/openapi.yaml",
     tag = "ops",
-    responses((status = 200, description = "The OpenAPI document", content_type = "application/yaml", body = String))
+    responses((status = 200, description = "The OpenAPI document", content_type = "application/yaml", body = Object))
 )]
 async fn openapi_yaml() -> Response {
     (

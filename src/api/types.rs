@@ -112,6 +112,7 @@ pub struct MaterialPage {
 #[serde(deny_unknown_fields)]
 pub struct JobRequest {
     /// The material's id (sha256), as returned by `POST /v1/materials`.
+    #[schema(pattern = "^[0-9a-f]{64}$")]
     pub material: String,
     /// Models to fit (default: all four). Order and duplicates do not matter.
     #[serde(default)]
@@ -120,14 +121,32 @@ pub struct JobRequest {
     #[serde(default)]
     pub preset: Option<PresetName>,
     /// Seed of every random stream (default 0): the same seed gives the same fit.
-    #[serde(default)]
-    #[schema(minimum = 0)]
+    #[serde(default, deserialize_with = "de_seed")]
+    #[schema(minimum = 0, maximum = 18446744073709551615_u64)]
     pub seed: Option<u64>,
     /// Further fitting options (sample counts, budgets, …) by name; unknown names are
     /// rejected with the list of known ones.
     #[serde(default)]
     #[schema(value_type = Option<Object>)]
     pub options: Option<serde_json::Map<String, serde_json::Value>>,
+}
+
+/// A seed: a JSON integer from 0 to 2⁶⁴ − 1; an integral float such as `7.0` (JSON Schema's
+/// integers include them) is accepted up to 2⁵³, where floats stop being exact.
+fn de_seed<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<u64>, D::Error> {
+    let n: Option<serde_json::Number> = Option::deserialize(d)?;
+    let Some(n) = n else { return Ok(None) };
+    if let Some(u) = n.as_u64() {
+        return Ok(Some(u));
+    }
+    match n.as_f64() {
+        Some(f) if f.fract() == 0.0 && (0.0..=9_007_199_254_740_992.0).contains(&f) => {
+            Ok(Some(f as u64))
+        }
+        _ => Err(serde::de::Error::custom(format!(
+            "seed must be an integer from 0 to 18446744073709551615; got {n}"
+        ))),
+    }
 }
 
 /// Progress of a running fit.
