@@ -60,6 +60,9 @@ pub struct PacedFitter {
     pub calls: AtomicUsize,
     /// Fail the first `fail_first` calls with this message.
     pub fail_first: usize,
+    /// Keep every thread of the fit pool busy during each generation instead of sleeping, as
+    /// a real fit does.
+    pub burn: bool,
 }
 
 impl PacedFitter {
@@ -68,6 +71,7 @@ impl PacedFitter {
             gen_ms,
             calls: AtomicUsize::new(0),
             fail_first: 0,
+            burn: false,
         }
     }
 }
@@ -101,7 +105,20 @@ impl Fitter for PacedFitter {
                 if cancel.load(Ordering::Relaxed) {
                     return Err(FitError::Cancelled);
                 }
-                std::thread::sleep(Duration::from_millis(self.gen_ms));
+                if self.burn {
+                    let until = Instant::now() + Duration::from_millis(self.gen_ms);
+                    rayon::broadcast(|_| {
+                        let mut x = 1.0f64;
+                        while Instant::now() < until {
+                            for _ in 0..1000 {
+                                x = (x * 1.000_001).sqrt() + 1.0;
+                            }
+                        }
+                        std::hint::black_box(x);
+                    });
+                } else {
+                    std::thread::sleep(Duration::from_millis(self.gen_ms));
+                }
                 progress(&Progress {
                     model,
                     channel: 0,
