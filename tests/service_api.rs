@@ -102,7 +102,7 @@ async fn walkthrough_upload_jobs_progress_sse_table() {
     let last_data = sse_text
         .lines()
         .filter_map(|l| l.strip_prefix("data: "))
-        .last()
+        .next_back()
         .unwrap();
     let last: serde_json::Value = serde_json::from_str(last_data).unwrap();
     assert_eq!(last["status"], "succeeded");
