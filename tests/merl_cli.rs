@@ -1,0 +1,130 @@
+//! `facetfit synth` and `facetfit info`, run as the real binary on files in a tempdir.
+//! The NBRDF check needs `shared/data/nbrdf` and skips with a message when it is absent.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+use sha2::Digest;
+
+fn facetfit() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_facetfit"))
+}
+
+fn shared() -> PathBuf {
+    std::env::var_os("FACETFIT_SHARED")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared"))
+}
+
+fn run_ok(cmd: &mut Command) -> String {
+    let out = cmd.output().unwrap();
+    assert!(
+        out.status.success(),
+        "{cmd:?} failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).unwrap()
+}
+
+#[test]
+fn info_on_an_nbrdf_file_of_blue_acrylic_matches_the_readme_check_value() {
+    let net = shared().join("data/nbrdf/blue-acrylic.json");
+    if !net.exists() {
+        eprintln!(
+            "SKIPPED: {} is absent (set FACETFIT_SHARED to the shared folder)",
+            net.display()
+        );
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("blue-acrylic.binary");
+    run_ok(
+        facetfit()
+            .arg("synth")
+            .arg("-o")
+            .arg(&file)
+            .arg("--nbrdf")
+            .arg(&net),
+    );
+    let json = run_ok(
+        facetfit()
+            .arg("info")
+            .arg(&file)
+            .args(["--json", "--at", "0,0,45,0"]),
+    );
+    let info: serde_json::Value = serde_json::from_str(&json).unwrap();
+    let bytes = std::fs::read(&file).unwrap();
+    assert_eq!(bytes.len(), 34_992_012);
+    assert_eq!(info["size"], 34_992_012);
+    assert_eq!(info["header"], serde_json::json!([90, 90, 180]));
+    assert_eq!(
+        info["sha256"].as_str().unwrap(),
+        hex::encode(sha2::Sha256::digest(&bytes))
+    );
+    // The bin-centre horizon mask of merl-format.md §1.6.
+    assert_eq!(info["valid_cells"], 1_096_216);
+
+    // The README's check: i at the normal, o at 45° in the plane → θh = θd = 22.5°, φd = 180°,
+    // giving (0.003608, 0.011463, 0.034224) per sr. Its cell, by hand: θh bin
+    // floor(90·sqrt(22.5/90)) = 45, θd bin 22, φd = 180° → clamped to 179, i.e. flat index
+    // 179 + 22·180 + 45·16,200 = 733,139. The file holds the network at that cell's centre
+    // (θh 23.0°, θd 22.5°, φd 179.5°), so it matches the check value to the cell's width (2 %).
+    let at = &info["at"][0];
+    assert_eq!(at["bins"], serde_json::json!([45, 22, 179]));
+    assert_eq!(at["cell"], 733_139);
+    let check = [0.003608, 0.011463, 0.034224];
+    let scale = [1.0 / 1500.0, 1.15 / 1500.0, 1.66 / 1500.0];
+    for c in 0..3 {
+        let v = at["value"][c].as_f64().unwrap();
+        assert!(
+            (v - check[c]).abs() < 0.02 * check[c],
+            "channel {c}: {v} vs {}",
+            check[c]
+        );
+        // The raw double at the hand-computed channel-major offset, times its scale factor,
+        // is what info reported.
+        let o = 12 + 8 * (c * 1_458_000 + 733_139);
+        let raw = f64::from_le_bytes(bytes[o..o + 8].try_into().unwrap());
+        assert!((raw * scale[c] - v).abs() <= 1e-15 * v, "{raw} vs {v}");
+    }
+
+    // The table form says the same.
+    let text = run_ok(facetfit().arg("info").arg(&file));
+    assert!(text.contains("valid cells  1096216 of 1458000"), "{text}");
+    assert!(text.contains("header       (90, 90, 180)"), "{text}");
+}
+
+#[test]
+fn info_and_synth_report_bad_input_and_exit_nonzero() {
+    let dir = tempfile::tempdir().unwrap();
+    let short = dir.path().join("short.binary");
+    let mut b = Vec::new();
+    for d in [90i32, 90, 180] {
+        b.extend_from_slice(&d.to_le_bytes());
+    }
+    b.extend_from_slice(&[0u8; 100]);
+    std::fs::write(&short, &b).unwrap();
+    let out = facetfit().arg("info").arg(&short).output().unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("it is 112 bytes, 34,991,900 bytes shorter"),
+        "{err}"
+    );
+
+    let out = facetfit()
+        .args(["synth", "-o"])
+        .arg(dir.path().join("x.binary"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--model"));
+    let out = facetfit()
+        .args(["synth", "--model", "ggx", "--ks", "1,1,1", "-o"])
+        .arg(dir.path().join("x.binary"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("needs --sigma"));
+    assert!(!dir.path().join("x.binary").exists());
+}
