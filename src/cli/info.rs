@@ -142,12 +142,11 @@ fn print_table(out: &mut impl Write, info: &Info<'_>, stats: &MerlStats) -> std:
         "{:<7} {:>12} {:>12} {:>12}   {:>12} {:>12} {:>12}",
         "channel", "min 1/sr", "mean 1/sr", "max 1/sr", "raw min", "raw mean", "raw max"
     )?;
-    for c in 0..3 {
-        let (s, r) = (stats.scaled[c], stats.raw[c]);
+    for ((name, s), r) in CHANNELS.iter().zip(&stats.scaled).zip(&stats.raw) {
         writeln!(
             out,
             "{:<7} {:>12.6} {:>12.6} {:>12.6}   {:>12.4} {:>12.4} {:>12.4}",
-            CHANNELS[c], s.min, s.mean, s.max, r.min, r.mean, r.max
+            name, s.min, s.mean, s.max, r.min, r.mean, r.max
         )?;
     }
     for l in &info.at {
