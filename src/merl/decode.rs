@@ -88,23 +88,6 @@ fn decode_into(src: &[[u8; 8]], dst: &mut Vec<f64>, base: usize, nf: &mut NonFin
     }
 }
 
-/// Decode the 3 · 1,458,000 values after the header of a file whose length is already checked.
-pub(super) fn decode_body(body: &[u8]) -> Result<Vec<f64>, MerlError> {
-    let (values, rest) = body.as_chunks::<8>();
-    if values.len() != 3 * CELLS || !rest.is_empty() {
-        return Err(check_len((HEADER_BYTES + body.len()) as u64)
-            .err()
-            .unwrap_or(MerlError::WrongValueCount(values.len())));
-    }
-    let mut data = Vec::with_capacity(3 * CELLS);
-    let mut nf = NonFinite::default();
-    for (k, block) in values.chunks(4096).enumerate() {
-        decode_into(block, &mut data, k * 4096, &mut nf);
-    }
-    nf.check()?;
-    Ok(data)
-}
-
 /// An incremental parser for a MERL file arriving in chunks (an upload stream): push each
 /// chunk as it comes, then [`MerlDecoder::finish`]. It decodes into the table as bytes arrive
 /// (no buffer of the whole file), hashes them, and fails at the first chunk once the header is

@@ -267,16 +267,17 @@ impl Merl {
     /// Parse and validate a whole file held in memory. This is the upload contract: every
     /// [`MerlError`] says in its Display what is wrong and what a valid file looks like.
     ///
-    /// One pass decodes the doubles straight from the slice into the table, while the sha256
-    /// of the bytes is computed on a second core.
+    /// One pass over the bytes, in 64 KiB blocks: each block is hashed (sha256) and decoded
+    /// straight into the table while it is in cache; no copy of the bytes is made. It stays on
+    /// the calling thread on purpose: hashing on a rayon thread saved ~15 ms on an idle machine
+    /// but made an upload wait behind any fit occupying the pool.
     pub fn from_bytes(bytes: &[u8]) -> Result<Merl, MerlError> {
         decode::check_header_and_len(bytes)?;
-        let (digest, decoded) = rayon::join(
-            || -> [u8; 32] { Sha256::digest(bytes).into() },
-            || decode::decode_body(&bytes[HEADER_BYTES..]),
-        );
-        let data = decoded?;
-        Merl::validated(data, digest)
+        let mut dec = MerlDecoder::new();
+        for block in bytes.chunks(64 * 1024) {
+            dec.push(block)?;
+        }
+        dec.finish()
     }
 
     /// Parse and validate from a reader (a file, a socket), decoding in 64 KiB chunks with no
