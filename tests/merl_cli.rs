@@ -120,11 +120,75 @@ fn info_and_synth_report_bad_input_and_exit_nonzero() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("--model"));
     let out = facetfit()
-        .args(["synth", "--model", "ggx", "--ks", "1,1,1", "-o"])
+        .args([
+            "synth", "--model", "ggx", "--ks", "1,1,1", "--ni", "1.5", "-o",
+        ])
         .arg(dir.path().join("x.binary"))
         .output()
         .unwrap();
     assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("needs --sigma"));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("sigma is required by model ggx"), "{err}");
     assert!(!dir.path().join("x.binary").exists());
+}
+
+#[test]
+fn synth_writes_the_model_the_flags_describe() {
+    use facetfit::brdf::{ModelKind, ModelParams};
+    use facetfit::merl::{Merl, cell_centre_dirs, flat_index};
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("std.binary");
+    run_ok(facetfit().arg("synth").arg("-o").arg(&file).args([
+        "--model",
+        "std",
+        "--rho",
+        "0.1,0.05,0.02",
+        "--ks",
+        "1,0.8,0.6",
+        "--ni",
+        "1.5",
+        "--sigma",
+        "0.1",
+        "--gamma",
+        "3",
+    ]));
+    let m = Merl::from_file(&file).unwrap();
+    let model = ModelParams {
+        model: ModelKind::Std,
+        rho: [0.1, 0.05, 0.02],
+        ks: Some([1.0, 0.8, 0.6]),
+        a: None,
+        ni: 1.5,
+        sigma: Some(0.1),
+        gamma: Some(3.0),
+        b: None,
+        c: None,
+    }
+    .to_model()
+    .unwrap();
+    for (a, b, c) in [(0, 0, 0), (10, 20, 30), (45, 22, 179), (80, 5, 90)] {
+        let cell = flat_index(a, b, c);
+        let (i, o) = cell_centre_dirs(cell);
+        let want = model.eval(i, o);
+        let got = m.cell_value(cell).unwrap();
+        for ch in 0..3 {
+            assert!(
+                (got[ch] - want[ch]).abs() <= 1e-12 * want[ch],
+                "{got:?} {want:?}"
+            );
+        }
+    }
+    // Noise and drop flags reach the writer: fewer valid cells, reproducible by seed.
+    let noisy = dir.path().join("noisy.binary");
+    let sha = |p: &std::path::Path| Merl::from_file(p).unwrap().sha256_hex();
+    let args = [
+        "--model", "ggx", "--ks", "0.5", "--ni", "1.4", "--sigma", "0.2", "--noise", "0.02",
+        "--drop", "0.01", "--seed", "3",
+    ];
+    run_ok(facetfit().arg("synth").arg("-o").arg(&noisy).args(args));
+    let first = sha(&noisy);
+    let n = Merl::from_file(&noisy).unwrap();
+    assert!(n.stats().valid_cells < 1_096_216 && n.stats().valid_cells > 1_080_000);
+    run_ok(facetfit().arg("synth").arg("-o").arg(&noisy).args(args));
+    assert_eq!(sha(&noisy), first);
 }

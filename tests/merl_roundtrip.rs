@@ -194,3 +194,70 @@ fn bad_models_and_options_are_refused() {
     .unwrap_err();
     assert!(e.to_string().contains("noise must be"), "{e}");
 }
+
+/// The four models of the model core, through a file and back.
+#[test]
+fn every_model_of_the_core_round_trips_through_a_file() {
+    use facetfit::brdf::{ModelKind, ModelParams};
+    let ct = |model, gamma| ModelParams {
+        model,
+        rho: [0.3, 0.1, 0.05],
+        ks: Some([1.0, 0.8, 0.5]),
+        a: None,
+        ni: 1.5,
+        sigma: Some(0.1),
+        gamma,
+        b: None,
+        c: None,
+    };
+    let low = ModelParams {
+        model: ModelKind::Low,
+        rho: [0.2, 0.1, 0.05],
+        ks: None,
+        a: Some([20.0, 15.0, 10.0]),
+        ni: 1.5,
+        sigma: None,
+        gamma: None,
+        b: Some(400.0),
+        c: Some(0.8),
+    };
+    let dir = tempfile::tempdir().unwrap();
+    for p in [
+        ct(ModelKind::Std, Some(3.0)),
+        ct(ModelKind::Ggx, None),
+        ct(ModelKind::Beckmann, None),
+        low,
+    ] {
+        let model = p.to_model().unwrap();
+        let path = dir.path().join(format!("{}.binary", p.model));
+        Merl::from_fn(|i, o| model.eval(i, o), &SynthOptions::default())
+            .unwrap()
+            .write_file(&path)
+            .unwrap();
+        let m = Merl::from_file(&path).unwrap();
+        let mut below = 0;
+        let mut worst = 0.0f64;
+        for a in 0..90 {
+            for b in 0..90 {
+                for c in 0..180 {
+                    let cell = c + 180 * b + 180 * 90 * a;
+                    let (i, o) = centre(a, b, c);
+                    if i.z <= 0.0 || o.z <= 0.0 {
+                        below += 1;
+                        assert_eq!(m.cell_value(cell), None);
+                        continue;
+                    }
+                    let got = m.cell_value(cell).unwrap();
+                    let want = model.eval(i, o);
+                    for ch in 0..3 {
+                        let rel = (got[ch] - want[ch]).abs() / want[ch];
+                        worst = worst.max(rel);
+                        assert!(rel <= 1e-12, "{} cell {cell}: {got:?} vs {want:?}", p.model);
+                    }
+                }
+            }
+        }
+        eprintln!("{}: worst relative error {worst:.2e}", p.model);
+        assert_eq!(m.stats().invalid_cells, below);
+    }
+}

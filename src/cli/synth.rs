@@ -30,102 +30,77 @@ pub fn parse_rgb(s: &str) -> Result<[f64; 3], String> {
     }
 }
 
-/// The model and its parameters, with the flag names of `facetfit eval`.
+/// The model and its parameters, with the flag names and meanings of `facetfit eval`
+/// (whose arguments also hold the directions, so they are not reused as a struct).
 #[derive(Debug, Clone, clap::Args)]
 pub struct ModelArgs {
-    /// The analytic model.
+    /// The analytic model: std, ggx, beckmann or low.
     #[arg(long)]
     pub model: Option<ModelKind>,
-    /// Diffuse albedo ρ per channel, r,g,b (the Lambertian term is ρ/π).
+    /// Diffuse albedo ρ: r,g,b (or one value for all three), each in [0, 1].
     #[arg(long, value_parser = parse_rgb, default_value = "0,0,0")]
     pub rho: [f64; 3],
-    /// Cook–Torrance specular factor ρs per channel, r,g,b (std, ggx, beckmann).
+    /// Specular factor ρs (Cook–Torrance models): r,g,b or one value, each in [0, 3].
     #[arg(long, value_parser = parse_rgb)]
     pub ks: Option<[f64; 3]>,
-    /// Refractive index of the Fresnel term.
-    #[arg(long, default_value_t = 1.5)]
-    pub ni: f64,
-    /// Roughness σ (std, ggx, beckmann).
+    /// Refractive index of the Fresnel term, in [1, 3].
+    #[arg(long)]
+    pub ni: Option<f64>,
+    /// Roughness σ (std, ggx, beckmann), in [0.005, 1].
     #[arg(long)]
     pub sigma: Option<f64>,
-    /// STD shape γ (std only; ggx is γ = 2, beckmann γ = ∞).
-    #[arg(long)]
-    pub gamma: Option<f64>,
-    /// Löw's A per channel, r,g,b (low only).
+    /// STD shape γ > 1.5 (std only); `inf` means the Beckmann limit.
+    #[arg(long, value_parser = parse_gamma)]
+    pub gamma: Option<Gamma>,
+    /// Löw's lobe height A: r,g,b or one value, each in [0, 100].
     #[arg(long = "A", value_parser = parse_rgb)]
     pub a: Option<[f64; 3]>,
-    /// Löw's B (low only).
+    /// Löw's B, in [0, 1e5].
     #[arg(long = "B")]
     pub b: Option<f64>,
-    /// Löw's C (low only).
+    /// Löw's C, in [0, 2].
     #[arg(long = "C")]
     pub c: Option<f64>,
 }
 
+/// A parsed `--gamma`: a number, or `inf` (the Beckmann limit).
+#[derive(Debug, Clone, Copy)]
+pub struct Gamma(pub Option<f64>);
+
+fn parse_gamma(s: &str) -> Result<Gamma, String> {
+    match s.trim().to_ascii_lowercase().as_str() {
+        "inf" | "infinity" | "+inf" | "beckmann" => Ok(Gamma(None)),
+        other => other
+            .parse::<f64>()
+            .map(|g| Gamma(if g == f64::INFINITY { None } else { Some(g) }))
+            .map_err(|e| format!("'{s}': {e}; expected a number > 1.5 or 'inf'")),
+    }
+}
+
 impl ModelArgs {
-    /// The parameter set the flags describe, with the model's required flags checked.
+    /// The parameter set the flags describe. Which flags a model needs or must not have is
+    /// checked by `ModelParams::to_model`, as for `facetfit eval`.
     pub fn params(&self) -> anyhow::Result<ModelParams> {
         let Some(model) = self.model else {
-            bail!("give --model std|ggx|beckmann|low (or --nbrdf FILE.json)");
+            bail!("give --model std|ggx|beckmann|low with its parameters, or --nbrdf FILE.json");
         };
-        let need = |v: Option<f64>, flag: &str| {
-            v.with_context(|| format!("--model {model} needs --{flag}"))
-        };
-        let p = match model {
-            ModelKind::Low => {
-                if self.ks.is_some() || self.sigma.is_some() || self.gamma.is_some() {
-                    bail!("--model low takes --A, --B, --C (not --ks, --sigma, --gamma)");
-                }
-                ModelParams {
-                    model,
-                    rho: self.rho,
-                    ks: None,
-                    a: Some(self.a.context("--model low needs --A r,g,b")?),
-                    ni: self.ni,
-                    sigma: None,
-                    gamma: None,
-                    b: Some(need(self.b, "B")?),
-                    c: Some(need(self.c, "C")?),
-                }
-            }
-            _ => {
-                if self.a.is_some() || self.b.is_some() || self.c.is_some() {
-                    bail!(
-                        "--model {model} takes --ks, --sigma (and --gamma for std), not --A, --B, --C"
-                    );
-                }
-                let gamma = match model {
-                    ModelKind::Std => Some(need(self.gamma, "gamma")?),
-                    ModelKind::Ggx => {
-                        if self.gamma.is_some_and(|g| g != 2.0) {
-                            bail!("--model ggx is γ = 2; use --model std for another γ");
-                        }
-                        Some(2.0)
-                    }
-                    _ => {
-                        if self.gamma.is_some() {
-                            bail!("--model beckmann is γ = ∞; use --model std for a finite γ");
-                        }
-                        None
-                    }
-                };
-                ModelParams {
-                    model,
-                    rho: self.rho,
-                    ks: Some(
-                        self.ks
-                            .with_context(|| format!("--model {model} needs --ks r,g,b"))?,
-                    ),
-                    a: None,
-                    ni: self.ni,
-                    sigma: Some(need(self.sigma, "sigma")?),
-                    gamma,
-                    b: None,
-                    c: None,
-                }
-            }
-        };
-        Ok(p)
+        let ni = self
+            .ni
+            .with_context(|| format!("--model {model} needs --ni"))?;
+        if model == ModelKind::Std && self.gamma.is_none() {
+            bail!("--model std needs --gamma (γ > 1.5, or 'inf' for the Beckmann limit)");
+        }
+        Ok(ModelParams {
+            model,
+            rho: self.rho,
+            ks: self.ks,
+            a: self.a,
+            ni,
+            sigma: self.sigma,
+            gamma: self.gamma.and_then(|g| g.0),
+            b: self.b,
+            c: self.c,
+        })
     }
 }
 
@@ -153,8 +128,11 @@ pub struct SynthArgs {
 
 /// Build the table of an analytic model.
 fn from_model(params: &ModelParams, opts: &SynthOptions) -> anyhow::Result<Merl> {
-    let _ = (params, opts);
-    bail!("analytic models need the model core (brdf::Model), which is not merged yet; use --nbrdf")
+    let model = params.to_model().context("invalid model parameters")?;
+    if let Err(w) = params.check_user_range() {
+        eprintln!("note: {w}; written anyway");
+    }
+    Ok(Merl::from_fn(|i, o| model.eval(i, o), opts)?)
 }
 
 /// Run `facetfit synth`.

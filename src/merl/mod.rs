@@ -13,9 +13,10 @@ mod coords;
 mod decode;
 mod lookup;
 mod nbrdf;
-mod vec;
 mod write;
 
+/// Directions are the model core's vectors (local frame, n = (0, 0, 1)).
+pub use crate::brdf::Vec3;
 pub use coords::{
     HalfDiff, dir_from_spherical, dirs_to_half_diff, half_diff_to_dirs, half_diff_to_std,
     std_to_half_diff,
@@ -27,7 +28,6 @@ pub use lookup::{
     theta_h_index,
 };
 pub use nbrdf::{Nbrdf, NbrdfError};
-pub use vec::Vec3;
 pub use write::SynthOptions;
 
 use serde::Serialize;
