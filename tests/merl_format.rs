@@ -250,6 +250,10 @@ fn trilinear_reproduces_centres_and_interpolates_linearly() {
     hd.theta_d = deg(31.0);
     let t = m.interpolate_half_diff(&hd).unwrap();
     assert!((t[0] - 405.0 / 1500.0).abs() < 1e-12, "{t:?}");
+    // Non-finite angles have no value (NaN must not leak into a clamp).
+    let mut nan = hd;
+    nan.theta_d = f64::NAN;
+    assert_eq!(m.interpolate_half_diff(&nan), None);
     // Beyond the last θd centre the value clamps to the last bin: 100 + 890.
     hd.theta_d = deg(89.9);
     let t = m.interpolate_half_diff(&hd).unwrap();

@@ -203,6 +203,9 @@ impl Merl {
 
     /// Trilinear interpolation by half/difference angles; see [`Merl::lookup_trilinear`].
     pub fn interpolate_half_diff(&self, hd: &HalfDiff) -> Option<[f64; 3]> {
+        if !(hd.theta_h.is_finite() && hd.theta_d.is_finite() && hd.phi_d.is_finite()) {
+            return None;
+        }
         let (uh, ud, up) = continuous(hd);
         if !(uh.is_finite() && ud.is_finite() && up.is_finite()) {
             return None;
