@@ -82,19 +82,20 @@ pub struct Std {
 }
 
 impl Std {
-    /// An STD distribution. Accepts any finite γ > 3/2 (the fitter searches γ towards ∞ and the
-    /// stress test covers γ = 1e7); γ ≤ 3/2 is rejected because Smith's Λ is infinite there
-    /// (std-math.md §2.1). The user-facing range γ ≤ 50 is checked by
-    /// [`crate::brdf::ModelParams::check_user_range`], not here. The Beckmann limit γ = ∞ is
-    /// [`Beckmann`], never a large γ.
+    /// An STD distribution with any finite γ > 1 (the fitter searches γ towards ∞ and the
+    /// stress test covers γ = 1e7). D is normalisable for every γ > 1, but Smith's Λ is finite
+    /// only for γ > 3/2 (std-math.md §2.1): for 1 < γ ≤ 3/2, Λ = +∞ and G1 = 0 except at normal
+    /// incidence, so the models ([`crate::brdf::ModelParams::to_model`]) require γ > 3/2; the
+    /// user-facing range γ ≤ 50 is [`crate::brdf::ModelParams::check_user_range`]. The
+    /// Beckmann limit γ = ∞ is [`Beckmann`], never a large γ.
     pub fn new(sigma_x: f64, sigma_y: f64, gamma: f64) -> Result<Self, BrdfError> {
         check_roughness("sigma_x", sigma_x)?;
         check_roughness("sigma_y", sigma_y)?;
-        if !(gamma.is_finite() && gamma > 1.5) {
+        if !(gamma.is_finite() && gamma > 1.0) {
             return Err(BrdfError::OutOfRange {
                 name: "gamma".to_string(),
                 value: gamma,
-                range: "(1.5, ∞) (finite; use Beckmann for γ = ∞)",
+                range: "(1, ∞) (finite; use Beckmann for γ = ∞)",
             });
         }
         let c = gamma - 1.0;
@@ -108,7 +109,12 @@ impl Std {
             inv_sy2: 1.0 / (sigma_y * sigma_y),
             inv_norm: 1.0 / (PI * sigma_x * sigma_y),
             k: gamma_half_ratio(gamma) / SQRT_PI,
-            g: c.sqrt() * gamma_half_ratio(c) / (2.0 * SQRT_PI),
+            // g(γ) has a pole at γ = 3/2 (Γ(γ−3/2)); at and below it Λ is infinite.
+            g: if gamma > 1.5 {
+                c.sqrt() * gamma_half_ratio(c) / (2.0 * SQRT_PI)
+            } else {
+                f64::INFINITY
+            },
             hsw: (c + 1.0) / (c + 2.5),
         })
     }
@@ -190,6 +196,10 @@ impl Std {
         // underflowed below 1e-150 and the formula below would form ∞/∞.
         if !z2.is_finite() {
             return 0.0;
+        }
+        // γ ≤ 3/2: the mean slope is infinite, so is Λ for every non-normal view.
+        if self.g == f64::INFINITY {
+            return f64::INFINITY;
         }
         let a = self.c;
         let den = self.c + z2;
@@ -675,7 +685,15 @@ mod tests {
 
     #[test]
     fn constructor_domain() {
-        assert!(Std::new(0.3, 0.3, 1.5).is_err());
+        assert!(Std::new(0.3, 0.3, 1.0).is_err());
+        // 1 < γ ≤ 3/2: D exists, Λ = ∞ (G1 = 0) except at normal incidence.
+        let heavy = Std::new(0.3, 0.3, 1.2).unwrap();
+        assert_eq!(
+            heavy.lambda(Vec3::from_spherical_deg(10.0, 0.0)),
+            f64::INFINITY
+        );
+        assert_eq!(heavy.lambda(Vec3::N), 0.0);
+        assert!(heavy.d(Vec3::from_spherical_deg(10.0, 0.0)) > 0.0);
         assert!(Std::new(0.3, 0.3, f64::INFINITY).is_err());
         assert!(Std::new(0.3, 0.3, f64::NAN).is_err());
         assert!(Std::new(0.0, 0.3, 2.0).is_err());

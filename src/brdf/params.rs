@@ -216,7 +216,17 @@ impl ModelParams {
         let sigma = required(self.sigma, "sigma", kind)?;
         check_closed("sigma", sigma, domain::SIGMA)?;
         let dist: Distribution = match (kind, self.gamma) {
-            (ModelKind::Std, Some(g)) => Std::isotropic(sigma, g)?.into(),
+            (ModelKind::Std, Some(g)) => {
+                // Smith's Λ is infinite for γ ≤ 3/2: no model exists there.
+                if !(g.is_finite() && g > 1.5) {
+                    return Err(BrdfError::OutOfRange {
+                        name: "gamma".to_string(),
+                        value: g,
+                        range: "(1.5, ∞) (finite; null means the Beckmann limit)",
+                    });
+                }
+                Std::isotropic(sigma, g)?.into()
+            }
             (ModelKind::Std, None) | (ModelKind::Beckmann, None) => {
                 Beckmann::isotropic(sigma)?.into()
             }

@@ -199,11 +199,21 @@ impl Std {
     /// (v_z, A_v·g(γ)), accepted with probability σ_B(τ)/bound(τ) (≥ 0.767), then a Beckmann
     /// VNDF sample with roughness σ·√(c/τ) (std-math.md §5.3). Uses an unbounded but small
     /// (≈ 1.3 trials on average) number of random variates.
+    ///
+    /// For 1 < γ ≤ 3/2 (G1 = 0 off normal incidence) the visible distribution does not exist;
+    /// the sampler then returns its limit as γ → 3/2⁺ (all mass on the horizon, τ → 0), and
+    /// the NDF sample at normal incidence, where Λ = 0.
     pub fn sample_visible<R: Rng + ?Sized>(&self, v: Vec3, rng: &mut R) -> Vec3 {
         let (sx, sy) = (self.sigma_x(), self.sigma_y());
         let c = self.gamma() - 1.0;
         let ln_c = c.ln();
         let (_, _, a_v) = stretched_view(sx, sy, v);
+        if self.gamma() <= 1.5 {
+            if a_v == 0.0 {
+                return self.sample_ndf(uniform_open(rng), uniform_open(rng));
+            }
+            return beckmann_vndf(sx, sy, 0.0, v, rng);
+        }
         let w1 = v.z;
         let w2 = a_v * self.g_const();
         let p2 = w2 / (w1 + w2);
