@@ -27,8 +27,10 @@ pub fn fresnel_dielectric(cos: f64, n: f64) -> f64 {
         return 1.0;
     }
     let g = g2.sqrt();
-    let a = (g - c) / (g + c);
-    let b = (c * (g + c) - 1.0) / (c * (g - c) + 1.0);
+    // g − c = (n² − 1)/(g + c), with n² − 1 = (n−1)(n+1): no cancellation for n near 1.
+    let gmc = (n - 1.0) * (n + 1.0) / (g + c);
+    let a = gmc / (g + c);
+    let b = (c * (g + c) - 1.0) / (c * gmc + 1.0);
     0.5 * a * a * (1.0 + b * b)
 }
 
