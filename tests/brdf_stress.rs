@@ -212,8 +212,8 @@ proptest! {
         let t = m.eval_terms(i, o).unwrap();
         check_terms(&t, &|| format!("{p:?} {i:?} {o:?}"));
         let back = m.eval(o, i);
-        for c in 0..3 {
-            prop_assert!((back[c] - t.f[c]).abs() <= 1e-13 * t.f[c].abs().max(1e-300));
+        for (b, f) in back.iter().zip(t.f) {
+            prop_assert!((b - f).abs() <= 1e-13 * f.abs().max(1e-300));
         }
     }
 
