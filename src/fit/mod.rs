@@ -5,5 +5,10 @@
 //! async runtimes, storage, HTTP.
 
 mod api;
+pub(crate) mod lad;
+pub mod metrics;
+pub(crate) mod rng;
+pub mod samples;
 
 pub use api::{FitError, FitOptions, ModelFit, Preset, Progress, fit_material};
+pub use samples::SampleSpec;

@@ -1,0 +1,430 @@
+//! Exact L1-optimal linear factors.
+//!
+//! With the lobe's shape fixed, a model is linear in its diffuse and specular factors:
+//! f_k = a + b·s_k with a = ρ/π and b = ρs (or Löw's A). Minimising Σ|m_k − a − b·s_k| is a
+//! two-parameter least-absolute-deviations (LAD) regression:
+//! - one factor (a fixed): an exact weighted median of (m_k − a)/s_k with weights s_k;
+//! - both factors: Wesolowsky's (1981) direct descent — the line is pinned through one data point
+//!   and its slope set by an exact weighted median; the point that median lands on becomes the
+//!   next pin, until the sum stops decreasing. The optimum of a convex piecewise-linear function
+//!   is reached at a vertex that is optimal along both lines through its two pins, so the
+//!   result is exact (tested against brute force over all lines through two points);
+//! - with a, b ≥ 0: if the unconstrained optimum is infeasible, the constrained one lies on the
+//!   boundary (convexity), where each side is a one-factor problem with a clamped median.
+//!
+//! Weighted medians use a three-way quickselect: O(N) expected, no sort.
+//!
+//! Owns: these solvers. Must not touch: models, files.
+
+/// One entry of a weighted-median problem.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Item {
+    /// Value.
+    pub v: f64,
+    /// Weight (≥ 0).
+    pub w: f64,
+    /// Index of the data point it came from.
+    pub k: u32,
+}
+
+/// The weighted median: an x minimising Σ w·|v − x| (the smallest value at which the cumulative
+/// weight reaches half the total), with the index of the item attaining it. `None` when the total
+/// weight is zero. Reorders `items`.
+pub(crate) fn weighted_median(items: &mut [Item]) -> Option<(f64, u32)> {
+    let total: f64 = items.iter().map(|it| it.w).sum();
+    if !(total > 0.0) || !total.is_finite() {
+        return None;
+    }
+    let target = 0.5 * total;
+    let mut acc = 0.0;
+    let (mut lo, mut hi) = (0usize, items.len());
+    loop {
+        let len = hi - lo;
+        if len <= 24 {
+            let s = &mut items[lo..hi];
+            s.sort_unstable_by(|a, b| a.v.total_cmp(&b.v));
+            for it in s.iter() {
+                acc += it.w;
+                if acc >= target {
+                    return Some((it.v, it.k));
+                }
+            }
+            // round-off: the last item carries the remainder
+            return s.last().map(|it| (it.v, it.k));
+        }
+        // median of three as pivot
+        let (x, y, z) = (items[lo].v, items[lo + len / 2].v, items[hi - 1].v);
+        let pivot = if (x <= y) == (y <= z) {
+            y
+        } else if (y <= x) == (x <= z) {
+            x
+        } else {
+            z
+        };
+        // three-way partition: [lo, lt) < pivot, [lt, gt) == pivot, [gt, hi) > pivot
+        let (mut lt, mut i, mut gt) = (lo, lo, hi);
+        let (mut wl, mut we) = (0.0, 0.0);
+        while i < gt {
+            let v = items[i].v;
+            if v < pivot {
+                wl += items[i].w;
+                items.swap(lt, i);
+                lt += 1;
+                i += 1;
+            } else if v > pivot {
+                gt -= 1;
+                items.swap(i, gt);
+            } else {
+                we += items[i].w;
+                i += 1;
+            }
+        }
+        if acc + wl >= target && lt > lo {
+            hi = lt;
+        } else if acc + wl + we >= target || gt == hi {
+            return Some((pivot, items[lt].k));
+        } else {
+            acc += wl + we;
+            lo = gt;
+        }
+    }
+}
+
+/// A fitted pair of factors and its L1 sum.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Lad {
+    /// Offset a (the diffuse ρ/π).
+    pub a: f64,
+    /// Slope b (the specular factor).
+    pub b: f64,
+    /// Σ|m − a − b s|.
+    pub sum_abs: f64,
+    /// The data point the line was last pinned through (warm start for a nearby problem).
+    pub pivot: u32,
+}
+
+/// Σ|m − a − b s|, in the crate's fixed chunk order.
+pub(crate) fn l1(m: &[f64], s: &[f64], a: f64, b: f64) -> f64 {
+    super::metrics::fixed_order_sum_seq(m.len(), |k| (m[k] - a - b * s[k]).abs())
+}
+
+/// b ≥ 0 minimising Σ|r − b s| (s ≥ 0): the clamped weighted median of r/s with weights s.
+pub(crate) fn factor_nonneg(r: &[f64], s: &[f64], scratch: &mut Vec<Item>) -> f64 {
+    scratch.clear();
+    scratch.extend(
+        r.iter()
+            .zip(s)
+            .enumerate()
+            .filter(|(_, (_, s))| **s > 0.0)
+            .map(|(k, (r, s))| Item {
+                v: r / s,
+                w: *s,
+                k: k as u32,
+            }),
+    );
+    weighted_median(scratch).map_or(0.0, |(b, _)| b.max(0.0))
+}
+
+/// a ≥ 0 minimising Σ|r − a|: the clamped median.
+pub(crate) fn offset_nonneg(r: &[f64], scratch: &mut Vec<Item>) -> f64 {
+    scratch.clear();
+    scratch.extend(r.iter().enumerate().map(|(k, v)| Item {
+        v: *v,
+        w: 1.0,
+        k: k as u32,
+    }));
+    weighted_median(scratch).map_or(0.0, |(a, _)| a.max(0.0))
+}
+
+/// Unconstrained two-factor LAD by Wesolowsky's descent, pinned first through `start`.
+pub(crate) fn lad_line(m: &[f64], s: &[f64], start: Option<u32>, scratch: &mut Vec<Item>) -> Lad {
+    let n = m.len();
+    let mut pivot = match start {
+        Some(p) if (p as usize) < n => p,
+        _ => {
+            // pin through the point whose value is the median of m (the b = 0 solution)
+            scratch.clear();
+            scratch.extend(m.iter().enumerate().map(|(k, v)| Item {
+                v: *v,
+                w: 1.0,
+                k: k as u32,
+            }));
+            weighted_median(scratch).map_or(0, |(_, k)| k)
+        }
+    };
+    let mut best: Option<Lad> = None;
+    for _ in 0..100 {
+        let (mj, sj) = (m[pivot as usize], s[pivot as usize]);
+        scratch.clear();
+        scratch.extend(
+            m.iter()
+                .zip(s)
+                .enumerate()
+                .filter(|(_, (_, sk))| **sk != sj)
+                .map(|(k, (mk, sk))| Item {
+                    v: (mk - mj) / (sk - sj),
+                    w: (sk - sj).abs(),
+                    k: k as u32,
+                }),
+        );
+        let Some((b, next)) = weighted_median(scratch) else {
+            // every s equal: the slope is undetermined; b = 0, a = median
+            let a = {
+                scratch.clear();
+                scratch.extend(m.iter().enumerate().map(|(k, v)| Item {
+                    v: *v,
+                    w: 1.0,
+                    k: k as u32,
+                }));
+                weighted_median(scratch).map_or(0.0, |(a, _)| a)
+            };
+            return Lad {
+                a,
+                b: 0.0,
+                sum_abs: l1(m, s, a, 0.0),
+                pivot,
+            };
+        };
+        let a = mj - b * sj;
+        let sum_abs = l1(m, s, a, b);
+        match best {
+            Some(prev) if sum_abs >= prev.sum_abs => break,
+            _ => {
+                best = Some(Lad {
+                    a,
+                    b,
+                    sum_abs,
+                    pivot: next,
+                })
+            }
+        }
+        pivot = next;
+    }
+    best.unwrap_or(Lad {
+        a: 0.0,
+        b: 0.0,
+        sum_abs: l1(m, s, 0.0, 0.0),
+        pivot: 0,
+    })
+}
+
+/// Two-factor LAD with a ≥ 0 and b ≥ 0 (s ≥ 0 expected).
+pub(crate) fn lad_nonneg(m: &[f64], s: &[f64], start: Option<u32>, scratch: &mut Vec<Item>) -> Lad {
+    let free = lad_line(m, s, start, scratch);
+    if free.a >= 0.0 && free.b >= 0.0 {
+        return free;
+    }
+    // b = 0 side
+    let a0 = offset_nonneg(m, scratch);
+    let s_a = l1(m, s, a0, 0.0);
+    // a = 0 side
+    let b0 = factor_nonneg(m, s, scratch);
+    let s_b = l1(m, s, 0.0, b0);
+    if s_a <= s_b {
+        Lad {
+            a: a0,
+            b: 0.0,
+            sum_abs: s_a,
+            pivot: free.pivot,
+        }
+    } else {
+        Lad {
+            a: 0.0,
+            b: b0,
+            sum_abs: s_b,
+            pivot: free.pivot,
+        }
+    }
+}
+
+/// Σ|r − b s| as a function of b in O(log N) per evaluation, for searches over one factor with
+/// everything else fixed (the paper preset's green and blue channels). Exact up to round-off:
+/// Σ_{s=0}|r| + Σ_{t<b} s(b − t) + Σ_{t≥b} s(t − b), with t = r/s sorted and prefix sums.
+pub(crate) struct SortedL1 {
+    t: Vec<f64>,
+    cum_w: Vec<f64>,
+    cum_wt: Vec<f64>,
+    zero_part: f64,
+}
+
+impl SortedL1 {
+    /// Build from residuals r and shape s (s ≥ 0).
+    pub(crate) fn new(r: &[f64], s: &[f64]) -> Self {
+        let mut zero_part = 0.0;
+        let mut pts: Vec<(f64, f64)> = Vec::with_capacity(r.len());
+        for (r, s) in r.iter().zip(s) {
+            if *s > 0.0 {
+                pts.push((r / s, *s));
+            } else {
+                zero_part += r.abs();
+            }
+        }
+        pts.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
+        let mut cum_w = Vec::with_capacity(pts.len() + 1);
+        let mut cum_wt = Vec::with_capacity(pts.len() + 1);
+        let (mut w, mut wt) = (0.0, 0.0);
+        cum_w.push(0.0);
+        cum_wt.push(0.0);
+        for (t, s) in &pts {
+            w += s;
+            wt += s * t;
+            cum_w.push(w);
+            cum_wt.push(wt);
+        }
+        SortedL1 {
+            t: pts.into_iter().map(|p| p.0).collect(),
+            cum_w,
+            cum_wt,
+            zero_part,
+        }
+    }
+
+    /// Σ|r − b s|.
+    pub(crate) fn eval(&self, b: f64) -> f64 {
+        let j = self.t.partition_point(|t| *t < b);
+        let n = self.t.len();
+        let (wl, wtl) = (self.cum_w[j], self.cum_wt[j]);
+        let (wr, wtr) = (self.cum_w[n] - wl, self.cum_wt[n] - wtl);
+        (self.zero_part + (b * wl - wtl) + (wtr - b * wr)).max(0.0)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fit::rng::{Purpose, StreamKey};
+
+    fn data(n: usize, seed: u64, neg: bool) -> (Vec<f64>, Vec<f64>) {
+        let mut r = StreamKey {
+            seed,
+            model: 9,
+            channel: 0,
+        }
+        .stream(0, Purpose::Init, 0);
+        let s: Vec<f64> = (0..n)
+            .map(|_| {
+                let u = r.uniform();
+                if u < 0.2 { 0.0 } else { u * u * 5.0 }
+            })
+            .collect();
+        let m: Vec<f64> = s
+            .iter()
+            .map(|s| {
+                let noise = (r.uniform() - 0.5) * 0.4;
+                let a = if neg { -0.3 } else { 0.05 };
+                a + 0.7 * s + noise * (1.0 + s)
+            })
+            .collect();
+        (m, s)
+    }
+
+    fn brute_line(m: &[f64], s: &[f64]) -> f64 {
+        // the optimum interpolates two points with distinct s (or is the b = 0 median line)
+        let mut best = f64::INFINITY;
+        for j in 0..m.len() {
+            for k in j + 1..m.len() {
+                if s[j] != s[k] {
+                    let b = (m[k] - m[j]) / (s[k] - s[j]);
+                    best = best.min(l1(m, s, m[j] - b * s[j], b));
+                }
+            }
+        }
+        best
+    }
+
+    #[test]
+    fn weighted_median_matches_brute_force() {
+        for seed in 0..50 {
+            let (m, s) = data(61 + seed as usize, seed, false);
+            let mut items: Vec<Item> = m
+                .iter()
+                .zip(&s)
+                .enumerate()
+                .map(|(k, (v, w))| Item {
+                    v: *v,
+                    w: *w,
+                    k: k as u32,
+                })
+                .collect();
+            let (x, k) = weighted_median(&mut items).unwrap_or((f64::NAN, 0));
+            assert_eq!(m[k as usize], x);
+            let cost = |x: f64| {
+                m.iter()
+                    .zip(&s)
+                    .map(|(v, w)| w * (v - x).abs())
+                    .sum::<f64>()
+            };
+            let brute = m.iter().map(|&v| cost(v)).fold(f64::INFINITY, f64::min);
+            assert!(cost(x) <= brute * (1.0 + 1e-12) + 1e-15, "seed {seed}");
+        }
+        assert!(weighted_median(&mut []).is_none());
+    }
+
+    #[test]
+    fn two_factor_lad_is_exact_against_brute_force() {
+        for seed in 0..30 {
+            let (m, s) = data(80 + seed as usize, 100 + seed, true);
+            let mut sc = Vec::new();
+            let fit = lad_line(&m, &s, None, &mut sc);
+            let brute = brute_line(&m, &s);
+            assert!(
+                fit.sum_abs <= brute * (1.0 + 1e-12),
+                "seed {seed}: {} vs {brute}",
+                fit.sum_abs
+            );
+            // warm starts from any pin reach the same optimum
+            let warm = lad_line(&m, &s, Some(seed as u32), &mut sc);
+            assert!((warm.sum_abs - fit.sum_abs).abs() <= 1e-12 * brute);
+        }
+    }
+
+    #[test]
+    fn nonnegative_lad_is_exact_against_a_grid_search() {
+        for seed in 0..20 {
+            let (m, s) = data(70, 200 + seed, seed % 2 == 0);
+            let mut sc = Vec::new();
+            let fit = lad_nonneg(&m, &s, None, &mut sc);
+            assert!(fit.a >= 0.0 && fit.b >= 0.0);
+            assert!((l1(&m, &s, fit.a, fit.b) - fit.sum_abs).abs() < 1e-12);
+            // brute force over the feasible vertices: lines through two points, and the two
+            // boundary one-factor problems solved by checking every breakpoint
+            let mut best = f64::INFINITY;
+            for j in 0..m.len() {
+                for k in j + 1..m.len() {
+                    if s[j] != s[k] {
+                        let b = (m[k] - m[j]) / (s[k] - s[j]);
+                        let a = m[j] - b * s[j];
+                        if a >= 0.0 && b >= 0.0 {
+                            best = best.min(l1(&m, &s, a, b));
+                        }
+                    }
+                }
+                best = best.min(l1(&m, &s, m[j].max(0.0), 0.0));
+                if s[j] > 0.0 {
+                    best = best.min(l1(&m, &s, 0.0, (m[j] / s[j]).max(0.0)));
+                }
+            }
+            best = best.min(l1(&m, &s, 0.0, 0.0));
+            assert!(
+                fit.sum_abs <= best * (1.0 + 1e-12),
+                "seed {seed}: {} vs {best}",
+                fit.sum_abs
+            );
+        }
+    }
+
+    #[test]
+    fn one_factor_and_sorted_evaluator_agree_with_direct_sums() {
+        let (m, s) = data(500, 7, false);
+        let mut sc = Vec::new();
+        let b = factor_nonneg(&m, &s, &mut sc);
+        let direct = |b: f64| l1(&m, &s, 0.0, b);
+        for db in [-1e-3, 1e-3, -0.1, 0.1] {
+            assert!(direct(b) <= direct((b + db).max(0.0)) + 1e-12);
+        }
+        let sorted = SortedL1::new(&m, &s);
+        for x in [0.0, 0.3, b, 1.7, 10.0] {
+            assert!((sorted.eval(x) - direct(x)).abs() < 1e-10 * direct(x).max(1.0));
+        }
+    }
+}
