@@ -5,8 +5,10 @@
 //! async runtimes, storage, HTTP.
 
 mod api;
+pub(crate) mod ga;
 pub(crate) mod lad;
 pub mod metrics;
+pub(crate) mod nm;
 pub(crate) mod rng;
 pub mod samples;
 
