@@ -1,7 +1,10 @@
 //! The fitting engine's public contract: the options a fit is run with (all recorded with the
 //! result), the progress reports it emits, and the per-model result. The service (`jobs`, `api`,
 //! `store`) depends only on these types and on [`fit_material`].
+//!
+//! Owns: the contract types and their defaults. Must not touch: the algorithms (engine.rs).
 
+use super::samples::SampleSpec;
 use crate::brdf::{ModelKind, ModelParams};
 use serde::{Deserialize, Serialize};
 use std::sync::atomic::AtomicBool;
@@ -17,8 +20,171 @@ pub enum Preset {
     Paper,
 }
 
+impl Preset {
+    /// The lowercase name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Preset::Fast => "fast",
+            Preset::Paper => "paper",
+        }
+    }
+}
+
+/// Where the model is evaluated for each pair of the sample set (design.md, "the binning floor").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Comparison {
+    /// At the exact pair (i, o), against the value of the pair's MERL cell: the seed's way. A
+    /// perfect model still scores ε > 0 (the binning floor).
+    #[default]
+    ExactPair,
+    /// At the centre of the pair's MERL cell: no binning floor (ε of the true parameters of a
+    /// synthetic file is 0 to round-off). Needs the nearest-cell lookup.
+    CellCentre,
+}
+
+/// How the measured value of a pair is read from the table.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Lookup {
+    /// The reference nearest-cell lookup.
+    #[default]
+    Nearest,
+    /// Trilinear interpolation between bin centres.
+    Trilinear,
+}
+
+/// The Smith masking–shadowing form of the Cook–Torrance models.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum SmithForm {
+    /// G1(i)·G1(o) (design.md's default).
+    #[default]
+    Separable,
+    /// 1/(1 + Λ(i) + Λ(o)).
+    HeightCorrelated,
+}
+
+impl From<SmithForm> for crate::brdf::Smith {
+    fn from(s: SmithForm) -> Self {
+        match s {
+            SmithForm::Separable => crate::brdf::Smith::Separable,
+            SmithForm::HeightCorrelated => crate::brdf::Smith::HeightCorrelated,
+        }
+    }
+}
+
+/// How the diffuse ρ is obtained.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RhoRule {
+    /// The seed's rule: ρ = π × the mean of the measured values over the valid pairs of the
+    /// sample set at normal incidence (θi = 0; the lowest incidence angle with valid pairs when
+    /// θi = 0 has none, with a warning). It includes the specular peak.
+    NormalIncidenceMean,
+    /// Fitted with the specular factor: the exact L1-optimal (ρ, factor) per channel.
+    Fitted,
+}
+
+/// Parameter bounds of the search (design.md's ranges by default; each must lie inside them,
+/// since the results must be valid `ModelParams`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Bounds {
+    /// Refractive index [lo, hi].
+    #[serde(default = "b_ni")]
+    pub ni: [f64; 2],
+    /// Roughness σ [lo, hi].
+    #[serde(default = "b_sigma")]
+    pub sigma: [f64; 2],
+    /// STD γ (lo, hi] for the paper preset; the fast preset searches (lo, ∞].
+    #[serde(default = "b_gamma")]
+    pub gamma: [f64; 2],
+    /// Upper bound of ρ.
+    #[serde(default = "b_one")]
+    pub rho_max: f64,
+    /// Upper bound of ρs.
+    #[serde(default = "b_ks")]
+    pub ks_max: f64,
+    /// Upper bound of Löw's A.
+    #[serde(default = "b_a")]
+    pub a_max: f64,
+    /// Upper bound of Löw's B.
+    #[serde(default = "b_b")]
+    pub b_max: f64,
+    /// Upper bound of Löw's C.
+    #[serde(default = "b_c")]
+    pub c_max: f64,
+}
+
+fn b_ni() -> [f64; 2] {
+    [1.0, 3.0]
+}
+fn b_sigma() -> [f64; 2] {
+    [0.005, 1.0]
+}
+fn b_gamma() -> [f64; 2] {
+    [1.5, 50.0]
+}
+fn b_one() -> f64 {
+    1.0
+}
+fn b_ks() -> f64 {
+    3.0
+}
+fn b_a() -> f64 {
+    100.0
+}
+fn b_b() -> f64 {
+    1e5
+}
+fn b_c() -> f64 {
+    2.0
+}
+
+impl Default for Bounds {
+    fn default() -> Self {
+        Bounds {
+            ni: b_ni(),
+            sigma: b_sigma(),
+            gamma: b_gamma(),
+            rho_max: b_one(),
+            ks_max: b_ks(),
+            a_max: b_a(),
+            b_max: b_b(),
+            c_max: b_c(),
+        }
+    }
+}
+
+impl Bounds {
+    /// Check the bounds lie inside the model domain and are ordered.
+    pub fn validate(&self) -> Result<(), String> {
+        use crate::brdf::domain;
+        let within = |name: &str, [lo, hi]: [f64; 2], (dlo, dhi): (f64, f64)| {
+            if lo.is_finite() && hi.is_finite() && dlo <= lo && lo < hi && hi <= dhi {
+                Ok(())
+            } else {
+                Err(format!(
+                    "bounds.{name} = [{lo}, {hi}] must be ordered and inside [{dlo}, {dhi}]"
+                ))
+            }
+        };
+        within("ni", self.ni, domain::NI)?;
+        within("sigma", self.sigma, domain::SIGMA)?;
+        within("gamma", self.gamma, (1.5, f64::MAX))?;
+        within("rho_max", [0.0, self.rho_max], domain::RHO)?;
+        within("ks_max", [0.0, self.ks_max], domain::KS)?;
+        within("a_max", [0.0, self.a_max], domain::A)?;
+        within("b_max", [0.0, self.b_max], domain::B)?;
+        within("c_max", [0.0, self.c_max], domain::C)?;
+        Ok(())
+    }
+}
+
 /// Everything that determines a fit besides the material bytes. Two requests with equal
-/// normalised options on the same bytes give bit-identical results.
+/// normalised options ([`FitOptions::resolved`]) on the same bytes give bit-identical results.
+/// Every field but the first three may be omitted (serde defaults); `None` means "the preset's
+/// choice", which [`FitOptions::resolved`] fills in and every result records.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FitOptions {
     /// Models to fit, in order.
@@ -27,6 +193,122 @@ pub struct FitOptions {
     pub preset: Preset,
     /// Seed of every random stream.
     pub seed: u64,
+    /// The sample set: counts and angle cut-offs (default 40 × 1,229, θi ≤ 87.75°, θo ≤ 90°).
+    #[serde(default)]
+    pub samples: SampleSpec,
+    /// Where the model is evaluated (default: the exact pair).
+    #[serde(default)]
+    pub comparison: Comparison,
+    /// How measured values are read (default: nearest cell).
+    #[serde(default)]
+    pub lookup: Lookup,
+    /// Smith form of the Cook–Torrance models (default: separable).
+    #[serde(default)]
+    pub smith: SmithForm,
+    /// Diffuse rule; `None`: the preset's (fast: fitted; paper: the seed's normal-incidence mean).
+    #[serde(default)]
+    pub rho_rule: Option<RhoRule>,
+    /// Whether the red specular factor is fitted; `None`: the preset's (fast: yes; paper: no,
+    /// fixed to 1 for Cook–Torrance as in the seed; Löw's red A is always fitted).
+    #[serde(default)]
+    pub fit_red_ks: Option<bool>,
+    /// Population; `None`: the preset's (paper 5,000; fast 24 initial points).
+    #[serde(default)]
+    pub population: Option<usize>,
+    /// GA loops; `None`: the preset's (paper 100; unused by fast).
+    #[serde(default)]
+    pub generations: Option<u32>,
+    /// Fast preset: local searches started from the best initial points; `None`: 3.
+    #[serde(default)]
+    pub polish_starts: Option<usize>,
+    /// Fast preset: evaluation budget of each local search; `None`: 300.
+    #[serde(default)]
+    pub polish_evals: Option<u64>,
+    /// Parameter bounds (design.md's ranges by default).
+    #[serde(default)]
+    pub bounds: Bounds,
+}
+
+impl Default for FitOptions {
+    /// All four models, fast preset, seed 0, every other option at its default.
+    fn default() -> Self {
+        FitOptions {
+            models: ModelKind::ALL.to_vec(),
+            preset: Preset::Fast,
+            seed: 0,
+            samples: SampleSpec::default(),
+            comparison: Comparison::default(),
+            lookup: Lookup::default(),
+            smith: SmithForm::default(),
+            rho_rule: None,
+            fit_red_ks: None,
+            population: None,
+            generations: None,
+            polish_starts: None,
+            polish_evals: None,
+            bounds: Bounds::default(),
+        }
+    }
+}
+
+impl FitOptions {
+    /// The options with every preset-dependent choice filled in (what a result records).
+    pub fn resolved(&self) -> FitOptions {
+        let paper = self.preset == Preset::Paper;
+        FitOptions {
+            rho_rule: Some(self.rho_rule.unwrap_or(if paper {
+                RhoRule::NormalIncidenceMean
+            } else {
+                RhoRule::Fitted
+            })),
+            fit_red_ks: Some(self.fit_red_ks.unwrap_or(!paper)),
+            population: Some(self.population.unwrap_or(if paper { 5000 } else { 24 })),
+            generations: Some(self.generations.unwrap_or(if paper { 100 } else { 0 })),
+            polish_starts: Some(self.polish_starts.unwrap_or(if paper { 0 } else { 3 })),
+            polish_evals: Some(self.polish_evals.unwrap_or(if paper { 0 } else { 300 })),
+            ..self.clone()
+        }
+    }
+
+    /// Check everything a request can get wrong; the message names the option.
+    pub fn validate(&self) -> Result<(), FitError> {
+        let bad = |m: String| Err(FitError::InvalidOptions(m));
+        if self.models.is_empty() {
+            return bad("models must name at least one model".into());
+        }
+        let mut seen = self.models.clone();
+        seen.sort();
+        seen.dedup();
+        if seen.len() != self.models.len() {
+            return bad("models lists a model twice".into());
+        }
+        self.samples.validate().map_err(FitError::InvalidOptions)?;
+        self.bounds.validate().map_err(FitError::InvalidOptions)?;
+        if self.comparison == Comparison::CellCentre && self.lookup == Lookup::Trilinear {
+            return bad("comparison cell-centre needs the nearest-cell lookup".into());
+        }
+        if let Some(p) = self.population
+            && !(1..=100_000).contains(&p)
+        {
+            return bad(format!("population must be in [1, 100000], got {p}"));
+        }
+        if let Some(g) = self.generations
+            && g > 10_000
+        {
+            return bad(format!("generations must be at most 10000, got {g}"));
+        }
+        if let Some(s) = self.polish_starts
+            && s > 64
+        {
+            return bad(format!("polish_starts must be at most 64, got {s}"));
+        }
+        if let Some(e) = self.polish_evals
+            && e > 1_000_000
+        {
+            return bad(format!("polish_evals must be at most 1000000, got {e}"));
+        }
+        Ok(())
+    }
 }
 
 /// A progress report, emitted at least once per generation.
@@ -61,6 +343,9 @@ pub struct ModelFit {
     pub evaluations: u64,
     /// Warnings (degenerate inputs and what was done about them).
     pub warnings: Vec<String>,
+    /// The options the fit ran with, every preset choice resolved ([`FitOptions::resolved`]).
+    #[serde(default)]
+    pub options: FitOptions,
 }
 
 /// Errors of the fitting engine.
@@ -85,8 +370,5 @@ pub fn fit_material(
     progress: &(dyn Fn(&Progress) + Sync),
     cancel: &AtomicBool,
 ) -> Result<Vec<ModelFit>, FitError> {
-    let _ = (merl, opts, progress, cancel);
-    Err(FitError::InvalidOptions(
-        "the fitting engine is not built yet".into(),
-    ))
+    super::engine::fit_material(merl, opts, progress, cancel)
 }

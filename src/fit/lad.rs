@@ -208,33 +208,54 @@ pub(crate) fn lad_line(m: &[f64], s: &[f64], start: Option<u32>, scratch: &mut V
     })
 }
 
-/// Two-factor LAD with a ≥ 0 and b ≥ 0 (s ≥ 0 expected).
+/// Two-factor LAD with a ≥ 0 and b ≥ 0 (the box without upper ends).
+#[cfg(test)]
 pub(crate) fn lad_nonneg(m: &[f64], s: &[f64], start: Option<u32>, scratch: &mut Vec<Item>) -> Lad {
+    lad_box(m, s, f64::INFINITY, f64::INFINITY, start, scratch)
+}
+
+/// Two-factor LAD in the box a ∈ [0, a_max], b ∈ [0, b_max] (s ≥ 0 expected). Exact: when the
+/// unconstrained optimum lies outside the box, the constrained one lies on its boundary
+/// (convexity), and on each edge the one-factor optimum is the clamped (weighted) median.
+pub(crate) fn lad_box(
+    m: &[f64],
+    s: &[f64],
+    a_max: f64,
+    b_max: f64,
+    start: Option<u32>,
+    scratch: &mut Vec<Item>,
+) -> Lad {
     let free = lad_line(m, s, start, scratch);
-    if free.a >= 0.0 && free.b >= 0.0 {
+    if free.a >= 0.0 && free.b >= 0.0 && free.a <= a_max && free.b <= b_max {
         return free;
     }
-    // b = 0 side
-    let a0 = offset_nonneg(m, scratch);
-    let s_a = l1(m, s, a0, 0.0);
-    // a = 0 side
-    let b0 = factor_nonneg(m, s, scratch);
-    let s_b = l1(m, s, 0.0, b0);
-    if s_a <= s_b {
-        Lad {
-            a: a0,
-            b: 0.0,
-            sum_abs: s_a,
-            pivot: free.pivot,
+    let mut best = Lad {
+        a: 0.0,
+        b: 0.0,
+        sum_abs: f64::INFINITY,
+        pivot: free.pivot,
+    };
+    let mut consider = |a: f64, b: f64, scratch_sum: f64| {
+        if scratch_sum < best.sum_abs {
+            best.a = a;
+            best.b = b;
+            best.sum_abs = scratch_sum;
         }
-    } else {
-        Lad {
-            a: 0.0,
-            b: b0,
-            sum_abs: s_b,
-            pivot: free.pivot,
-        }
+    };
+    let mut r = Vec::with_capacity(m.len());
+    for a in [0.0, a_max] {
+        r.clear();
+        r.extend(m.iter().map(|v| v - a));
+        let b = factor_nonneg(&r, s, scratch).min(b_max);
+        consider(a, b, l1(m, s, a, b));
     }
+    for b in [0.0, b_max] {
+        r.clear();
+        r.extend(m.iter().zip(s).map(|(v, s)| v - b * s));
+        let a = offset_nonneg(&r, scratch).min(a_max);
+        consider(a, b, l1(m, s, a, b));
+    }
+    best
 }
 
 /// Σ|r − b s| as a function of b in O(log N) per evaluation, for searches over one factor with
@@ -405,6 +426,41 @@ mod tests {
                 }
             }
             best = best.min(l1(&m, &s, 0.0, 0.0));
+            assert!(
+                fit.sum_abs <= best * (1.0 + 1e-12),
+                "seed {seed}: {} vs {best}",
+                fit.sum_abs
+            );
+        }
+    }
+
+    #[test]
+    fn box_lad_is_exact_against_a_grid_search() {
+        for seed in 0..20 {
+            let (m, s) = data(60, 300 + seed, seed % 2 == 0);
+            let mut sc = Vec::new();
+            let (amax, bmax) = (0.04, 0.5);
+            let fit = lad_box(&m, &s, amax, bmax, None, &mut sc);
+            assert!((0.0..=amax).contains(&fit.a) && (0.0..=bmax).contains(&fit.b));
+            // dense grid plus every breakpoint line: nothing feasible is better
+            let mut best = f64::INFINITY;
+            for ia in 0..=200 {
+                for ib in 0..=200 {
+                    let (a, b) = (amax * ia as f64 / 200.0, bmax * ib as f64 / 200.0);
+                    best = best.min(l1(&m, &s, a, b));
+                }
+            }
+            for j in 0..m.len() {
+                for k in j + 1..m.len() {
+                    if s[j] != s[k] {
+                        let b = (m[k] - m[j]) / (s[k] - s[j]);
+                        let a = m[j] - b * s[j];
+                        if (0.0..=amax).contains(&a) && (0.0..=bmax).contains(&b) {
+                            best = best.min(l1(&m, &s, a, b));
+                        }
+                    }
+                }
+            }
             assert!(
                 fit.sum_abs <= best * (1.0 + 1e-12),
                 "seed {seed}: {} vs {best}",

@@ -5,12 +5,18 @@
 //! async runtimes, storage, HTTP.
 
 mod api;
+pub(crate) mod engine;
 pub(crate) mod ga;
+pub(crate) mod kernel;
 pub(crate) mod lad;
 pub mod metrics;
 pub(crate) mod nm;
 pub(crate) mod rng;
 pub mod samples;
+pub mod score;
 
-pub use api::{FitError, FitOptions, ModelFit, Preset, Progress, fit_material};
+pub use api::{
+    Bounds, Comparison, FitError, FitOptions, Lookup, ModelFit, Preset, Progress, RhoRule,
+    SmithForm, fit_material,
+};
 pub use samples::SampleSpec;

@@ -64,11 +64,6 @@ impl Stream {
         (self.0.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
     }
 
-    /// Uniform in [lo, hi).
-    pub(crate) fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.uniform()
-    }
-
     /// Uniform integer in 0..n (n > 0), by Lemire's multiply-shift (bias < 2^-64·n).
     pub(crate) fn below(&mut self, n: usize) -> usize {
         ((self.0.next_u64() as u128 * n as u128) >> 64) as usize

@@ -152,10 +152,12 @@ pub(crate) struct Geometry {
     pub cos_o: Vec<f64>,
     /// cos θh = h·n.
     pub cos_h: Vec<f64>,
-    /// |i·h| (= |o·h|), the Fresnel argument.
+    /// sin θh = √(hx² + hy²) (isotropic distributions need only θh).
+    pub sin_h: Vec<f64>,
+    /// The Fresnel argument ½(|i·h| + |o·h|), as the model core computes it.
     pub i_dot_h: Vec<f64>,
-    /// 1 / (cos θi cos θo).
-    pub inv_cc: Vec<f64>,
+    /// 1 / (4 cos θi cos θo).
+    pub inv_4cc: Vec<f64>,
     /// The Torrance–Sparrow V-cavity term (shape-independent).
     pub g_ts: Vec<f64>,
     /// Index of the pair's incidence cosine in `lam_cos`.
@@ -164,6 +166,8 @@ pub(crate) struct Geometry {
     pub lam_o: Vec<u32>,
     /// The distinct direction cosines at which Λ is needed.
     pub lam_cos: Vec<f64>,
+    /// Their sines.
+    pub lam_sin: Vec<f64>,
 }
 
 fn dot(a: &Dir, b: &Dir) -> f64 {
@@ -190,16 +194,18 @@ impl Geometry {
         }
         let h = [s[0] / len, s[1] / len, s[2] / len];
         let ch = h[2];
-        let idh = dot(i, &h).abs();
-        let mut slot = |c: f64| -> u32 {
+        let sh = (h[0] * h[0] + h[1] * h[1]).sqrt();
+        let idh = 0.5 * (dot(i, &h).abs() + dot(o, &h).abs());
+        let mut slot = |v: &Dir| -> u32 {
             let n = self.lam_cos.len() as u32;
-            *index.entry(c.to_bits()).or_insert_with(|| {
-                self.lam_cos.push(c);
+            *index.entry(v[2].to_bits()).or_insert_with(|| {
+                self.lam_cos.push(v[2]);
+                self.lam_sin.push((v[0] * v[0] + v[1] * v[1]).sqrt());
                 n
             })
         };
-        let li = slot(ci);
-        let lo = slot(co);
+        let li = slot(i);
+        let lo = slot(o);
         let g_ts = if idh > 0.0 {
             (2.0 * ch * co / idh).min(2.0 * ch * ci / idh).min(1.0)
         } else {
@@ -208,8 +214,9 @@ impl Geometry {
         self.cos_i.push(ci);
         self.cos_o.push(co);
         self.cos_h.push(ch);
+        self.sin_h.push(sh);
         self.i_dot_h.push(idh);
-        self.inv_cc.push(1.0 / (ci * co));
+        self.inv_4cc.push(0.25 / (ci * co));
         self.g_ts.push(g_ts.max(0.0));
         self.lam_i.push(li);
         self.lam_o.push(lo);

@@ -1,0 +1,937 @@
+//! The per-channel fitting procedure of the seed for the four models, with the two presets.
+//!
+//! For every model: the red channel fits the shape (ni, σ, γ for STD; ni, σ for GGX and
+//! Beckmann; ni, B, C for Löw) together with its factors; green and blue then fit only their
+//! factors with the shape fixed (design.md, "Fitting").
+//!
+//! - `paper`: the seed's GA ([`super::ga`]) on the red shape — with ρs,R fixed to 1 for
+//!   Cook–Torrance (Löw's red A is a GA parameter) and ρ by the seed's normal-incidence rule —
+//!   then the GA again on the green and blue factors alone, each evaluation O(log N) through
+//!   [`SortedL1`] (the same sum, reordered).
+//! - `fast`: the model is linear in ρ and the specular factor once the shape is fixed, so for any
+//!   shape the L1-optimal factors are computed exactly ([`super::lad`]) and the search runs over
+//!   the shape alone: a small population of random points in the unit cube of a search space
+//!   (ni linear, σ logarithmic, t = 1/γ ∈ [0, 1/γmin) linear with t = 0 exactly Beckmann — so STD
+//!   contains GGX (t = ½) and Beckmann; Löw's B on a log1p scale), then Nelder–Mead from the best
+//!   few, stopped when the best ε stops improving. STD's search is also started from the GGX and
+//!   Beckmann optima, and STD's result is the best of its own optimum and those two shapes by the
+//!   total ε, which guarantees ε(STD) ≤ ε(GGX), ε(Beckmann) (up to round-off between the STD code
+//!   path at γ = 2 and the GGX one). t below 1e-7 (γ above 1e7) is snapped to 0 (Beckmann): the
+//!   two differ there by |ΔG1| ≲ 1.5e-8 (std-math.md §4).
+//!
+//! Owns: the procedure, warnings on degenerate inputs. Must not touch: the formulas (`brdf`), the
+//! file format (`merl`), async runtimes.
+
+use super::api::{
+    Bounds, Comparison, FitError, FitOptions, Lookup, ModelFit, Preset, Progress, RhoRule,
+};
+use super::ga::{self, GaConfig, Range};
+use super::kernel;
+use super::lad::{self, Item, Lad, SortedL1};
+use super::metrics::{self, Score};
+use super::nm::{self, NmConfig};
+use super::rng::{Purpose, StreamKey};
+use super::samples::{Geometry, SampleSpec};
+use crate::brdf::{Beckmann, Distribution, Ggx, ModelKind, ModelParams, Smith, Std};
+use crate::merl::{self, Merl};
+use rayon::prelude::*;
+use std::collections::HashMap;
+use std::f64::consts::PI;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::time::Instant;
+
+/// The sample set of a material with its measured values: pairs whose cell is invalid are gone.
+pub(crate) struct Prepared {
+    /// Geometry of the pairs at which the model is evaluated.
+    pub geom: Geometry,
+    /// Measured values per channel (1/sr).
+    pub m: [Vec<f64>; 3],
+    /// Index of each pair's incidence angle in the spec's list.
+    pub inc: Vec<u16>,
+    /// Pairs in the set before invalid cells were dropped.
+    pub n_candidates: usize,
+}
+
+fn mv(d: &[f64; 3]) -> merl::Vec3 {
+    merl::Vec3::new(d[0], d[1], d[2])
+}
+
+/// Look the set up in the table once; in cell-centre mode the model directions are the centre of
+/// each pair's cell.
+pub(crate) fn prepare(
+    table: &Merl,
+    spec: &SampleSpec,
+    comparison: Comparison,
+    lookup: Lookup,
+) -> Prepared {
+    let ins = spec.incidence_dirs();
+    let outs = spec.outgoing_dirs();
+    let mut geom = Geometry::default();
+    let mut index = HashMap::new();
+    let mut m: [Vec<f64>; 3] = Default::default();
+    let mut inc = Vec::new();
+    for (j, i) in ins.iter().enumerate() {
+        for o in &outs {
+            let (iv, ov) = (mv(i), mv(o));
+            let value = match lookup {
+                Lookup::Nearest => table.lookup(iv, ov),
+                Lookup::Trilinear => table.lookup_trilinear(iv, ov),
+            };
+            let Some(v) = value else { continue };
+            if !v.iter().all(|x| x.is_finite() && *x >= 0.0) {
+                continue;
+            }
+            let pushed = match comparison {
+                Comparison::ExactPair => geom.push(i, o, &mut index),
+                Comparison::CellCentre => {
+                    let Some(cell) = merl::cell_of(iv, ov) else {
+                        continue;
+                    };
+                    let (ci, co) = merl::cell_centre_dirs(cell);
+                    geom.push(&[ci.x, ci.y, ci.z], &[co.x, co.y, co.z], &mut index)
+                }
+            };
+            if pushed {
+                for c in 0..3 {
+                    m[c].push(v[c]);
+                }
+                inc.push(j as u16);
+            }
+        }
+    }
+    Prepared {
+        geom,
+        m,
+        inc,
+        n_candidates: ins.len() * outs.len(),
+    }
+}
+
+/// The shape parameters of a lobe (what the red channel fits).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Shape {
+    /// Refractive index.
+    pub ni: f64,
+    /// Roughness σ (Cook–Torrance).
+    pub sigma: f64,
+    /// STD γ; `None` is γ = ∞ (Beckmann).
+    pub gamma: Option<f64>,
+    /// Löw's B.
+    pub b: f64,
+    /// Löw's C.
+    pub c: f64,
+}
+
+/// The distribution of a Cook–Torrance shape; `None` for Löw or an invalid shape.
+pub(crate) fn distribution(kind: ModelKind, sh: &Shape) -> Option<Distribution> {
+    match kind {
+        ModelKind::Std => match sh.gamma {
+            Some(g) => Std::isotropic(sh.sigma, g).ok().map(Into::into),
+            None => Beckmann::isotropic(sh.sigma).ok().map(Into::into),
+        },
+        ModelKind::Ggx => Ggx::isotropic(sh.sigma).ok().map(Into::into),
+        ModelKind::Beckmann => Beckmann::isotropic(sh.sigma).ok().map(Into::into),
+        ModelKind::Low => None,
+    }
+}
+
+/// Per-evaluation scratch buffers, one per sequential search.
+#[derive(Default)]
+pub(crate) struct Scratch {
+    /// The shape s_k.
+    pub s: Vec<f64>,
+    lam: Vec<f64>,
+    items: Vec<Item>,
+    resid: Vec<f64>,
+    /// Warm start of the two-factor solver.
+    pivot: Option<u32>,
+}
+
+/// Fill `sc.s` with the shape of `sh`; false when the shape is not evaluable.
+pub(crate) fn fill_shape(
+    kind: ModelKind,
+    sh: &Shape,
+    g: &Geometry,
+    smith: Smith,
+    sc: &mut Scratch,
+) -> bool {
+    if kind == ModelKind::Low {
+        kernel::low_shape(g, sh.ni, sh.b, sh.c, &mut sc.s);
+        return true;
+    }
+    match distribution(kind, sh) {
+        Some(d) => {
+            kernel::ct_shape(g, &d, sh.ni, smith, &mut sc.lam, &mut sc.s);
+            true
+        }
+        None => false,
+    }
+}
+
+/// Which factors are fixed, and the box of the free ones.
+#[derive(Debug, Clone, Copy)]
+struct FactorRule {
+    a_fix: Option<f64>,
+    b_fix: Option<f64>,
+    a_max: f64,
+    b_max: f64,
+}
+
+/// The L1-optimal factors of one channel for the shape in `sc.s`.
+fn solve(m: &[f64], rule: FactorRule, sc: &mut Scratch) -> Lad {
+    let s = &sc.s;
+    let lad = match (rule.a_fix, rule.b_fix) {
+        (None, None) => lad::lad_box(m, s, rule.a_max, rule.b_max, sc.pivot, &mut sc.items),
+        (Some(a), None) => {
+            sc.resid.clear();
+            sc.resid.extend(m.iter().map(|v| v - a));
+            let b = lad::factor_nonneg(&sc.resid, s, &mut sc.items).min(rule.b_max);
+            Lad {
+                a,
+                b,
+                sum_abs: lad::l1(m, s, a, b),
+                pivot: 0,
+            }
+        }
+        (None, Some(b)) => {
+            sc.resid.clear();
+            sc.resid.extend(m.iter().zip(s).map(|(v, s)| v - b * s));
+            let a = lad::offset_nonneg(&sc.resid, &mut sc.items).min(rule.a_max);
+            Lad {
+                a,
+                b,
+                sum_abs: lad::l1(m, s, a, b),
+                pivot: 0,
+            }
+        }
+        (Some(a), Some(b)) => Lad {
+            a,
+            b,
+            sum_abs: lad::l1(m, s, a, b),
+            pivot: 0,
+        },
+    };
+    if rule.a_fix.is_none() && rule.b_fix.is_none() {
+        sc.pivot = Some(lad.pivot);
+    }
+    lad
+}
+
+fn model_tag(kind: ModelKind) -> u64 {
+    match kind {
+        ModelKind::Std => 0,
+        ModelKind::Ggx => 1,
+        ModelKind::Beckmann => 2,
+        ModelKind::Low => 3,
+    }
+}
+
+/// Smallest t = 1/γ kept distinct from 0 (Beckmann).
+const T_SNAP: f64 = 1e-7;
+
+/// Fast search space: unit cube → shape.
+fn decode_fast(kind: ModelKind, u: &[f64], b: &Bounds) -> Shape {
+    let cl = |x: f64| x.clamp(0.0, 1.0);
+    let ni = b.ni[0] + (b.ni[1] - b.ni[0]) * cl(u[0]);
+    let mut sh = Shape {
+        ni,
+        sigma: 0.0,
+        gamma: None,
+        b: 0.0,
+        c: 0.0,
+    };
+    match kind {
+        ModelKind::Low => {
+            sh.b = (cl(u[1]) * b.b_max.ln_1p()).exp_m1().min(b.b_max);
+            sh.c = cl(u[2]) * b.c_max;
+        }
+        _ => {
+            let (l0, l1) = (b.sigma[0].ln(), b.sigma[1].ln());
+            sh.sigma = (l0 + (l1 - l0) * cl(u[1]))
+                .exp()
+                .clamp(b.sigma[0], b.sigma[1]);
+            sh.gamma = match kind {
+                ModelKind::Ggx => Some(2.0),
+                ModelKind::Std => {
+                    let t = cl(u[2]) * t_max(b);
+                    if t < T_SNAP { None } else { Some(1.0 / t) }
+                }
+                _ => None,
+            };
+        }
+    }
+    sh
+}
+
+fn t_max(b: &Bounds) -> f64 {
+    // γ > γmin strictly
+    (1.0 / b.gamma[0]) * (1.0 - 1e-9)
+}
+
+/// Inverse of [`decode_fast`] (for seeding STD from the GGX and Beckmann optima).
+fn encode_fast(kind: ModelKind, sh: &Shape, b: &Bounds) -> Vec<f64> {
+    let u0 = (sh.ni - b.ni[0]) / (b.ni[1] - b.ni[0]);
+    match kind {
+        ModelKind::Low => vec![u0, sh.b.ln_1p() / b.b_max.ln_1p(), sh.c / b.c_max],
+        _ => {
+            let (l0, l1) = (b.sigma[0].ln(), b.sigma[1].ln());
+            let u1 = (sh.sigma.ln() - l0) / (l1 - l0);
+            let mut u = vec![u0, u1];
+            if kind == ModelKind::Std {
+                u.push(sh.gamma.map_or(0.0, |g| (1.0 / g) / t_max(b)));
+            }
+            u
+        }
+    }
+}
+
+fn fast_dim(kind: ModelKind) -> usize {
+    match kind {
+        ModelKind::Std | ModelKind::Low => 3,
+        _ => 2,
+    }
+}
+
+/// A fitted model before scoring: shape and the factors of each channel.
+#[derive(Debug, Clone)]
+struct Candidate {
+    kind: ModelKind,
+    shape: Shape,
+    a: [f64; 3],
+    b: [f64; 3],
+}
+
+struct Ctx<'a> {
+    prep: &'a Prepared,
+    opts: FitOptions,
+    smith: Smith,
+    /// a = ρ/π fixed by the seed's rule, per channel.
+    rho_fixed: Option<[f64; 3]>,
+    progress: &'a (dyn Fn(&Progress) + Sync),
+    cancel: &'a AtomicBool,
+    evals: AtomicU64,
+    best_bits: AtomicU64,
+}
+
+impl Ctx<'_> {
+    fn n(&self) -> f64 {
+        self.prep.geom.len() as f64
+    }
+
+    fn cancelled(&self) -> bool {
+        self.cancel.load(Ordering::Relaxed)
+    }
+
+    fn rule(&self, kind: ModelKind, channel: usize, b_fix: Option<f64>) -> FactorRule {
+        let bd = &self.opts.bounds;
+        FactorRule {
+            a_fix: self.rho_fixed.map(|r| r[channel]),
+            b_fix,
+            a_max: bd.rho_max / PI,
+            b_max: if kind == ModelKind::Low {
+                bd.a_max
+            } else {
+                bd.ks_max
+            },
+        }
+    }
+
+    /// The red factor fixed by the options (Cook–Torrance with `fit_red_ks` false: 1).
+    fn red_b_fix(&self, kind: ModelKind) -> Option<f64> {
+        (kind != ModelKind::Low && self.opts.fit_red_ks == Some(false)).then_some(1.0)
+    }
+
+    /// Emit a progress report; `best_eps` is `f64::MAX` until a finite ε is known (nothing
+    /// non-finite leaves the crate).
+    fn report(&self, kind: ModelKind, channel: u8, generation: u32, best: f64) {
+        (self.progress)(&Progress {
+            model: kind,
+            channel,
+            generation,
+            evaluations: self.evals.load(Ordering::Relaxed),
+            best_eps: if best.is_finite() { best } else { f64::MAX },
+        });
+    }
+
+    /// Red-channel ε of a shape with its factors solved under `rule`; +∞ when not evaluable or
+    /// cancelled.
+    fn red_eps(&self, kind: ModelKind, sh: &Shape, b_fix: Option<f64>, sc: &mut Scratch) -> f64 {
+        if self.cancelled() {
+            return f64::INFINITY;
+        }
+        let e = self.evals.fetch_add(1, Ordering::Relaxed) + 1;
+        if !fill_shape(kind, sh, &self.prep.geom, self.smith, sc) {
+            return f64::INFINITY;
+        }
+        let lad = solve(&self.prep.m[0], self.rule(kind, 0, b_fix), sc);
+        let eps = lad.sum_abs / self.n();
+        if eps.is_finite() {
+            let prev = self.best_bits.fetch_min(eps.to_bits(), Ordering::Relaxed);
+            if e % 32 == 0 {
+                self.report(
+                    kind,
+                    0,
+                    (e / 32) as u32,
+                    f64::from_bits(prev.min(eps.to_bits())),
+                );
+            }
+        }
+        eps
+    }
+
+    // ---------------------------------------------------------------- fast preset
+
+    fn fast_red(&self, kind: ModelKind, seeds: &[Shape]) -> Result<Shape, FitError> {
+        let d = fast_dim(kind);
+        let bd = self.opts.bounds;
+        let key = StreamKey {
+            seed: self.opts.seed,
+            model: model_tag(kind),
+            channel: 0,
+        };
+        let pop = self.opts.population.unwrap_or(24);
+        let mut starts: Vec<Vec<f64>> = (0..pop)
+            .map(|i| {
+                let mut s = key.stream(0, Purpose::Starts, i as u64);
+                (0..d).map(|_| s.uniform()).collect()
+            })
+            .collect();
+        let n_seeds = seeds.len();
+        let seeded: Vec<Vec<f64>> = seeds.iter().map(|sh| encode_fast(kind, sh, &bd)).collect();
+        starts.splice(0..0, seeded);
+        let b_fix = self.red_b_fix(kind);
+        let vals: Vec<f64> = starts
+            .par_iter()
+            .map(|u| {
+                let mut sc = Scratch::default();
+                self.red_eps(kind, &decode_fast(kind, u, &bd), b_fix, &mut sc)
+            })
+            .collect();
+        if self.cancelled() {
+            return Err(FitError::Cancelled);
+        }
+        let best0 = vals.iter().copied().fold(f64::INFINITY, f64::min);
+        self.report(kind, 0, 0, best0);
+        // polish: the seeds, then the best random points
+        let mut order: Vec<usize> = (n_seeds..starts.len()).collect();
+        order.sort_by(|&a, &b| vals[a].total_cmp(&vals[b]).then(a.cmp(&b)));
+        let mut chosen: Vec<usize> = (0..n_seeds).collect();
+        chosen.extend(order.into_iter().take(self.opts.polish_starts.unwrap_or(3)));
+        let cfg = NmConfig {
+            max_evals: self.opts.polish_evals.unwrap_or(300),
+            patience: 6 * d as u32,
+            ftol: 1e-9,
+        };
+        let outcomes: Vec<(Vec<f64>, f64)> = chosen
+            .par_iter()
+            .map(|&i| {
+                let mut sc = Scratch::default();
+                let step = if i < n_seeds { 0.03 } else { 0.08 };
+                let mut f = |u: &[f64]| {
+                    let outside: f64 = u.iter().map(|x| (x - x.clamp(0.0, 1.0)).abs()).sum();
+                    let e = self.red_eps(kind, &decode_fast(kind, u, &bd), b_fix, &mut sc);
+                    e * (1.0 + outside)
+                };
+                let x0: Vec<f64> = starts[i].iter().map(|x| x.clamp(0.0, 1.0)).collect();
+                // step inwards from faces so the simplex is not flattened by the clamp
+                let steps: Vec<f64> = x0
+                    .iter()
+                    .map(|x| if *x + step > 1.0 { -step } else { step })
+                    .collect();
+                let out = nm::minimize(&mut f, &x0, &steps, cfg);
+                (out.x, out.f)
+            })
+            .collect();
+        if self.cancelled() {
+            return Err(FitError::Cancelled);
+        }
+        let mut best = (starts[0].clone(), f64::INFINITY);
+        for (x, f) in outcomes {
+            if f < best.1 {
+                best = (x, f);
+            }
+        }
+        // a random start may be better than every polished one only if polish_starts = 0
+        for (i, v) in vals.iter().enumerate() {
+            if *v < best.1 {
+                best = (starts[i].clone(), *v);
+            }
+        }
+        self.report(
+            kind,
+            0,
+            u32::MAX.min(1 + self.evals.load(Ordering::Relaxed) as u32 / 32),
+            best.1,
+        );
+        Ok(decode_fast(kind, &best.0, &bd))
+    }
+
+    /// Exact factors of every channel for a shape (fast preset, and scoring alternatives).
+    fn exact_factors(&self, kind: ModelKind, sh: &Shape) -> Option<([f64; 3], [f64; 3], [f64; 3])> {
+        let mut sc = Scratch::default();
+        self.evals.fetch_add(1, Ordering::Relaxed);
+        if !fill_shape(kind, sh, &self.prep.geom, self.smith, &mut sc) {
+            return None;
+        }
+        let (mut a, mut b, mut e) = ([0.0; 3], [0.0; 3], [0.0; 3]);
+        for c in 0..3 {
+            let fix = if c == 0 { self.red_b_fix(kind) } else { None };
+            let lad = solve(&self.prep.m[c], self.rule(kind, c, fix), &mut sc);
+            a[c] = lad.a;
+            b[c] = lad.b;
+            e[c] = lad.sum_abs / self.n();
+        }
+        Some((a, b, e))
+    }
+
+    // ---------------------------------------------------------------- paper preset
+
+    fn paper_ranges(&self, kind: ModelKind) -> (Vec<Range>, bool) {
+        let bd = &self.opts.bounds;
+        let mut r = vec![Range::closed(bd.ni[0], bd.ni[1])];
+        match kind {
+            ModelKind::Low => {
+                r.push(Range::closed(0.0, bd.b_max));
+                r.push(Range::closed(0.0, bd.c_max));
+            }
+            _ => {
+                r.push(Range::closed(bd.sigma[0], bd.sigma[1]));
+                if kind == ModelKind::Std {
+                    r.push(Range {
+                        lo: bd.gamma[0],
+                        hi: bd.gamma[1],
+                        open_lo: true,
+                    });
+                }
+            }
+        }
+        // the red factor is a GA parameter for Löw, and for Cook–Torrance when not fixed to 1
+        let factor_param = kind == ModelKind::Low || self.opts.fit_red_ks == Some(true);
+        if factor_param {
+            let hi = if kind == ModelKind::Low {
+                bd.a_max
+            } else {
+                bd.ks_max
+            };
+            r.push(Range::closed(0.0, hi));
+        }
+        (r, factor_param)
+    }
+
+    fn decode_paper(kind: ModelKind, x: &[f64], factor_param: bool) -> (Shape, Option<f64>) {
+        let mut sh = Shape {
+            ni: x[0],
+            sigma: 0.0,
+            gamma: None,
+            b: 0.0,
+            c: 0.0,
+        };
+        let next = match kind {
+            ModelKind::Low => {
+                sh.b = x[1];
+                sh.c = x[2];
+                3
+            }
+            ModelKind::Std => {
+                sh.sigma = x[1];
+                sh.gamma = Some(x[2]);
+                3
+            }
+            ModelKind::Ggx => {
+                sh.sigma = x[1];
+                sh.gamma = Some(2.0);
+                2
+            }
+            ModelKind::Beckmann => {
+                sh.sigma = x[1];
+                2
+            }
+        };
+        (sh, factor_param.then(|| x[next]))
+    }
+
+    fn paper_cfg(&self) -> GaConfig {
+        GaConfig::seed(
+            self.opts.population.unwrap_or(5000),
+            self.opts.generations.unwrap_or(100),
+        )
+    }
+
+    fn paper_fit(&self, kind: ModelKind) -> Result<Candidate, FitError> {
+        let (ranges, factor_param) = self.paper_ranges(kind);
+        let key = |channel| StreamKey {
+            seed: self.opts.seed,
+            model: model_tag(kind),
+            channel,
+        };
+        let red_fix = self.red_b_fix(kind);
+        let objective = |x: &[f64]| {
+            let (sh, bx) = Self::decode_paper(kind, x, factor_param);
+            let mut sc = Scratch::default();
+            // the GA's own evaluation counter is authoritative; do not double count here
+            if !fill_shape(kind, &sh, &self.prep.geom, self.smith, &mut sc) {
+                return f64::INFINITY;
+            }
+            solve(&self.prep.m[0], self.rule(kind, 0, bx.or(red_fix)), &mut sc).sum_abs / self.n()
+        };
+        let base = self.evals.load(Ordering::Relaxed);
+        let mut on_gen = |g: u32, e: u64, best: f64| {
+            self.evals.store(base + e, Ordering::Relaxed);
+            self.report(kind, 0, g, best);
+        };
+        let red = ga::run(
+            &ranges,
+            self.paper_cfg(),
+            key(0),
+            &objective,
+            &mut on_gen,
+            self.cancel,
+        )
+        .ok_or(FitError::Cancelled)?;
+        let (shape, bx) = Self::decode_paper(kind, &red.best, factor_param);
+        let mut sc = Scratch::default();
+        if !fill_shape(kind, &shape, &self.prep.geom, self.smith, &mut sc) {
+            return Err(FitError::NotFittable(
+                "the GA found no evaluable shape".into(),
+            ));
+        }
+        let red_lad = solve(&self.prep.m[0], self.rule(kind, 0, bx.or(red_fix)), &mut sc);
+        let (mut a, mut b) = ([red_lad.a, 0.0, 0.0], [red_lad.b, 0.0, 0.0]);
+        let s = sc.s.clone();
+        for c in 1..3usize {
+            let rule = self.rule(kind, c, None);
+            let m = &self.prep.m[c];
+            let n = self.n();
+            let range = [Range::closed(0.0, rule.b_max)];
+            let base = self.evals.load(Ordering::Relaxed);
+            let mut on_gen = |g: u32, e: u64, best: f64| {
+                self.evals.store(base + e, Ordering::Relaxed);
+                self.report(kind, c as u8, g, best);
+            };
+            let out = match rule.a_fix {
+                Some(a_fix) => {
+                    let r: Vec<f64> = m.iter().map(|v| v - a_fix).collect();
+                    let sorted = SortedL1::new(&r, &s);
+                    let obj = |x: &[f64]| sorted.eval(x[0]) / n;
+                    ga::run(
+                        &range,
+                        self.paper_cfg(),
+                        key(c as u64),
+                        &obj,
+                        &mut on_gen,
+                        self.cancel,
+                    )
+                }
+                None => {
+                    let obj = |x: &[f64]| {
+                        let r: Vec<f64> = m.iter().zip(&s).map(|(v, s)| v - x[0] * s).collect();
+                        let mut items = Vec::new();
+                        let a = lad::offset_nonneg(&r, &mut items).min(rule.a_max);
+                        lad::l1(m, &s, a, x[0]) / n
+                    };
+                    ga::run(
+                        &range,
+                        self.paper_cfg(),
+                        key(c as u64),
+                        &obj,
+                        &mut on_gen,
+                        self.cancel,
+                    )
+                }
+            }
+            .ok_or(FitError::Cancelled)?;
+            let mut sc2 = Scratch {
+                s: s.clone(),
+                ..Default::default()
+            };
+            let lad = solve(m, self.rule(kind, c, Some(out.best[0])), &mut sc2);
+            a[c] = lad.a;
+            b[c] = lad.b;
+        }
+        Ok(Candidate { kind, shape, a, b })
+    }
+
+    // ---------------------------------------------------------------- scoring
+
+    /// Params and score of a candidate, the score computed from the params as reported.
+    fn finish(&self, cand: &Candidate) -> Option<(ModelParams, Score)> {
+        let bd = &self.opts.bounds;
+        let rho: [f64; 3] = std::array::from_fn(|c| (cand.a[c] * PI).clamp(0.0, bd.rho_max));
+        let sh = &cand.shape;
+        let params = match cand.kind {
+            ModelKind::Low => ModelParams {
+                model: ModelKind::Low,
+                rho,
+                ks: None,
+                a: Some(cand.b),
+                ni: sh.ni,
+                sigma: None,
+                gamma: None,
+                b: Some(sh.b),
+                c: Some(sh.c),
+            },
+            kind => ModelParams {
+                model: kind,
+                rho,
+                ks: Some(cand.b),
+                a: None,
+                ni: sh.ni,
+                sigma: Some(sh.sigma),
+                gamma: match kind {
+                    ModelKind::Ggx => Some(2.0),
+                    ModelKind::Beckmann => None,
+                    _ => sh.gamma,
+                },
+                b: None,
+                c: None,
+            },
+        };
+        let mut sc = Scratch::default();
+        if !fill_shape(cand.kind, sh, &self.prep.geom, self.smith, &mut sc) {
+            return None;
+        }
+        let a: [f64; 3] = std::array::from_fn(|c| rho[c] / PI);
+        let s = &sc.s;
+        let score = metrics::score(&self.prep.m, |c, k| a[c] + cand.b[c] * s[k]);
+        (score.eps.is_finite() && score.rmse.is_finite()).then_some((params, score))
+    }
+}
+
+/// Warnings about a fit: degenerate data, parameters at their bounds.
+fn warnings(ctx: &Ctx, p: &ModelParams, extra: &[String]) -> Vec<String> {
+    let mut w: Vec<String> = extra.to_vec();
+    let bd = &ctx.opts.bounds;
+    let at = |v: f64, lo: f64, hi: f64| {
+        (v - lo).abs() <= 1e-6 * (hi - lo) || (hi - v).abs() <= 1e-6 * (hi - lo)
+    };
+    if at(p.ni, bd.ni[0], bd.ni[1]) {
+        w.push(format!(
+            "ni = {} is at a bound of [{}, {}]",
+            p.ni, bd.ni[0], bd.ni[1]
+        ));
+    }
+    if let Some(s) = p.sigma
+        && at(s, bd.sigma[0], bd.sigma[1])
+    {
+        w.push(format!(
+            "sigma = {s} is at a bound of [{}, {}]: the lobe may be beyond what the model can express",
+            bd.sigma[0], bd.sigma[1]
+        ));
+    }
+    if p.model == ModelKind::Std
+        && let Some(g) = p.gamma
+        && g < bd.gamma[0] * 1.001
+    {
+        w.push(format!("gamma = {g} is at its lower bound {}", bd.gamma[0]));
+    }
+    let f = p.ks.or(p.a).unwrap_or([0.0; 3]);
+    if f.iter().all(|x| *x == 0.0) {
+        w.push(
+            "no specular lobe was found (factor 0 in every channel): the shape parameters are arbitrary"
+                .into(),
+        );
+    }
+    w
+}
+
+/// The seed's ρ rule: a = ρ/π = the mean measured value at the lowest incidence angle with valid
+/// pairs (θi = 0 normally), per channel.
+fn seed_rho(prep: &Prepared, notes: &mut Vec<String>, spec: &SampleSpec) -> [f64; 3] {
+    let j0 = prep.inc.iter().copied().min().unwrap_or(0);
+    if j0 != 0 {
+        notes.push(format!(
+            "no valid pair at normal incidence: the diffuse rule used theta_i = {:.2} deg",
+            spec.incidence_angles()
+                .get(j0 as usize)
+                .copied()
+                .unwrap_or(0.0)
+                .to_degrees()
+        ));
+    }
+    let mut sum = [0.0; 3];
+    let mut n = 0usize;
+    for k in 0..prep.inc.len() {
+        if prep.inc[k] == j0 {
+            n += 1;
+            for c in 0..3 {
+                sum[c] += prep.m[c][k];
+            }
+        }
+    }
+    std::array::from_fn(|c| sum[c] / n.max(1) as f64)
+}
+
+/// Fewest valid pairs a fit needs.
+const MIN_PAIRS: usize = 16;
+
+/// See [`super::fit_material`].
+pub(crate) fn fit_material(
+    table: &Merl,
+    opts: &FitOptions,
+    progress: &(dyn Fn(&Progress) + Sync),
+    cancel: &AtomicBool,
+) -> Result<Vec<ModelFit>, FitError> {
+    opts.validate()?;
+    let opts = opts.resolved();
+    let prep = prepare(table, &opts.samples, opts.comparison, opts.lookup);
+    fit_prepared(&prep, &opts, progress, cancel)
+}
+
+/// Fit a prepared sample set (`opts` resolved).
+pub(crate) fn fit_prepared(
+    prep: &Prepared,
+    opts: &FitOptions,
+    progress: &(dyn Fn(&Progress) + Sync),
+    cancel: &AtomicBool,
+) -> Result<Vec<ModelFit>, FitError> {
+    let n = prep.geom.len();
+    if n < MIN_PAIRS {
+        return Err(FitError::NotFittable(format!(
+            "only {n} of the sample set's {} pairs fall on valid cells; at least {MIN_PAIRS} are needed",
+            prep.n_candidates
+        )));
+    }
+    let mut notes = Vec::new();
+    let dropped = prep.n_candidates - n;
+    if dropped * 2 > prep.n_candidates {
+        notes.push(format!(
+            "{dropped} of {} sample pairs fell on invalid cells and were skipped",
+            prep.n_candidates
+        ));
+    }
+    let mut incs: Vec<u16> = prep.inc.clone();
+    incs.sort_unstable();
+    incs.dedup();
+    if incs.len() < 3 {
+        notes.push(format!(
+            "only {} incidence angle(s) have valid pairs: the shape is poorly constrained",
+            incs.len()
+        ));
+    }
+    let max_m = prep.m.iter().flatten().copied().fold(0.0, f64::max);
+    if max_m == 0.0 {
+        notes.push("the material is black (every measured value is 0)".into());
+    }
+    let rho_fixed = match opts.rho_rule {
+        Some(RhoRule::NormalIncidenceMean) => {
+            let a = seed_rho(prep, &mut notes, &opts.samples);
+            let a_max = opts.bounds.rho_max / PI;
+            if a.iter().any(|x| *x > a_max) {
+                notes.push(format!(
+                    "the diffuse rule gave rho above {}; clamped",
+                    opts.bounds.rho_max
+                ));
+            }
+            Some(a.map(|x| x.min(a_max)))
+        }
+        _ => None,
+    };
+    let ctx = Ctx {
+        prep,
+        opts: opts.clone(),
+        smith: opts.smith.into(),
+        rho_fixed,
+        progress,
+        cancel,
+        evals: AtomicU64::new(0),
+        best_bits: AtomicU64::new(f64::INFINITY.to_bits()),
+    };
+    // order: GGX and Beckmann before STD (STD's fast search starts from their optima)
+    let mut order: Vec<ModelKind> = opts.models.clone();
+    order.sort_by_key(|k| match k {
+        ModelKind::Ggx => 0,
+        ModelKind::Beckmann => 1,
+        ModelKind::Std => 2,
+        ModelKind::Low => 3,
+    });
+    let mut done: HashMap<ModelKind, (ModelFit, Candidate)> = HashMap::new();
+    for kind in order {
+        let t0 = Instant::now();
+        ctx.evals.store(0, Ordering::Relaxed);
+        ctx.best_bits
+            .store(f64::INFINITY.to_bits(), Ordering::Relaxed);
+        let mut extra_evals = 0;
+        let cand = match opts.preset {
+            Preset::Paper => ctx.paper_fit(kind)?,
+            Preset::Fast => {
+                let mut seeds = Vec::new();
+                let mut alts = Vec::new();
+                if kind == ModelKind::Std {
+                    for k in [ModelKind::Ggx, ModelKind::Beckmann] {
+                        let cand = match done.get(&k) {
+                            Some((_, c)) => c.clone(),
+                            None => {
+                                // not requested: fit it for STD's sake, and count its cost
+                                let c = fast_candidate(&ctx, k, &[])?;
+                                extra_evals += ctx.evals.swap(0, Ordering::Relaxed);
+                                c
+                            }
+                        };
+                        let mut sh = cand.shape;
+                        sh.gamma = if k == ModelKind::Ggx { Some(2.0) } else { None };
+                        seeds.push(sh);
+                        alts.push(sh);
+                    }
+                }
+                let own = fast_candidate(&ctx, kind, &seeds)?;
+                // nesting: keep the best of STD's optimum and the GGX / Beckmann shapes
+                let mut best = (
+                    own.clone(),
+                    ctx.finish(&own).map_or(f64::INFINITY, |s| s.1.eps),
+                );
+                for sh in alts {
+                    if let Some((a, b, _)) = ctx.exact_factors(kind, &sh) {
+                        let c = Candidate {
+                            kind,
+                            shape: sh,
+                            a,
+                            b,
+                        };
+                        if let Some((_, sc)) = ctx.finish(&c)
+                            && sc.eps < best.1
+                        {
+                            best = (c, sc.eps);
+                        }
+                    }
+                }
+                best.0
+            }
+        };
+        if ctx.cancelled() {
+            return Err(FitError::Cancelled);
+        }
+        let Some((params, score)) = ctx.finish(&cand) else {
+            return Err(FitError::NotFittable(format!(
+                "model {kind}: the fitted parameters could not be evaluated"
+            )));
+        };
+        let fit = ModelFit {
+            warnings: warnings(&ctx, &params, &notes),
+            params,
+            eps: score.eps,
+            rmse: score.rmse,
+            n_pairs: score.n,
+            wall_s: t0.elapsed().as_secs_f64(),
+            evaluations: ctx.evals.load(Ordering::Relaxed) + extra_evals,
+            options: opts.clone(),
+        };
+        done.insert(kind, (fit, cand));
+    }
+    Ok(opts
+        .models
+        .iter()
+        .filter_map(|k| done.remove(k).map(|(f, _)| f))
+        .collect())
+}
+
+/// The fast preset's fit of one model: the red shape search, then exact factors everywhere.
+fn fast_candidate(ctx: &Ctx, kind: ModelKind, seeds: &[Shape]) -> Result<Candidate, FitError> {
+    let shape = ctx.fast_red(kind, seeds)?;
+    let (a, b, e) = ctx
+        .exact_factors(kind, &shape)
+        .ok_or_else(|| FitError::NotFittable(format!("model {kind}: no evaluable shape found")))?;
+    for c in 1..3u8 {
+        ctx.report(kind, c, 0, e[c as usize]);
+    }
+    Ok(Candidate { kind, shape, a, b })
+}

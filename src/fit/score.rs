@@ -1,0 +1,116 @@
+//! Scoring a parameter set against a MERL table: ε and RMSE over the sample set, through the
+//! model core's reference `Model::eval` at every pair (no caches) — the reference that the
+//! fitter's fast kernel is tested against, and what `facetfit score` prints.
+//!
+//! Owns: the reference score. Must not touch: the search.
+
+use super::api::{Comparison, FitError, Lookup, SmithForm};
+use super::metrics;
+use super::samples::SampleSpec;
+use crate::brdf::{ModelParams, Vec3};
+use crate::merl::{self, Merl};
+use serde::{Deserialize, Serialize};
+
+/// How a score was measured, and the figures.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ScoreReport {
+    /// Normalised distance ε (seed eq. 4).
+    pub eps: f64,
+    /// RMSE (seed eq. 5).
+    pub rmse: f64,
+    /// Pairs used (valid cells).
+    pub n_pairs: usize,
+    /// Pairs in the set before invalid cells were skipped.
+    pub n_candidates: usize,
+    /// The sample set.
+    pub samples: SampleSpec,
+    /// Comparison mode.
+    pub comparison: Comparison,
+    /// Lookup mode.
+    pub lookup: Lookup,
+    /// Smith form.
+    pub smith: SmithForm,
+    /// The set in words.
+    pub sample_set: String,
+}
+
+/// Score `params` on `table` over the sample set `spec`.
+pub fn score_params(
+    table: &Merl,
+    params: &ModelParams,
+    spec: &SampleSpec,
+    comparison: Comparison,
+    lookup: Lookup,
+    smith: SmithForm,
+) -> Result<ScoreReport, FitError> {
+    spec.validate().map_err(FitError::InvalidOptions)?;
+    if comparison == Comparison::CellCentre && lookup == Lookup::Trilinear {
+        return Err(FitError::InvalidOptions(
+            "comparison cell-centre needs the nearest-cell lookup".into(),
+        ));
+    }
+    let model = params
+        .to_model_with(smith.into())
+        .map_err(|e| FitError::InvalidOptions(e.to_string()))?;
+    let ins = spec.incidence_dirs();
+    let outs = spec.outgoing_dirs();
+    let mut m: [Vec<f64>; 3] = Default::default();
+    let mut f: [Vec<f64>; 3] = Default::default();
+    for i in &ins {
+        for o in &outs {
+            let (iv, ov) = (
+                merl::Vec3::new(i[0], i[1], i[2]),
+                merl::Vec3::new(o[0], o[1], o[2]),
+            );
+            let value = match lookup {
+                Lookup::Nearest => table.lookup(iv, ov),
+                Lookup::Trilinear => table.lookup_trilinear(iv, ov),
+            };
+            let Some(v) = value else { continue };
+            if !v.iter().all(|x| x.is_finite() && *x >= 0.0) {
+                continue;
+            }
+            let (mi, mo) = match comparison {
+                Comparison::ExactPair => (Vec3::new(i[0], i[1], i[2]), Vec3::new(o[0], o[1], o[2])),
+                Comparison::CellCentre => {
+                    let Some(cell) = merl::cell_of(iv, ov) else {
+                        continue;
+                    };
+                    let (a, b) = merl::cell_centre_dirs(cell);
+                    (Vec3::new(a.x, a.y, a.z), Vec3::new(b.x, b.y, b.z))
+                }
+            };
+            if !(mi.z > 0.0 && mo.z > 0.0) {
+                continue;
+            }
+            let fv = model.eval(mi, mo);
+            for c in 0..3 {
+                m[c].push(v[c]);
+                f[c].push(fv[c]);
+            }
+        }
+    }
+    let n = m[0].len();
+    if n == 0 {
+        return Err(FitError::NotFittable(
+            "no pair of the sample set falls on a valid cell".into(),
+        ));
+    }
+    let s = metrics::score(&m, |c, k| f[c][k]);
+    if !(s.eps.is_finite() && s.rmse.is_finite()) {
+        return Err(FitError::NotFittable(
+            "the model is not finite on the sample set".into(),
+        ));
+    }
+    Ok(ScoreReport {
+        eps: s.eps,
+        rmse: s.rmse,
+        n_pairs: n,
+        n_candidates: ins.len() * outs.len(),
+        samples: *spec,
+        comparison,
+        lookup,
+        smith,
+        sample_set: spec.describe(),
+    })
+}
