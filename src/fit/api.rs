@@ -218,7 +218,8 @@ pub struct FitOptions {
     /// GA loops; `None`: the preset's (paper 100; unused by fast).
     #[serde(default)]
     pub generations: Option<u32>,
-    /// Fast preset: local searches started from the best initial points; `None`: 3.
+    /// Fast preset: local searches started from the best initial points; `None`: 2
+    /// (1 for STD, whose search also starts from the GGX and Beckmann optima).
     #[serde(default)]
     pub polish_starts: Option<usize>,
     /// Fast preset: evaluation budget of each local search; `None`: 300.
@@ -264,7 +265,7 @@ impl FitOptions {
             fit_red_ks: Some(self.fit_red_ks.unwrap_or(!paper)),
             population: Some(self.population.unwrap_or(if paper { 5000 } else { 24 })),
             generations: Some(self.generations.unwrap_or(if paper { 100 } else { 0 })),
-            polish_starts: Some(self.polish_starts.unwrap_or(if paper { 0 } else { 3 })),
+            polish_starts: Some(self.polish_starts.unwrap_or(if paper { 0 } else { 2 })),
             polish_evals: Some(self.polish_evals.unwrap_or(if paper { 0 } else { 300 })),
             ..self.clone()
         }

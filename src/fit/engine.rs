@@ -56,6 +56,19 @@ fn mv(d: &[f64; 3]) -> merl::Vec3 {
     merl::Vec3::new(d[0], d[1], d[2])
 }
 
+impl Prepared {
+    /// Every `step`-th pair: the coarse set of the fast preset's global phase.
+    pub(crate) fn subsample(&self, step: usize) -> Prepared {
+        let keep: Vec<usize> = (0..self.geom.len()).step_by(step.max(1)).collect();
+        Prepared {
+            geom: self.geom.select(&keep),
+            m: std::array::from_fn(|c| keep.iter().map(|&k| self.m[c][k]).collect()),
+            inc: keep.iter().map(|&k| self.inc[k]).collect(),
+            n_candidates: self.n_candidates,
+        }
+    }
+}
+
 /// Look the set up in the table once; in cell-centre mode the model directions are the centre of
 /// each pair's cell.
 pub(crate) fn prepare(
@@ -143,8 +156,9 @@ pub(crate) struct Scratch {
     lam: Vec<f64>,
     items: Vec<Item>,
     resid: Vec<f64>,
-    /// Warm start of the two-factor solver.
+    /// Warm start of the two-factor solver: the last pin and slope.
     pivot: Option<u32>,
+    hint: Option<f64>,
 }
 
 /// Fill `sc.s` with the shape of `sh`; false when the shape is not evaluable.
@@ -181,7 +195,15 @@ struct FactorRule {
 fn solve(m: &[f64], rule: FactorRule, sc: &mut Scratch) -> Lad {
     let s = &sc.s;
     let lad = match (rule.a_fix, rule.b_fix) {
-        (None, None) => lad::lad_box(m, s, rule.a_max, rule.b_max, sc.pivot, &mut sc.items),
+        (None, None) => lad::lad_box(
+            m,
+            s,
+            rule.a_max,
+            rule.b_max,
+            sc.pivot,
+            sc.hint,
+            &mut sc.items,
+        ),
         (Some(a), None) => {
             sc.resid.clear();
             sc.resid.extend(m.iter().map(|v| v - a));
@@ -213,6 +235,7 @@ fn solve(m: &[f64], rule: FactorRule, sc: &mut Scratch) -> Lad {
     };
     if rule.a_fix.is_none() && rule.b_fix.is_none() {
         sc.pivot = Some(lad.pivot);
+        sc.hint = Some(lad.b);
     }
     lad
 }
@@ -303,6 +326,8 @@ struct Candidate {
 
 struct Ctx<'a> {
     prep: &'a Prepared,
+    /// The coarse set of the fast preset's global phase (every 4th pair), when the set is large.
+    coarse: Option<Prepared>,
     opts: FitOptions,
     smith: Smith,
     /// a = ρ/π fixed by the seed's rule, per channel.
@@ -355,16 +380,23 @@ impl Ctx<'_> {
 
     /// Red-channel ε of a shape with its factors solved under `rule`; +∞ when not evaluable or
     /// cancelled.
-    fn red_eps(&self, kind: ModelKind, sh: &Shape, b_fix: Option<f64>, sc: &mut Scratch) -> f64 {
+    fn red_eps(
+        &self,
+        kind: ModelKind,
+        prep: &Prepared,
+        sh: &Shape,
+        b_fix: Option<f64>,
+        sc: &mut Scratch,
+    ) -> f64 {
         if self.cancelled() {
             return f64::INFINITY;
         }
         let e = self.evals.fetch_add(1, Ordering::Relaxed) + 1;
-        if !fill_shape(kind, sh, &self.prep.geom, self.smith, sc) {
+        if !fill_shape(kind, sh, &prep.geom, self.smith, sc) {
             return f64::INFINITY;
         }
-        let lad = solve(&self.prep.m[0], self.rule(kind, 0, b_fix), sc);
-        let eps = lad.sum_abs / self.n();
+        let lad = solve(&prep.m[0], self.rule(kind, 0, b_fix), sc);
+        let eps = lad.sum_abs / prep.geom.len().max(1) as f64;
         if eps.is_finite() {
             let prev = self.best_bits.fetch_min(eps.to_bits(), Ordering::Relaxed);
             if e % 32 == 0 {
@@ -381,6 +413,36 @@ impl Ctx<'_> {
 
     // ---------------------------------------------------------------- fast preset
 
+    /// Nelder–Mead in the unit cube of the fast search space on `prep`, from `x0`.
+    fn polish(
+        &self,
+        kind: ModelKind,
+        prep: &Prepared,
+        x0: &[f64],
+        step: f64,
+        cfg: NmConfig,
+    ) -> (Vec<f64>, f64) {
+        let bd = self.opts.bounds;
+        let b_fix = self.red_b_fix(kind);
+        let mut sc = Scratch::default();
+        let mut f = |u: &[f64]| {
+            let outside: f64 = u.iter().map(|x| (x - x.clamp(0.0, 1.0)).abs()).sum();
+            let e = self.red_eps(kind, prep, &decode_fast(kind, u, &bd), b_fix, &mut sc);
+            e * (1.0 + outside)
+        };
+        let x0: Vec<f64> = x0.iter().map(|x| x.clamp(0.0, 1.0)).collect();
+        // step inwards from faces so the simplex is not flattened by the clamp
+        let steps: Vec<f64> = x0
+            .iter()
+            .map(|x| if *x + step > 1.0 { -step } else { step })
+            .collect();
+        let out = nm::minimize(&mut f, &x0, &steps, cfg);
+        (out.x.iter().map(|x| x.clamp(0.0, 1.0)).collect(), out.f)
+    }
+
+    /// The fast preset's red-channel shape search: random points and the seeds on the coarse
+    /// set, Nelder–Mead from the best few on the coarse set, then Nelder–Mead on the full set
+    /// from the best two.
     fn fast_red(&self, kind: ModelKind, seeds: &[Shape]) -> Result<Shape, FitError> {
         let d = fast_dim(kind);
         let bd = self.opts.bounds;
@@ -389,78 +451,97 @@ impl Ctx<'_> {
             model: model_tag(kind),
             channel: 0,
         };
+        let coarse = self.coarse.as_ref().unwrap_or(self.prep);
         let pop = self.opts.population.unwrap_or(24);
-        let mut starts: Vec<Vec<f64>> = (0..pop)
-            .map(|i| {
-                let mut s = key.stream(0, Purpose::Starts, i as u64);
-                (0..d).map(|_| s.uniform()).collect()
-            })
-            .collect();
         let n_seeds = seeds.len();
-        let seeded: Vec<Vec<f64>> = seeds.iter().map(|sh| encode_fast(kind, sh, &bd)).collect();
-        starts.splice(0..0, seeded);
+        let mut starts: Vec<Vec<f64>> = seeds.iter().map(|sh| encode_fast(kind, sh, &bd)).collect();
+        starts.extend((0..pop).map(|i| {
+            let mut s = key.stream(0, Purpose::Starts, i as u64);
+            (0..d).map(|_| s.uniform()).collect::<Vec<f64>>()
+        }));
         let b_fix = self.red_b_fix(kind);
         let vals: Vec<f64> = starts
             .par_iter()
             .map(|u| {
                 let mut sc = Scratch::default();
-                self.red_eps(kind, &decode_fast(kind, u, &bd), b_fix, &mut sc)
+                self.red_eps(kind, coarse, &decode_fast(kind, u, &bd), b_fix, &mut sc)
             })
             .collect();
         if self.cancelled() {
             return Err(FitError::Cancelled);
         }
-        let best0 = vals.iter().copied().fold(f64::INFINITY, f64::min);
-        self.report(kind, 0, 0, best0);
-        // polish: the seeds, then the best random points
+        self.report(
+            kind,
+            0,
+            0,
+            vals.iter().copied().fold(f64::INFINITY, f64::min),
+        );
         let mut order: Vec<usize> = (n_seeds..starts.len()).collect();
         order.sort_by(|&a, &b| vals[a].total_cmp(&vals[b]).then(a.cmp(&b)));
         let mut chosen: Vec<usize> = (0..n_seeds).collect();
-        chosen.extend(order.into_iter().take(self.opts.polish_starts.unwrap_or(3)));
-        let cfg = NmConfig {
-            max_evals: self.opts.polish_evals.unwrap_or(300),
-            patience: 6 * d as u32,
-            ftol: 1e-9,
+        // with seeds (STD from the GGX and Beckmann optima) one random start is enough
+        let n_random = self.opts.polish_starts.unwrap_or(3);
+        let n_random = if n_seeds > 0 {
+            n_random.min(1)
+        } else {
+            n_random
         };
-        let outcomes: Vec<(Vec<f64>, f64)> = chosen
+        chosen.extend(order.iter().take(n_random));
+        if chosen.is_empty() {
+            chosen.extend(order.first());
+        }
+        let budget = self.opts.polish_evals.unwrap_or(300);
+        let coarse_cfg = NmConfig {
+            max_evals: budget,
+            patience: 4 * d as u32,
+            ftol: 1e-6,
+        };
+        let mut phase_a: Vec<(Vec<f64>, f64)> = chosen
             .par_iter()
             .map(|&i| {
-                let mut sc = Scratch::default();
                 let step = if i < n_seeds { 0.03 } else { 0.08 };
-                let mut f = |u: &[f64]| {
-                    let outside: f64 = u.iter().map(|x| (x - x.clamp(0.0, 1.0)).abs()).sum();
-                    let e = self.red_eps(kind, &decode_fast(kind, u, &bd), b_fix, &mut sc);
-                    e * (1.0 + outside)
-                };
-                let x0: Vec<f64> = starts[i].iter().map(|x| x.clamp(0.0, 1.0)).collect();
-                // step inwards from faces so the simplex is not flattened by the clamp
-                let steps: Vec<f64> = x0
-                    .iter()
-                    .map(|x| if *x + step > 1.0 { -step } else { step })
-                    .collect();
-                let out = nm::minimize(&mut f, &x0, &steps, cfg);
-                (out.x, out.f)
+                self.polish(kind, coarse, &starts[i], step, coarse_cfg)
             })
             .collect();
         if self.cancelled() {
             return Err(FitError::Cancelled);
         }
-        let mut best = (starts[0].clone(), f64::INFINITY);
-        for (x, f) in outcomes {
-            if f < best.1 {
-                best = (x, f);
+        phase_a.sort_by(|a, b| a.1.total_cmp(&b.1));
+        let mut best = phase_a
+            .first()
+            .cloned()
+            .unwrap_or((starts[0].clone(), f64::INFINITY));
+        if self.coarse.is_some() {
+            // the full set, from the best two distinct coarse optima
+            let mut tops: Vec<Vec<f64>> = Vec::new();
+            for (x, _) in &phase_a {
+                if tops.len() < FINE_STARTS && !tops.iter().any(|t| t == x) {
+                    tops.push(x.clone());
+                }
             }
-        }
-        // a random start may be better than every polished one only if polish_starts = 0
-        for (i, v) in vals.iter().enumerate() {
-            if *v < best.1 {
-                best = (starts[i].clone(), *v);
+            let fine_cfg = NmConfig {
+                max_evals: (budget / 4).max(8),
+                patience: 2 * d as u32,
+                ftol: 1e-8,
+            };
+            let fine: Vec<(Vec<f64>, f64)> = tops
+                .par_iter()
+                .map(|x| self.polish(kind, self.prep, x, 0.01, fine_cfg))
+                .collect();
+            best = (best.0, f64::INFINITY);
+            for (x, f) in fine {
+                if f < best.1 {
+                    best = (x, f);
+                }
+            }
+            if self.cancelled() {
+                return Err(FitError::Cancelled);
             }
         }
         self.report(
             kind,
             0,
-            u32::MAX.min(1 + self.evals.load(Ordering::Relaxed) as u32 / 32),
+            1 + (self.evals.load(Ordering::Relaxed) / 32).min(u32::MAX as u64 - 1) as u32,
             best.1,
         );
         Ok(decode_fast(kind, &best.0, &bd))
@@ -761,6 +842,14 @@ fn seed_rho(prep: &Prepared, notes: &mut Vec<String>, spec: &SampleSpec) -> [f64
     std::array::from_fn(|c| sum[c] / n.max(1) as f64)
 }
 
+/// The fast preset's coarse set keeps every `COARSE_STEP`-th pair …
+const COARSE_STEP: usize = 4;
+/// … when the full set has at least this many pairs.
+const COARSE_MIN_PAIRS: usize = 8000;
+
+/// Full-set polishes started from the best coarse optima.
+const FINE_STARTS: usize = 1;
+
 /// Fewest valid pairs a fit needs.
 const MIN_PAIRS: usize = 16;
 
@@ -826,8 +915,11 @@ pub(crate) fn fit_prepared(
         }
         _ => None,
     };
+    let coarse =
+        (opts.preset == Preset::Fast && n >= COARSE_MIN_PAIRS).then(|| prep.subsample(COARSE_STEP));
     let ctx = Ctx {
         prep,
+        coarse,
         opts: opts.clone(),
         smith: opts.smith.into(),
         rho_fixed,
@@ -934,4 +1026,83 @@ fn fast_candidate(ctx: &Ctx, kind: ModelKind, seeds: &[Shape]) -> Result<Candida
         ctx.report(kind, c, 0, e[c as usize]);
     }
     Ok(Candidate { kind, shape, a, b })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::brdf::Vec3;
+
+    #[test]
+    #[ignore]
+    fn timing_of_the_inner_loop() {
+        let p = ModelParams {
+            model: ModelKind::Std,
+            rho: [0.1, 0.2, 0.05],
+            ks: Some([1.0, 0.8, 0.6]),
+            a: None,
+            ni: 1.5,
+            sigma: Some(0.1),
+            gamma: Some(3.0),
+            b: None,
+            c: None,
+        };
+        let Ok(model) = p.to_model() else { panic!() };
+        let Ok(table) = Merl::from_fn(
+            |i, o| model.eval(Vec3::new(i.x, i.y, i.z), Vec3::new(o.x, o.y, o.z)),
+            &Default::default(),
+        ) else {
+            panic!()
+        };
+        let prep = prepare(
+            &table,
+            &SampleSpec::default(),
+            Comparison::ExactPair,
+            Lookup::Nearest,
+        );
+        let mut sc = Scratch::default();
+        for kind in [
+            ModelKind::Std,
+            ModelKind::Ggx,
+            ModelKind::Beckmann,
+            ModelKind::Low,
+        ] {
+            let sh = Shape {
+                ni: 1.4,
+                sigma: 0.12,
+                gamma: Some(2.5),
+                b: 300.0,
+                c: 1.5,
+            };
+            let t = Instant::now();
+            for _ in 0..50 {
+                fill_shape(kind, &sh, &prep.geom, Smith::Separable, &mut sc);
+            }
+            let t_shape = t.elapsed().as_secs_f64() / 50.0;
+            let rule = FactorRule {
+                a_fix: None,
+                b_fix: None,
+                a_max: 1.0 / PI,
+                b_max: 3.0,
+            };
+            let t = Instant::now();
+            for _ in 0..50 {
+                sc.pivot = None;
+                sc.hint = None;
+                solve(&prep.m[0], rule, &mut sc);
+            }
+            let t_cold = t.elapsed().as_secs_f64() / 50.0;
+            let t = Instant::now();
+            for _ in 0..50 {
+                solve(&prep.m[0], rule, &mut sc);
+            }
+            let t_warm = t.elapsed().as_secs_f64() / 50.0;
+            eprintln!(
+                "{kind}: shape {:.3} ms, lad cold {:.3} ms, warm {:.3} ms",
+                t_shape * 1e3,
+                t_cold * 1e3,
+                t_warm * 1e3
+            );
+        }
+    }
 }

@@ -136,9 +136,89 @@ pub(crate) fn offset_nonneg(r: &[f64], scratch: &mut Vec<Item>) -> f64 {
     weighted_median(scratch).map_or(0.0, |(a, _)| a.max(0.0))
 }
 
-/// Unconstrained two-factor LAD by Wesolowsky's descent, pinned first through `start`.
-pub(crate) fn lad_line(m: &[f64], s: &[f64], start: Option<u32>, scratch: &mut Vec<Item>) -> Lad {
+/// The weighted median of the slopes (m_k − m_j)/(s_k − s_j) with weights |s_k − s_j| over
+/// k with s_k ≠ s_j. With a `hint` of where it lies, one pass sums the weight below and above a
+/// ±5 % bracket around the hint and keeps only the items inside; when the median is inside,
+/// two sentinel items standing for the outside weight make the small selection exact. Otherwise
+/// (or without a hint) all items are selected.
+fn slope_median(
+    m: &[f64],
+    s: &[f64],
+    j: usize,
+    hint: Option<f64>,
+    scratch: &mut Vec<Item>,
+) -> Option<(f64, u32)> {
+    let (mj, sj) = (m[j], s[j]);
+    if let Some(h) = hint.filter(|h| h.is_finite()) {
+        let d = 0.05 * h.abs() + 1e-300;
+        let (lo, hi) = (h - d, h + d);
+        let (mut w_all, mut w_lo, mut w_hi) = (0.0, 0.0, 0.0);
+        scratch.clear();
+        for (k, (mk, sk)) in m.iter().zip(s).enumerate() {
+            if *sk == sj {
+                continue;
+            }
+            let ds = sk - sj;
+            let w = ds.abs();
+            let t = (mk - mj) / ds;
+            w_all += w;
+            if t < lo {
+                w_lo += w;
+            } else if t > hi {
+                w_hi += w;
+            } else {
+                scratch.push(Item {
+                    v: t,
+                    w,
+                    k: k as u32,
+                });
+            }
+        }
+        if w_lo < 0.5 * w_all && w_hi < 0.5 * w_all && !scratch.is_empty() {
+            scratch.push(Item {
+                v: f64::NEG_INFINITY,
+                w: w_lo,
+                k: u32::MAX,
+            });
+            scratch.push(Item {
+                v: f64::INFINITY,
+                w: w_hi,
+                k: u32::MAX,
+            });
+            if let Some(r) = weighted_median(scratch)
+                && r.1 != u32::MAX
+            {
+                return Some(r);
+            }
+        }
+    }
+    scratch.clear();
+    scratch.extend(
+        m.iter()
+            .zip(s)
+            .enumerate()
+            .filter(|(_, (_, sk))| **sk != sj)
+            .map(|(k, (mk, sk))| Item {
+                v: (mk - mj) / (sk - sj),
+                w: (sk - sj).abs(),
+                k: k as u32,
+            }),
+    );
+    weighted_median(scratch)
+}
+
+/// Unconstrained two-factor LAD by Wesolowsky's descent, pinned first through `start`; `hint`
+/// is a guess of the slope (the previous solution of a nearby problem) that speeds up the
+/// weighted medians without changing their result.
+pub(crate) fn lad_line(
+    m: &[f64],
+    s: &[f64],
+    start: Option<u32>,
+    hint: Option<f64>,
+    scratch: &mut Vec<Item>,
+) -> Lad {
     let n = m.len();
+    let mut hint = hint;
     let mut pivot = match start {
         Some(p) if (p as usize) < n => p,
         _ => {
@@ -155,19 +235,7 @@ pub(crate) fn lad_line(m: &[f64], s: &[f64], start: Option<u32>, scratch: &mut V
     let mut best: Option<Lad> = None;
     for _ in 0..100 {
         let (mj, sj) = (m[pivot as usize], s[pivot as usize]);
-        scratch.clear();
-        scratch.extend(
-            m.iter()
-                .zip(s)
-                .enumerate()
-                .filter(|(_, (_, sk))| **sk != sj)
-                .map(|(k, (mk, sk))| Item {
-                    v: (mk - mj) / (sk - sj),
-                    w: (sk - sj).abs(),
-                    k: k as u32,
-                }),
-        );
-        let Some((b, next)) = weighted_median(scratch) else {
+        let Some((b, next)) = slope_median(m, s, pivot as usize, hint, scratch) else {
             // every s equal: the slope is undetermined; b = 0, a = median
             let a = {
                 scratch.clear();
@@ -186,6 +254,7 @@ pub(crate) fn lad_line(m: &[f64], s: &[f64], start: Option<u32>, scratch: &mut V
             };
         };
         let a = mj - b * sj;
+        hint = Some(b);
         let sum_abs = l1(m, s, a, b);
         match best {
             Some(prev) if sum_abs >= prev.sum_abs => break,
@@ -211,7 +280,7 @@ pub(crate) fn lad_line(m: &[f64], s: &[f64], start: Option<u32>, scratch: &mut V
 /// Two-factor LAD with a ≥ 0 and b ≥ 0 (the box without upper ends).
 #[cfg(test)]
 pub(crate) fn lad_nonneg(m: &[f64], s: &[f64], start: Option<u32>, scratch: &mut Vec<Item>) -> Lad {
-    lad_box(m, s, f64::INFINITY, f64::INFINITY, start, scratch)
+    lad_box(m, s, f64::INFINITY, f64::INFINITY, start, None, scratch)
 }
 
 /// Two-factor LAD in the box a ∈ [0, a_max], b ∈ [0, b_max] (s ≥ 0 expected). Exact: when the
@@ -223,9 +292,10 @@ pub(crate) fn lad_box(
     a_max: f64,
     b_max: f64,
     start: Option<u32>,
+    hint: Option<f64>,
     scratch: &mut Vec<Item>,
 ) -> Lad {
-    let free = lad_line(m, s, start, scratch);
+    let free = lad_line(m, s, start, hint, scratch);
     if free.a >= 0.0 && free.b >= 0.0 && free.a <= a_max && free.b <= b_max {
         return free;
     }
@@ -242,18 +312,26 @@ pub(crate) fn lad_box(
             best.sum_abs = scratch_sum;
         }
     };
+    // only the faces the free optimum violates can hold the constrained one: from the
+    // constrained optimum x*, the segment towards the free optimum must leave the box at once
     let mut r = Vec::with_capacity(m.len());
-    for a in [0.0, a_max] {
-        r.clear();
-        r.extend(m.iter().map(|v| v - a));
-        let b = factor_nonneg(&r, s, scratch).min(b_max);
-        consider(a, b, l1(m, s, a, b));
+    let a_faces = [(free.a < 0.0, 0.0), (free.a > a_max, a_max)];
+    for (violated, a) in a_faces {
+        if violated {
+            r.clear();
+            r.extend(m.iter().map(|v| v - a));
+            let b = factor_nonneg(&r, s, scratch).min(b_max);
+            consider(a, b, l1(m, s, a, b));
+        }
     }
-    for b in [0.0, b_max] {
-        r.clear();
-        r.extend(m.iter().zip(s).map(|(v, s)| v - b * s));
-        let a = offset_nonneg(&r, scratch).min(a_max);
-        consider(a, b, l1(m, s, a, b));
+    let b_faces = [(free.b < 0.0, 0.0), (free.b > b_max, b_max)];
+    for (violated, b) in b_faces {
+        if violated {
+            r.clear();
+            r.extend(m.iter().zip(s).map(|(v, s)| v - b * s));
+            let a = offset_nonneg(&r, scratch).min(a_max);
+            consider(a, b, l1(m, s, a, b));
+        }
     }
     best
 }
@@ -386,7 +464,7 @@ mod tests {
         for seed in 0..30 {
             let (m, s) = data(80 + seed as usize, 100 + seed, true);
             let mut sc = Vec::new();
-            let fit = lad_line(&m, &s, None, &mut sc);
+            let fit = lad_line(&m, &s, None, None, &mut sc);
             let brute = brute_line(&m, &s);
             assert!(
                 fit.sum_abs <= brute * (1.0 + 1e-12),
@@ -394,7 +472,13 @@ mod tests {
                 fit.sum_abs
             );
             // warm starts from any pin reach the same optimum
-            let warm = lad_line(&m, &s, Some(seed as u32), &mut sc);
+            let warm = lad_line(
+                &m,
+                &s,
+                Some(seed as u32),
+                Some(0.5 + seed as f64 * 0.01),
+                &mut sc,
+            );
             assert!((warm.sum_abs - fit.sum_abs).abs() <= 1e-12 * brute);
         }
     }
@@ -440,7 +524,7 @@ mod tests {
             let (m, s) = data(60, 300 + seed, seed % 2 == 0);
             let mut sc = Vec::new();
             let (amax, bmax) = (0.04, 0.5);
-            let fit = lad_box(&m, &s, amax, bmax, None, &mut sc);
+            let fit = lad_box(&m, &s, amax, bmax, None, None, &mut sc);
             assert!((0.0..=amax).contains(&fit.a) && (0.0..=bmax).contains(&fit.b));
             // dense grid plus every breakpoint line: nothing feasible is better
             let mut best = f64::INFINITY;

@@ -180,6 +180,34 @@ impl Geometry {
         self.cos_i.len()
     }
 
+    /// The sub-geometry of the pairs `keep` (in that order), with its own compact Λ table.
+    pub(crate) fn select(&self, keep: &[usize]) -> Geometry {
+        let mut g = Geometry::default();
+        let mut remap: HashMap<u32, u32> = HashMap::new();
+        let mut slot = |g: &mut Geometry, old: u32| -> u32 {
+            let n = g.lam_cos.len() as u32;
+            *remap.entry(old).or_insert_with(|| {
+                g.lam_cos.push(self.lam_cos[old as usize]);
+                g.lam_sin.push(self.lam_sin[old as usize]);
+                n
+            })
+        };
+        for &k in keep {
+            g.cos_i.push(self.cos_i[k]);
+            g.cos_o.push(self.cos_o[k]);
+            g.cos_h.push(self.cos_h[k]);
+            g.sin_h.push(self.sin_h[k]);
+            g.i_dot_h.push(self.i_dot_h[k]);
+            g.inv_4cc.push(self.inv_4cc[k]);
+            g.g_ts.push(self.g_ts[k]);
+            let li = slot(&mut g, self.lam_i[k]);
+            let lo = slot(&mut g, self.lam_o[k]);
+            g.lam_i.push(li);
+            g.lam_o.push(lo);
+        }
+        g
+    }
+
     /// Append one pair; returns false (and appends nothing) when a direction is not strictly
     /// above the horizon or i + o vanishes.
     pub(crate) fn push(&mut self, i: &Dir, o: &Dir, index: &mut HashMap<u64, u32>) -> bool {

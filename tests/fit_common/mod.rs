@@ -1,0 +1,82 @@
+//! Shared helpers of the fitting tests: analytic materials written through the MERL writer once
+//! per test binary.
+#![allow(dead_code)]
+
+use facetfit::brdf::{ModelKind, ModelParams, Vec3};
+use facetfit::merl::{Merl, SynthOptions};
+use std::sync::{Arc, Mutex, OnceLock};
+
+/// Cook–Torrance parameters.
+pub fn ct(
+    model: ModelKind,
+    rho: [f64; 3],
+    ks: [f64; 3],
+    ni: f64,
+    sigma: f64,
+    gamma: Option<f64>,
+) -> ModelParams {
+    ModelParams {
+        model,
+        rho,
+        ks: Some(ks),
+        a: None,
+        ni,
+        sigma: Some(sigma),
+        gamma,
+        b: None,
+        c: None,
+    }
+}
+
+/// Löw parameters.
+pub fn low(rho: [f64; 3], a: [f64; 3], ni: f64, b: f64, c: f64) -> ModelParams {
+    ModelParams {
+        model: ModelKind::Low,
+        rho,
+        ks: None,
+        a: Some(a),
+        ni,
+        sigma: None,
+        gamma: None,
+        b: Some(b),
+        c: Some(c),
+    }
+}
+
+/// A MERL table written from a parameter set (bin centres, −1 below the horizon).
+pub fn synth_with(p: &ModelParams, opts: &SynthOptions) -> Merl {
+    let model = p.to_model().expect("test parameters are valid");
+    Merl::from_fn(
+        |i, o| model.eval(Vec3::new(i.x, i.y, i.z), Vec3::new(o.x, o.y, o.z)),
+        opts,
+    )
+    .expect("synthesis succeeds")
+}
+
+/// Cached tables, generated once per test binary (35 MB each).
+pub fn synth(p: &ModelParams) -> Arc<Merl> {
+    static CACHE: OnceLock<Mutex<Vec<(String, Arc<Merl>)>>> = OnceLock::new();
+    let key = serde_json::to_string(p).expect("params serialise");
+    let cache = CACHE.get_or_init(|| Mutex::new(Vec::new()));
+    if let Some((_, m)) = cache
+        .lock()
+        .expect("no poisoned lock")
+        .iter()
+        .find(|(k, _)| *k == key)
+    {
+        return m.clone();
+    }
+    let m = Arc::new(synth_with(p, &SynthOptions::default()));
+    cache
+        .lock()
+        .expect("no poisoned lock")
+        .push((key, m.clone()));
+    m
+}
+
+/// The shared folder: `$FACETFIT_SHARED` or `../shared` beside the crate.
+pub fn shared_dir() -> std::path::PathBuf {
+    std::env::var_os("FACETFIT_SHARED")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|| std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared"))
+}
