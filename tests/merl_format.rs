@@ -284,3 +284,30 @@ fn trilinear_wraps_phi_d_and_skips_invalid_neighbours() {
     let t = m.interpolate_half_diff(&hd).unwrap();
     assert!((t[0] - 2000.0 / 1500.0).abs() < 1e-9, "{t:?}");
 }
+
+#[test]
+fn cheap_cell_of_matches_the_reference_path() {
+    // The reference: trigonometric half/difference conversion, then the index mapping.
+    // They may differ only where an angle sits within round-off of a bin edge.
+    let mut differ = 0;
+    for (ti, pi, to, po) in pairs(50_000) {
+        let r = std_to_half_diff(ti, pi, to, po);
+        let want = cell_index(r.theta_h, r.theta_d, r.phi_d);
+        let got = cell_of(dir_from_spherical(ti, pi), dir_from_spherical(to, po)).unwrap();
+        if got != want {
+            differ += 1;
+            let near_edge = |x: f64, scale: f64| (x * scale - (x * scale).round()).abs() < 1e-6;
+            let th = (r.theta_h / (PI / 2.0)).sqrt();
+            let pd = if r.phi_d < 0.0 { r.phi_d + PI } else { r.phi_d };
+            assert!(
+                near_edge(th, 90.0)
+                    || near_edge(r.theta_d / (PI / 2.0), 90.0)
+                    || near_edge(pd / PI, 180.0)
+                    || r.theta_h < 1e-6,
+                "{r:?}: {got} vs {want}"
+            );
+        }
+    }
+    eprintln!("{differ} of 50,000 pairs differ (at bin edges)");
+    assert!(differ < 10, "{differ} of 50,000 differ");
+}
