@@ -138,7 +138,7 @@ pub enum MerlError {
     #[error(
         "not a MERL file: it is {}, {} shorter than a MERL file (truncated?); {VALID_FILE}",
         nbytes(*len),
-        nbytes(FILE_BYTES as u64 - len)
+        nbytes((FILE_BYTES as u64).saturating_sub(*len))
     )]
     TooShort {
         /// The file's length.
@@ -148,7 +148,7 @@ pub enum MerlError {
     #[error(
         "not a MERL file: it is {}, {} longer than a MERL file; {VALID_FILE}",
         nbytes(*len),
-        nbytes(len - FILE_BYTES as u64)
+        nbytes(len.saturating_sub(FILE_BYTES as u64))
     )]
     TooLong {
         /// The file's length.
@@ -167,7 +167,7 @@ pub enum MerlError {
     #[error(
         "the file holds {count} non-finite value{} ({nan} NaN, {inf} ±Inf); the first is in the \
          {first}; {VALID_FILE}",
-        if *count == 1 { "" } else { "s" }, inf = count - nan
+        if *count == 1 { "" } else { "s" }, inf = count.saturating_sub(*nan)
     )]
     NonFinite {
         /// How many values are NaN or ±Inf.
