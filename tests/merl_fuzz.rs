@@ -31,6 +31,14 @@ fn base() -> &'static [u8] {
     })
 }
 
+/// PROPTEST_CASES if set (for a longer local run), else the CI default.
+fn cases(default: u32) -> u32 {
+    std::env::var("PROPTEST_CASES")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(default)
+}
+
 #[derive(Debug, Clone)]
 enum Mutation {
     Truncate(usize),
@@ -122,7 +130,7 @@ fn check(bytes: &[u8], chunk: usize) -> Result<(), TestCaseError> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 16, max_shrink_iters: 32, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: cases(16), max_shrink_iters: 32, ..ProptestConfig::default() })]
 
     #[test]
     fn mutated_files_never_panic(
@@ -138,7 +146,7 @@ proptest! {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 512, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: cases(512), ..ProptestConfig::default() })]
 
     #[test]
     fn short_random_inputs_never_panic(

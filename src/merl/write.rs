@@ -160,8 +160,9 @@ impl Merl {
     /// ([`cell_centre_dirs`]: θh = ((i+½)/90)²·90°, θd = (j+½)°, φd = (k+½)°, φh = 0) and
     /// divided by the scale factors. Cells whose centre has i or o at or below the horizon are
     /// written −1 in all channels (f is not called there). Runs on rayon's pool; the result is
-    /// the same for any thread count. Errs if `f` returns a negative or non-finite value, or
-    /// if the table ends up without valid cells.
+    /// the same for any thread count. Errs if `f` returns a negative or non-finite value (when
+    /// several cells are bad, which one the error names depends on scheduling), or if the table
+    /// ends up without valid cells.
     pub fn from_fn<F>(f: F, opts: &SynthOptions) -> Result<Merl, MerlError>
     where
         F: Fn(Vec3, Vec3) -> [f64; 3] + Sync,
