@@ -226,3 +226,48 @@ impl Model {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::brdf::{Beckmann, Ggx, Std};
+
+    /// The fitter's hot path (Λ cached per direction via z, then `specular`) must give exactly
+    /// what `eval` gives.
+    #[test]
+    fn cached_lambda_path_matches_eval() {
+        let dists: [Distribution; 4] = [
+            Std::isotropic(0.3, 1.6).unwrap().into(),
+            Std::new(0.1, 0.4, 30.0).unwrap().into(),
+            Ggx::isotropic(0.2).unwrap().into(),
+            Beckmann::isotropic(0.5).unwrap().into(),
+        ];
+        for dist in dists {
+            for smith in [Smith::Separable, Smith::HeightCorrelated] {
+                let m = CookTorrance {
+                    rho: [0.1, 0.2, 0.3],
+                    ks: [1.0, 2.0, 0.5],
+                    ni: 1.5,
+                    dist,
+                    smith,
+                };
+                for (ti, to, po) in [(10.0, 20.0, 180.0), (45.0, 80.0, 30.0), (89.0, 0.0, 0.0)] {
+                    let i = Vec3::from_spherical_deg(ti, 0.0);
+                    let o = Vec3::from_spherical_deg(to, po);
+                    let (li, lo) = (dist.lambda_from_z(dist.z(i)), dist.lambda_from_z(dist.z(o)));
+                    // GGX forms w = 1/z² from the components in `lambda`: equal to an ulp.
+                    assert!((li - dist.lambda(i)).abs() <= 1e-15 * li);
+                    let h = (i + o).normalize();
+                    let spec = m.specular(i, o, h, li, lo);
+                    let f = m.eval(i, o);
+                    for (c, fc) in f.iter().enumerate() {
+                        let expect = m.rho[c] * FRAC_1_PI + m.ks[c] * spec;
+                        assert!((fc - expect).abs() <= 1e-14 * expect.abs());
+                    }
+                    let t = m.eval_terms(i, o).unwrap();
+                    assert_eq!(t.f, f);
+                }
+            }
+        }
+    }
+}

@@ -191,22 +191,7 @@ impl ModelParams {
         check_rgb("rho", &self.rho, domain::RHO)?;
         check_closed("ni", self.ni, domain::NI)?;
         if kind == ModelKind::Low {
-            unused(&self.ks, "ks", kind)?;
-            unused(&self.sigma, "sigma", kind)?;
-            unused(&self.gamma, "gamma", kind)?;
-            let a = required(self.a, "A", kind)?;
-            check_rgb("A", &a, domain::A)?;
-            let b = required(self.b, "B", kind)?;
-            check_closed("B", b, domain::B)?;
-            let c = required(self.c, "C", kind)?;
-            check_closed("C", c, domain::C)?;
-            return Ok(Model::Low(Low {
-                rho: self.rho,
-                a,
-                ni: self.ni,
-                b,
-                c,
-            }));
+            return self.build_low();
         }
         unused(&self.a, "A", kind)?;
         unused(&self.b, "B", kind)?;
@@ -246,7 +231,7 @@ impl ModelParams {
                     range: "null (Beckmann is STD at γ = ∞)",
                 });
             }
-            (ModelKind::Low, _) => unreachable!("handled above"),
+            (ModelKind::Low, _) => return self.build_low(),
         };
         Ok(Model::CookTorrance(CookTorrance {
             rho: self.rho,
@@ -254,6 +239,27 @@ impl ModelParams {
             ni: self.ni,
             dist,
             smith,
+        }))
+    }
+
+    /// Löw's model: A, B, C required, the Cook–Torrance fields absent (ρ and ni already checked).
+    fn build_low(&self) -> Result<Model, BrdfError> {
+        let kind = self.model;
+        unused(&self.ks, "ks", kind)?;
+        unused(&self.sigma, "sigma", kind)?;
+        unused(&self.gamma, "gamma", kind)?;
+        let a = required(self.a, "A", kind)?;
+        check_rgb("A", &a, domain::A)?;
+        let b = required(self.b, "B", kind)?;
+        check_closed("B", b, domain::B)?;
+        let c = required(self.c, "C", kind)?;
+        check_closed("C", c, domain::C)?;
+        Ok(Model::Low(Low {
+            rho: self.rho,
+            a,
+            ni: self.ni,
+            b,
+            c,
         }))
     }
 
