@@ -13,9 +13,10 @@ mod coords;
 mod decode;
 mod lookup;
 mod nbrdf;
-mod vec;
 mod write;
 
+/// Directions are the model core's vectors (local frame, n = (0, 0, 1)).
+pub use crate::brdf::Vec3;
 pub use coords::{
     HalfDiff, dir_from_spherical, dirs_to_half_diff, half_diff_to_dirs, half_diff_to_std,
     std_to_half_diff,
@@ -27,7 +28,6 @@ pub use lookup::{
     theta_h_index,
 };
 pub use nbrdf::{Nbrdf, NbrdfError};
-pub use vec::Vec3;
 pub use write::SynthOptions;
 
 use serde::Serialize;
@@ -138,7 +138,7 @@ pub enum MerlError {
     #[error(
         "not a MERL file: it is {}, {} shorter than a MERL file (truncated?); {VALID_FILE}",
         nbytes(*len),
-        nbytes(FILE_BYTES as u64 - len)
+        nbytes((FILE_BYTES as u64).saturating_sub(*len))
     )]
     TooShort {
         /// The file's length.
@@ -148,7 +148,7 @@ pub enum MerlError {
     #[error(
         "not a MERL file: it is {}, {} longer than a MERL file; {VALID_FILE}",
         nbytes(*len),
-        nbytes(len - FILE_BYTES as u64)
+        nbytes(len.saturating_sub(FILE_BYTES as u64))
     )]
     TooLong {
         /// The file's length.
@@ -167,7 +167,7 @@ pub enum MerlError {
     #[error(
         "the file holds {count} non-finite value{} ({nan} NaN, {inf} ±Inf); the first is in the \
          {first}; {VALID_FILE}",
-        if *count == 1 { "" } else { "s" }, inf = count - nan
+        if *count == 1 { "" } else { "s" }, inf = count.saturating_sub(*nan)
     )]
     NonFinite {
         /// How many values are NaN or ±Inf.
