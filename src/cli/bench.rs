@@ -1,10 +1,328 @@
-//! `facetfit bench`.
+//! `facetfit bench [--materials DIR_OR_FILES] [--presets fast,paper] [--out DIR]`: runs presets
+//! on analytic materials it synthesises and on the NBRDF materials of `shared/data/nbrdf/`
+//! (written through the MERL writer in memory), and prints wall time against ε per preset, model
+//! and material, writing the same as `bench.csv` (and `summary.csv`: per material and preset,
+//! the wall time of all models and, when both presets ran, the ε ratio fast/paper).
+//!
+//! Owns: argument parsing, material synthesis for the run, printing. Must not touch: the fitting.
+
+use super::fit::{SampleArgs, parse_preset};
+use crate::brdf::{ModelKind, ModelParams, Vec3};
+use crate::fit::{FitOptions, ModelFit, Preset, fit_material};
+use crate::merl::{Merl, Nbrdf, SynthOptions};
+use anyhow::Context;
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
 
 /// Arguments of `facetfit bench`.
 #[derive(Debug, clap::Args)]
-pub struct BenchArgs {}
+pub struct BenchArgs {
+    /// MERL files, or folders of `.binary` files, to add to the run.
+    #[arg(long, num_args = 1..)]
+    pub materials: Vec<PathBuf>,
+    /// Folder of NBRDF networks (default `$FACETFIT_SHARED/data/nbrdf`, else `../shared/data/nbrdf`
+    /// beside the crate).
+    #[arg(long)]
+    pub nbrdf: Option<PathBuf>,
+    /// Only these NBRDF materials (comma-separated names); default all.
+    #[arg(long, value_delimiter = ',')]
+    pub only: Vec<String>,
+    /// Skip the NBRDF materials.
+    #[arg(long)]
+    pub no_nbrdf: bool,
+    /// Skip the built-in analytic materials.
+    #[arg(long)]
+    pub no_analytic: bool,
+    /// Presets, comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "fast", value_parser = parse_preset)]
+    pub presets: Vec<Preset>,
+    /// Models, comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "std,ggx,beckmann,low")]
+    pub models: Vec<ModelKind>,
+    /// Population of the paper preset (the seed's 5,000 by default).
+    #[arg(long)]
+    pub paper_population: Option<usize>,
+    /// Loops of the paper preset (the seed's 100 by default).
+    #[arg(long)]
+    pub paper_generations: Option<u32>,
+    /// Seed.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Output folder for the CSV files.
+    #[arg(long, default_value = "bench-out")]
+    pub out: PathBuf,
+    /// Sample set and comparison options.
+    #[command(flatten)]
+    pub samples: SampleArgs,
+}
+
+fn shared_dir() -> PathBuf {
+    std::env::var_os("FACETFIT_SHARED")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared"))
+}
+
+/// The built-in analytic materials: (name, parameters).
+pub fn analytic_materials() -> Vec<(String, ModelParams)> {
+    let ct = |model, rho, ks, ni, sigma, gamma| ModelParams {
+        model,
+        rho,
+        ks: Some(ks),
+        a: None,
+        ni,
+        sigma: Some(sigma),
+        gamma,
+        b: None,
+        c: None,
+    };
+    vec![
+        (
+            "analytic-std-s0.1-g3".into(),
+            ct(ModelKind::Std, [0.1, 0.2, 0.05], [1.0, 0.8, 0.6], 1.5, 0.1, Some(3.0)),
+        ),
+        (
+            "analytic-std-s0.3-g1.6".into(),
+            ct(ModelKind::Std, [0.3, 0.25, 0.2], [0.5, 0.6, 0.7], 1.8, 0.3, Some(1.6)),
+        ),
+        (
+            "analytic-beckmann-s0.05".into(),
+            ct(ModelKind::Beckmann, [0.02, 0.03, 0.04], [1.0, 1.0, 1.0], 1.3, 0.05, None),
+        ),
+        (
+            "analytic-low".into(),
+            ModelParams {
+                model: ModelKind::Low,
+                rho: [0.05, 0.06, 0.05],
+                ks: None,
+                a: Some([18.0, 17.0, 17.2]),
+                ni: 1.3,
+                sigma: None,
+                gamma: None,
+                b: Some(700.0),
+                c: Some(1.9),
+            },
+        ),
+    ]
+}
+
+fn synth(p: &ModelParams) -> anyhow::Result<Merl> {
+    let model = p.to_model()?;
+    Ok(Merl::from_fn(
+        |i, o| model.eval(Vec3::new(i.x, i.y, i.z), Vec3::new(o.x, o.y, o.z)),
+        &SynthOptions::default(),
+    )?)
+}
+
+enum Source {
+    Analytic(ModelParams),
+    Nbrdf(PathBuf),
+    File(PathBuf),
+}
+
+fn load(src: &Source) -> anyhow::Result<Merl> {
+    match src {
+        Source::Analytic(p) => synth(p),
+        Source::Nbrdf(path) => {
+            let net = Nbrdf::from_file(path).with_context(|| format!("{}", path.display()))?;
+            Ok(Merl::from_nbrdf(&net, &SynthOptions::default())?.0)
+        }
+        Source::File(path) => {
+            Merl::from_file(path).with_context(|| format!("reading {}", path.display()))
+        }
+    }
+}
+
+fn materials(args: &BenchArgs) -> anyhow::Result<Vec<(String, Source)>> {
+    let mut out = Vec::new();
+    if !args.no_analytic {
+        for (n, p) in analytic_materials() {
+            out.push((n, Source::Analytic(p)));
+        }
+    }
+    if !args.no_nbrdf {
+        let dir = args
+            .nbrdf
+            .clone()
+            .unwrap_or_else(|| shared_dir().join("data/nbrdf"));
+        match std::fs::read_dir(&dir) {
+            Ok(rd) => {
+                let mut files: Vec<PathBuf> = rd
+                    .filter_map(|e| e.ok().map(|e| e.path()))
+                    .filter(|p| p.extension().is_some_and(|x| x == "json"))
+                    .collect();
+                files.sort();
+                for f in files {
+                    let name = f
+                        .file_stem()
+                        .map(|s| s.to_string_lossy().into_owned())
+                        .unwrap_or_default();
+                    if args.only.is_empty() || args.only.contains(&name) {
+                        out.push((name, Source::Nbrdf(f)));
+                    }
+                }
+            }
+            Err(e) => eprintln!(
+                "note: no NBRDF materials ({}: {e}); running without them",
+                dir.display()
+            ),
+        }
+    }
+    for p in &args.materials {
+        if p.is_dir() {
+            let mut files: Vec<PathBuf> = std::fs::read_dir(p)?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| p.extension().is_some_and(|x| x == "binary"))
+                .collect();
+            files.sort();
+            for f in files {
+                out.push((f.display().to_string(), Source::File(f)));
+            }
+        } else {
+            out.push((p.display().to_string(), Source::File(p.clone())));
+        }
+    }
+    Ok(out)
+}
 
 /// Run `facetfit bench`.
-pub fn run(_args: BenchArgs) -> anyhow::Result<()> {
-    anyhow::bail!("`facetfit bench` is not built yet")
+pub fn run(args: BenchArgs) -> anyhow::Result<()> {
+    let mats = materials(&args)?;
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    let csv_path = args.out.join("bench.csv");
+    let mut csv = std::fs::File::create(&csv_path)
+        .with_context(|| format!("creating {}", csv_path.display()))?;
+    writeln!(
+        csv,
+        "preset,material,model,eps,rmse,n_pairs,wall_s,evaluations,population,generations,comparison,lookup,n_incidence,n_outgoing,theta_i_max_deg,theta_o_max_deg,seed,params"
+    )?;
+    let spec = args.samples.spec();
+    println!(
+        "set: {} | comparison {:?} lookup {:?} smith {:?}",
+        spec.describe(),
+        args.samples.comparison,
+        args.samples.lookup,
+        args.samples.smith
+    );
+    // (material, preset) -> (total wall, [(model, eps)])
+    let mut summary: BTreeMap<(String, &'static str), (f64, Vec<(ModelKind, f64)>)> =
+        BTreeMap::new();
+    for (name, src) in &mats {
+        let t = std::time::Instant::now();
+        let merl = match load(src) {
+            Ok(m) => m,
+            Err(e) => {
+                eprintln!("skipping {name}: {e:#}");
+                continue;
+            }
+        };
+        eprintln!("{name}: table ready in {:.2} s", t.elapsed().as_secs_f64());
+        for &preset in &args.presets {
+            let opts = FitOptions {
+                models: args.models.clone(),
+                preset,
+                seed: args.seed,
+                samples: spec,
+                comparison: args.samples.comparison,
+                lookup: args.samples.lookup,
+                smith: args.samples.smith,
+                population: (preset == Preset::Paper)
+                    .then_some(args.paper_population)
+                    .flatten(),
+                generations: (preset == Preset::Paper)
+                    .then_some(args.paper_generations)
+                    .flatten(),
+                ..FitOptions::default()
+            };
+            let t = std::time::Instant::now();
+            let fits: Vec<ModelFit> = fit_material(&merl, &opts, &|_| {}, &AtomicBool::new(false))
+                .with_context(|| format!("fitting {name} with {}", preset.name()))?;
+            let total = t.elapsed().as_secs_f64();
+            for f in &fits {
+                let o = &f.options;
+                println!(
+                    "{:<6} {:<26} {:<9} eps {:.5e} rmse {:.5e} wall {:>8.3} s evals {:>8}",
+                    preset.name(),
+                    name,
+                    f.params.model,
+                    f.eps,
+                    f.rmse,
+                    f.wall_s,
+                    f.evaluations
+                );
+                writeln!(
+                    csv,
+                    "{},{},{},{:e},{:e},{},{:.4},{},{},{},{:?},{:?},{},{},{},{},{},\"{}\"",
+                    preset.name(),
+                    name,
+                    f.params.model,
+                    f.eps,
+                    f.rmse,
+                    f.n_pairs,
+                    f.wall_s,
+                    f.evaluations,
+                    o.population.unwrap_or(0),
+                    o.generations.unwrap_or(0),
+                    o.comparison,
+                    o.lookup,
+                    o.samples.n_incidence,
+                    o.samples.n_outgoing,
+                    o.samples.theta_i_max_deg,
+                    o.samples.theta_o_max_deg,
+                    o.seed,
+                    serde_json::to_string(&f.params)?.replace('"', "'")
+                )?;
+            }
+            csv.flush()?;
+            println!(
+                "{:<6} {:<26} all models {:.3} s",
+                preset.name(),
+                name,
+                total
+            );
+            summary.insert(
+                (name.clone(), preset.name()),
+                (total, fits.iter().map(|f| (f.params.model, f.eps)).collect()),
+            );
+        }
+    }
+    // side by side
+    let sum_path = args.out.join("summary.csv");
+    let mut sum = std::fs::File::create(&sum_path)?;
+    writeln!(
+        sum,
+        "material,model,fast_eps,paper_eps,eps_ratio_fast_over_paper,fast_wall_all_models_s,paper_wall_all_models_s"
+    )?;
+    let names: Vec<String> = mats.iter().map(|(n, _)| n.clone()).collect();
+    for name in &names {
+        let fast = summary.get(&(name.clone(), "fast"));
+        let paper = summary.get(&(name.clone(), "paper"));
+        if let (Some(f), Some(p)) = (fast, paper) {
+            for (model, fe) in &f.1 {
+                if let Some((_, pe)) = p.1.iter().find(|(m, _)| m == model) {
+                    println!(
+                        "{:<26} {:<9} fast eps {:.5e} paper eps {:.5e} ratio {:.4} | wall fast {:.2} s paper {:.1} s",
+                        name,
+                        model,
+                        fe,
+                        pe,
+                        fe / pe,
+                        f.0,
+                        p.0
+                    );
+                    writeln!(
+                        sum,
+                        "{name},{model},{fe:e},{pe:e},{:.6},{:.4},{:.4}",
+                        fe / pe,
+                        f.0,
+                        p.0
+                    )?;
+                }
+            }
+        }
+    }
+    eprintln!("wrote {} and {}", csv_path.display(), sum_path.display());
+    Ok(())
 }
