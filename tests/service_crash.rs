@@ -118,6 +118,10 @@ async fn kill_9_during_a_fit_loses_nothing() {
                 .await
                 .unwrap();
             if j["status"] == "succeeded" {
+                if *id == jobs[0].0 {
+                    // it was running when killed: that claim counted, the recovery claimed again
+                    assert_eq!(j["attempts"], 2, "job {id}: {j}");
+                }
                 break;
             }
             assert!(

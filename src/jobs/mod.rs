@@ -145,28 +145,32 @@ pub fn normalise(
         serde_json::to_value(preset.unwrap_or_default()).map_err(json_err)?,
     );
     obj.insert("seed".into(), serde_json::Value::from(seed.unwrap_or(0)));
-    let given: Vec<String> = obj.keys().cloned().collect();
-    let options: FitOptions = serde_json::from_value(serde_json::Value::Object(obj))
-        .map_err(|e| format!("invalid options: {e}"))?;
+    let given = serde_json::Value::Object(obj);
+    let options: FitOptions =
+        serde_json::from_value(given.clone()).map_err(|e| format!("invalid options: {e}"))?;
+    options.validate().map_err(|e| e.to_string())?;
+    // Fill in every preset-dependent choice, so that spelling a default out and omitting it
+    // are the same request.
+    let options = options.resolved();
     let canonical = serde_json::to_value(&options).map_err(|e| e.to_string())?;
+    if let Some(unknown) = unknown_key(&given, &canonical, "") {
+        let known: Vec<&str> = canonical
+            .as_object()
+            .map(|o| {
+                o.keys()
+                    .map(String::as_str)
+                    .filter(|k| !["models", "preset", "seed"].contains(k))
+                    .collect()
+            })
+            .unwrap_or_default();
+        return Err(format!(
+            "unknown option `{unknown}`; known options: {}",
+            known.join(", ")
+        ));
+    }
     let serde_json::Value::Object(mut canonical) = canonical else {
         return Err("FitOptions did not serialise to an object".into());
     };
-    if let Some(unknown) = given.iter().find(|k| !canonical.contains_key(*k)) {
-        let known: Vec<&str> = canonical
-            .keys()
-            .map(String::as_str)
-            .filter(|k| !["models", "preset", "seed"].contains(k))
-            .collect();
-        return Err(format!(
-            "unknown option `{unknown}`; known options: {}",
-            if known.is_empty() {
-                "(none yet)".to_string()
-            } else {
-                known.join(", ")
-            }
-        ));
-    }
     let options_json = serde_json::to_string(&canonical).map_err(|e| e.to_string())?;
     canonical.remove("models");
     let fit_key = serde_json::to_string(&canonical).map_err(|e| e.to_string())?;
@@ -182,6 +186,34 @@ pub fn normalise(
         request_hash,
         models,
     })
+}
+
+/// The first key path of `given` that `canonical` (the same options after a round trip through
+/// [`FitOptions`]) lacks: a name serde ignored, at any depth.
+fn unknown_key(
+    given: &serde_json::Value,
+    canonical: &serde_json::Value,
+    path: &str,
+) -> Option<String> {
+    let (serde_json::Value::Object(g), serde_json::Value::Object(c)) = (given, canonical) else {
+        return None;
+    };
+    for (k, v) in g {
+        let here = if path.is_empty() {
+            k.clone()
+        } else {
+            format!("{path}.{k}")
+        };
+        match c.get(k) {
+            None => return Some(here),
+            Some(cv) => {
+                if let Some(u) = unknown_key(v, cv, &here) {
+                    return Some(u);
+                }
+            }
+        }
+    }
+    None
 }
 
 /// Every number of a fit result is finite (no NaN or Inf leaves the crate through the store).
@@ -266,5 +298,38 @@ mod tests {
         let mut extra = serde_json::Map::new();
         extra.insert("seed".into(), serde_json::Value::from(1));
         assert!(normalise(&sha, None, None, None, Some(extra)).is_err());
+        let extra = serde_json::json!({"samples": {"n_incidence": 4, "typo": 1}});
+        let err = normalise(&sha, None, None, None, extra.as_object().cloned()).unwrap_err();
+        assert!(err.contains("unknown option `samples.typo`"), "{err}");
+        let extra = serde_json::json!({"population": 0});
+        let err = normalise(&sha, None, None, None, extra.as_object().cloned()).unwrap_err();
+        assert!(err.contains("population"), "{err}");
+    }
+
+    #[test]
+    fn spelled_out_preset_defaults_equal_omitted_ones() {
+        let sha = "a".repeat(64);
+        let omitted = normalise(&sha, None, Some(Preset::Fast), Some(3), None).unwrap();
+        let extra = serde_json::json!({"population": 24, "polish_evals": 300,
+                                       "samples": {"n_incidence": 40}});
+        let spelled = normalise(
+            &sha,
+            None,
+            Some(Preset::Fast),
+            Some(3),
+            extra.as_object().cloned(),
+        )
+        .unwrap();
+        assert_eq!(omitted.request_hash, spelled.request_hash);
+        let other = serde_json::json!({"population": 25});
+        let differs = normalise(
+            &sha,
+            None,
+            Some(Preset::Fast),
+            Some(3),
+            other.as_object().cloned(),
+        )
+        .unwrap();
+        assert_ne!(omitted.fit_key, differs.fit_key);
     }
 }

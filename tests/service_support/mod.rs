@@ -150,6 +150,10 @@ impl Fitter for PacedFitter {
                 wall_s: t0.elapsed().as_secs_f64(),
                 evaluations: u64::from(gens) * 100,
                 warnings: vec![],
+                options: FitOptions {
+                    models: vec![model],
+                    ..opts.clone()
+                },
             });
         }
         Ok(fits)
