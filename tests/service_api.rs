@@ -286,7 +286,11 @@ async fn walkthrough_upload_jobs_progress_sse_table() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn cancel_stops_within_a_generation() {
-    let srv = TestServer::start(Arc::new(PacedFitter::new(100)), None, |_| {}).await;
+    // a heartbeat far slower than a generation: the cancel must reach the fit directly
+    let srv = TestServer::start(Arc::new(PacedFitter::new(100)), None, |c| {
+        c.jobs.heartbeat = Duration::from_secs(3)
+    })
+    .await;
     let bytes = lambertian_merl([0.3, 0.3, 0.3]);
     let sha = sha256_hex(&bytes);
     assert_eq!(srv.upload(bytes).await.status(), 201);
@@ -304,10 +308,9 @@ async fn cancel_stops_within_a_generation() {
         .await
         .unwrap();
     let (a_id, b_id) = (a["id"].as_i64().unwrap(), b["id"].as_i64().unwrap());
-    srv.wait_job(a_id, Duration::from_secs(10), |j| {
-        j["progress"]["generation"].as_u64().unwrap_or(0) >= 1
-    })
-    .await;
+    srv.wait_job(a_id, Duration::from_secs(10), |j| j["status"] == "running")
+        .await;
+    tokio::time::sleep(Duration::from_millis(300)).await;
 
     // queued: cancelled at once
     let r = srv
@@ -320,7 +323,7 @@ async fn cancel_stops_within_a_generation() {
     let bj: serde_json::Value = r.json().await.unwrap();
     assert_eq!(bj["status"], "cancelled");
 
-    // running: 202, then cancelled within a generation (100 ms) plus a heartbeat (200 ms)
+    // running: 202, then cancelled within a generation (100 ms), well before a heartbeat (3 s)
     let t0 = std::time::Instant::now();
     let r = srv
         .client
@@ -335,11 +338,11 @@ async fn cancel_stops_within_a_generation() {
         .wait_job(a_id, Duration::from_secs(5), |j| j["status"] == "cancelled")
         .await;
     assert!(
-        t0.elapsed() < Duration::from_secs(2),
+        t0.elapsed() < Duration::from_secs(1),
         "took {:?}",
         t0.elapsed()
     );
-    assert!(end["progress"]["generation"].as_u64().unwrap() < 1005);
+    assert_eq!(end["cancel_requested"], true);
     let (_, table) = srv.get_json("/v1/fits").await;
     assert_eq!(table["total"], 0, "a cancelled fit stores nothing");
 
@@ -719,5 +722,21 @@ async fn shutdown_puts_the_running_job_back_and_a_restart_finishes_it() {
     );
     let (_, table) = srv.get_json("/v1/fits").await;
     assert_eq!(table["total"], 1);
+    srv.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn demo_stores_a_synthesised_material_and_fits_it() {
+    let srv = TestServer::start(Arc::new(PacedFitter::new(5)), None, |c| c.demo = true).await;
+    let (_, list) = srv.get_json("/v1/materials").await;
+    assert_eq!(list["total"], 1);
+    let m = &list["items"][0];
+    assert!(m["name"].as_str().unwrap().starts_with("demo"));
+    assert_eq!(m["bytes"], MERL_BYTES);
+    let job = srv
+        .wait_job(1, Duration::from_secs(20), |j| j["status"] == "succeeded")
+        .await;
+    assert_eq!(job["material"], m["id"]);
+    assert_eq!(job["fits"].as_array().unwrap().len(), 4, "all four models");
     srv.stop().await;
 }

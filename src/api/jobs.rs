@@ -211,6 +211,7 @@ pub async fn cancel_job(
         .request_cancel(n)
         .await?
         .ok_or_else(|| ApiError::not_found(format!("no job {n}")))?;
+    st.runner.cancel_local(n);
     let status = if row.status == "running" {
         StatusCode::ACCEPTED
     } else {

@@ -12,7 +12,6 @@ use axum::http::{HeaderMap, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use futures_util::StreamExt;
 use serde::Deserialize;
-use sha2::{Digest, Sha256};
 use std::sync::Arc;
 use utoipa::IntoParams;
 
@@ -109,7 +108,6 @@ pub async fn upload_material(
     }
     let mut buf: Vec<u8> =
         Vec::with_capacity(declared.map_or(crate::jobs::MERL_FILE_BYTES, |n| n as usize));
-    let mut hasher = Sha256::new();
     let mut stream = body.into_data_stream();
     while let Some(chunk) = stream.next().await {
         let chunk = chunk.map_err(|e| {
@@ -127,16 +125,26 @@ pub async fn upload_material(
             );
             return Ok(resp);
         }
-        hasher.update(&chunk);
         buf.extend_from_slice(&chunk);
     }
-    let sha = hex::encode(hasher.finalize());
+    // Parse, validate and hash (the parser hashes on a second core while it decodes) off the
+    // async runtime, one upload at a time per permit so a burst of uploads cannot starve the
+    // runtime threads that answer GETs.
     let buf = Arc::new(buf);
     let check = buf.clone();
-    tokio::task::spawn_blocking(move || crate::merl::Merl::from_bytes(&check).map(|_| ()))
+    let permit = st
+        .upload_permits
+        .clone()
+        .acquire_owned()
         .await
-        .map_err(ApiError::internal)?
-        .map_err(|reason| ApiError::unprocessable(reason.to_string()))?;
+        .map_err(ApiError::internal)?;
+    let sha = tokio::task::spawn_blocking(move || {
+        let _permit = permit;
+        crate::merl::Merl::from_bytes(&check).map(|m| m.sha256_hex())
+    })
+    .await
+    .map_err(ApiError::internal)?
+    .map_err(|reason| ApiError::unprocessable(reason.to_string()))?;
     let len = buf.len() as i64;
     st.store.put_object(&sha, buf).await?;
     let (row, created) = st

@@ -40,6 +40,8 @@ pub struct AppState {
     max_upload_bytes: usize,
     max_attempts: i64,
     sse_poll: Duration,
+    /// Uploads parsed and validated at the same time.
+    upload_permits: Arc<tokio::sync::Semaphore>,
 }
 
 /// Configuration of one service instance.
@@ -318,6 +320,7 @@ pub async fn serve(
         max_upload_bytes: cfg.max_upload_bytes,
         max_attempts: cfg.jobs.max_attempts,
         sse_poll: cfg.sse_poll,
+        upload_permits: Arc::new(tokio::sync::Semaphore::new(2)),
     };
     let addr = listener.local_addr()?;
     if cfg.demo {

@@ -30,6 +30,9 @@ struct Inner {
     wake: Notify,
     metrics: Arc<Metrics>,
     owner_base: String,
+    /// Cancel flags of the jobs running in this process, so a cancel reaches the fit at its
+    /// next generation instead of at the next heartbeat.
+    running: std::sync::Mutex<std::collections::HashMap<i64, Arc<AtomicBool>>>,
 }
 
 impl std::fmt::Debug for Runner {
@@ -92,6 +95,7 @@ impl Runner {
                 wake: Notify::new(),
                 metrics,
                 owner_base,
+                running: Default::default(),
             }),
         })
     }
@@ -99,6 +103,16 @@ impl Runner {
     /// Wake an idle slot (a job was queued).
     pub fn wake(&self) {
         self.inner.wake.notify_one();
+    }
+
+    /// Raise the cancel flag of job `id` if it runs in this process (the store's
+    /// `cancel_requested` reaches workers elsewhere through their heartbeat).
+    pub fn cancel_local(&self, id: i64) {
+        if let Ok(running) = self.inner.running.lock()
+            && let Some(flag) = running.get(&id)
+        {
+            flag.store(true, Ordering::Relaxed);
+        }
     }
 
     /// Put back every job a dead process of this node (or anyone, if the lease expired) left
@@ -200,6 +214,29 @@ impl Inner {
         };
 
         let cancel = Arc::new(AtomicBool::new(false));
+        if let Ok(mut running) = self.running.lock() {
+            running.insert(job.id, cancel.clone());
+        }
+        let result = self
+            .supervise(job, owner, shutdown, opts, bytes, cancel)
+            .await;
+        if let Ok(mut running) = self.running.lock() {
+            running.remove(&job.id);
+        }
+        result
+    }
+
+    /// Run the fit on the pool and heartbeat until it ends, then settle the job.
+    async fn supervise(
+        &self,
+        job: &JobRow,
+        owner: &str,
+        shutdown: &CancellationToken,
+        opts: FitOptions,
+        bytes: Vec<u8>,
+        cancel: Arc<AtomicBool>,
+    ) -> Result<Outcome, StoreError> {
+        let retry_ms = self.cfg.retry_delay.as_millis() as i64;
         let (progress_tx, progress_rx) = watch::channel::<Option<Progress>>(None);
         let (done_tx, mut done_rx) = oneshot::channel();
         {
@@ -283,7 +320,11 @@ impl Inner {
                 self.store.release_job(job.id, owner).await?;
                 Ok(Outcome::Released)
             }
-            Some(Ok(Err(FitError::Cancelled))) if user_cancel => {
+            Some(Ok(Err(FitError::Cancelled))) => {
+                // not a shutdown: a user's cancel (seen by the heartbeat or raised directly)
+                if !user_cancel {
+                    tracing::info!("cancel requested");
+                }
                 self.store.cancel_running(job.id, owner).await?;
                 Ok(Outcome::Cancelled)
             }
