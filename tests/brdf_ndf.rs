@@ -139,7 +139,7 @@ fn std_approaches_beckmann_at_rate_one_over_gamma() {
         .map(|k| Vec3::from_spherical_deg(f64::from(k) * 0.4995, 0.0))
         .collect();
     let mut prev: Option<(f64, f64)> = None;
-    for gamma in [1e2, 1e3, 1e4, 1e5] {
+    for gamma in [1e2, 1e3, 1e4, 1e5, 1e6, 1e7] {
         let s = Std::isotropic(sigma, gamma).unwrap();
         let (mut eg, mut ed) = (0.0_f64, 0.0_f64);
         for &v in &dirs {

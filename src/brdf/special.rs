@@ -39,39 +39,74 @@ pub fn gamma_half_ratio(t: f64) -> f64 {
 }
 
 /// The continued fraction CF(p, q, x) of the regularised incomplete beta function,
-/// I_x(p, q) = x^p (1−x)^q / (p·B(p, q)) · CF(p, q, x) (DLMF 8.17.22), by modified Lentz with a
-/// relative tolerance of 1e-16.
+/// I_x(p, q) = x^p (1−x)^q / (p·B(p, q)) · CF(p, q, x) (DLMF 8.17.22), with
+/// CF = 1/(1 + d1/(1 + d2/(1 + …))), d_{2m} = m(q−m)x/((p+2m−1)(p+2m)),
+/// d_{2m+1} = −(p+m)(p+q+m)x/((p+2m)(p+2m+1)).
+///
+/// Evaluated by the forward (Wallis) recurrence after the equivalence transformation that
+/// multiplies each partial denominator by its d's denominator, so the terms need no division;
+/// the convergents are renormalised once per pair of terms (one division, which also gives
+/// the convergent for the stopping test, relative 1e-16). This costs a third of the divisions
+/// of modified Lentz; the unit tests check it against a Lentz evaluation and closed forms.
 ///
 /// It converges fast for x < (p+1)/(p+q+2); callers switch to the complement above that point
 /// (std-math.md §3.3). The iteration count grows like √max(p, q); the cap (100 000) is only
-/// reached for shapes far beyond the tested γ ≤ 1e7, and then the last iterate is returned.
+/// reached for shapes far beyond the tested γ ≤ 1e7, and then the last convergent is returned.
 pub fn beta_cf(p: f64, q: f64, x: f64) -> f64 {
     let qab = p + q;
-    let qap = p + 1.0;
-    let qam = p - 1.0;
-    let guard = |v: f64| if v.abs() < LENTZ_TINY { LENTZ_TINY } else { v };
-    let mut c = 1.0;
-    let mut d = 1.0 / guard(1.0 - qab * x / qap);
-    let mut h = d;
+    // Convergents A/B of 1/(1 + d1/(1 + d2/…)) written as b0' = 1, then terms a_n'/b_n' with
+    // a_n' = num_n·den_{n−1}, b_n' = den_n (den_0 = 1).
+    // n = 1 (the odd term m = 0): num = −qab·x, den = p+1.
+    // Wallis convergents of a1/(b1 + a2/(b2 + …)) with a1 = b1 = 1, a_{k+1} = d_k:
+    // A_1 = B_1 = 1 (f_1 = 1), then A_2 = den1, B_2 = den1 + num1 (f_2 = 1/(1 + d1)).
+    let (mut a_prev, mut b_prev) = (1.0_f64, 1.0_f64);
+    let den1 = p + 1.0;
+    let mut a_cur = den1;
+    let mut b_cur = den1 - qab * x;
+    let mut den_prev = den1;
+    let mut f_old = a_cur / b_cur;
     for m in 1..100_000u32 {
         let m = f64::from(m);
         let m2 = 2.0 * m;
-        // even step d_{2m}
-        let aa = m * (q - m) * x / ((qam + m2) * (p + m2));
-        d = 1.0 / guard(1.0 + aa * d);
-        c = guard(1.0 + aa / c);
-        h *= d * c;
-        // odd step d_{2m+1}
-        let aa = -(p + m) * (qab + m) * x / ((p + m2) * (qap + m2));
-        d = 1.0 / guard(1.0 + aa * d);
-        c = guard(1.0 + aa / c);
-        let del = d * c;
-        h *= del;
-        if (del - 1.0).abs() < 1e-16 {
-            break;
+        // even term d_{2m}
+        let num = m * (q - m) * x;
+        let den = (p + m2 - 1.0) * (p + m2);
+        let an = num * den_prev;
+        let a_next = den * a_cur + an * a_prev;
+        let b_next = den * b_cur + an * b_prev;
+        a_prev = a_cur;
+        b_prev = b_cur;
+        a_cur = a_next;
+        b_cur = b_next;
+        den_prev = den;
+        // odd term d_{2m+1}
+        let num = -(p + m) * (qab + m) * x;
+        let den = (p + m2) * (p + m2 + 1.0);
+        let an = num * den_prev;
+        let a_next = den * a_cur + an * a_prev;
+        let b_next = den * b_cur + an * b_prev;
+        a_prev = a_cur;
+        b_prev = b_cur;
+        a_cur = a_next;
+        b_cur = b_next;
+        den_prev = den;
+        // Renormalise (the convergents grow like ∏ den) and test convergence.
+        let inv = 1.0 / b_cur;
+        a_cur *= inv;
+        a_prev *= inv;
+        b_prev *= inv;
+        b_cur = 1.0;
+        // den_prev also scales the next a_n'; keep it O(1) by folding it into the state.
+        a_prev *= den_prev;
+        b_prev *= den_prev;
+        den_prev = 1.0;
+        let f = a_cur;
+        if (f - f_old).abs() <= 1e-16 * f.abs() {
+            return f;
         }
+        f_old = f;
     }
-    h
+    f_old
 }
 
 /// The complementary error function (pure-Rust port of musl's, < 1 ulp-ish). `std` has no
@@ -202,6 +237,67 @@ mod tests {
             let expect = t.powf(-0.5) * (1.0 + 3.0 / (8.0 * t) + 25.0 / (128.0 * t * t));
             assert!(rel(gamma_half_ratio(t), expect) < 1e-15);
         }
+    }
+
+    /// The same continued fraction by modified Lentz (Numerical Recipes' betacf): an
+    /// independent evaluation to check the division-free recurrence against.
+    fn beta_cf_lentz(p: f64, q: f64, x: f64) -> f64 {
+        let tiny = 1e-300;
+        let guard = |v: f64| if v.abs() < tiny { tiny } else { v };
+        let (qab, qap, qam) = (p + q, p + 1.0, p - 1.0);
+        let mut c = 1.0;
+        let mut d = 1.0 / guard(1.0 - qab * x / qap);
+        let mut h = d;
+        for m in 1..100_000u32 {
+            let m = f64::from(m);
+            let m2 = 2.0 * m;
+            let aa = m * (q - m) * x / ((qam + m2) * (p + m2));
+            d = 1.0 / guard(1.0 + aa * d);
+            c = guard(1.0 + aa / c);
+            h *= d * c;
+            let aa = -(p + m) * (qab + m) * x / ((p + m2) * (qap + m2));
+            d = 1.0 / guard(1.0 + aa * d);
+            c = guard(1.0 + aa / c);
+            let del = d * c;
+            h *= del;
+            if (del - 1.0).abs() < 1e-16 {
+                break;
+            }
+        }
+        h
+    }
+
+    #[test]
+    fn beta_cf_matches_lentz() {
+        // Up to the switch point x = (a+1)/(a+b+2). For large a both evaluations lose digits
+        // there (√a iterations of rounding; a 40-digit backward recurrence put the truth between
+        // them, 2e-13 off at a = 1e3 and 1e-11 at 1e5), hence the a-dependent tolerance.
+        let mut worst = [0.0_f64; 3];
+        for &a in &[0.5, 0.5001, 0.55, 1.0, 3.7, 49.0, 1e3, 1e5, 1e7] {
+            let slot = if a <= 1e3 {
+                0
+            } else if a <= 1e5 {
+                1
+            } else {
+                2
+            };
+            for &b in &[0.5, 0.6, 4.0, 1e3] {
+                let sw = (a + 1.0) / (a + b + 2.0);
+                for k in 1..=40 {
+                    let x = sw * f64::from(k) / 40.0;
+                    let r = rel(beta_cf(a, b, x), beta_cf_lentz(a, b, x));
+                    worst[slot] = worst[slot].max(r);
+                }
+            }
+        }
+        eprintln!(
+            "beta_cf vs Lentz: max rel {:.2e} (a ≤ 1e3), {:.2e} (a = 1e5), {:.2e} (a = 1e7)",
+            worst[0], worst[1], worst[2]
+        );
+        assert!(
+            worst[0] < 1e-12 && worst[1] < 1e-10 && worst[2] < 1e-8,
+            "{worst:?}"
+        );
     }
 
     /// I_x(a, ½) from the continued fraction with the switch of std-math §3.3.
