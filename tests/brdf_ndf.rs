@@ -1,11 +1,11 @@
 //! The distributions against independent values: ∫ D(m)(m·n) dω = 1 by Gauss–Legendre
 //! quadrature; STD at γ = 2 against GGX; STD → Beckmann at the O(1/γ) rate; Smith's Λ against
 //! direct numerical integration of its definition; and the models' reciprocity and Fresnel
-//! limits. Every quadrature rule is built in tests/common, none by the code under test.
+//! limits. Every quadrature rule is built in tests/brdf_common, none by the code under test.
 
-mod common;
+mod brdf_common;
 
-use common::{gauss_legendre, gl_integrate};
+use brdf_common::{gauss_legendre, gl_integrate};
 use facetfit::brdf::{
     Beckmann, CookTorrance, Distribution, Ggx, Low, Model, Smith, Std, Vec3, fresnel_dielectric,
 };

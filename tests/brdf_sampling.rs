@@ -1,14 +1,14 @@
 //! χ² goodness-of-fit tests (Mitsuba style) for every sampler: NDF sampling of STD, GGX and
 //! Beckmann (isotropic and anisotropic), visible-normal sampling of all three (STD at γ = 1.55
 //! anisotropic and at grazing incidence), and the reflected-direction pdf. Expected counts come
-//! from Gauss–Legendre quadrature of the pdfs over each (θ, φ) bin (tests/common), never from
+//! from Gauss–Legendre quadrature of the pdfs over each (θ, φ) bin (tests/brdf_common), never from
 //! the samplers; each test has a fixed seed and prints its χ², dof and p-value.
 //!
 //! Significance: 0.01 for the whole file, Šidák-corrected over its CASES tests.
 
-mod common;
+mod brdf_common;
 
-use common::{Bins, chi2_test};
+use brdf_common::{Bins, chi2_test};
 use facetfit::brdf::{Beckmann, Distribution, Ggx, Std, Vec3, pdf_reflected};
 use rand::{RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -28,14 +28,14 @@ fn bins_for(d: &Distribution) -> Bins {
     }
 }
 
-fn report(name: &str, c: &common::Chi2) {
+fn report(name: &str, c: &brdf_common::Chi2) {
     eprintln!(
         "χ² {name:<48} chi2 = {:8.1}  dof = {:4}  p = {:.3}  Σexpected = {:.8}",
         c.chi2, c.dof, c.p, c.total_expected
     );
 }
 
-fn check(name: &str, c: &common::Chi2) {
+fn check(name: &str, c: &brdf_common::Chi2) {
     report(name, c);
     assert!(
         (c.total_expected - 1.0).abs() < 1e-5,
