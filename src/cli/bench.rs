@@ -80,15 +80,36 @@ pub fn analytic_materials() -> Vec<(String, ModelParams)> {
     vec![
         (
             "analytic-std-s0.1-g3".into(),
-            ct(ModelKind::Std, [0.1, 0.2, 0.05], [1.0, 0.8, 0.6], 1.5, 0.1, Some(3.0)),
+            ct(
+                ModelKind::Std,
+                [0.1, 0.2, 0.05],
+                [1.0, 0.8, 0.6],
+                1.5,
+                0.1,
+                Some(3.0),
+            ),
         ),
         (
             "analytic-std-s0.3-g1.6".into(),
-            ct(ModelKind::Std, [0.3, 0.25, 0.2], [0.5, 0.6, 0.7], 1.8, 0.3, Some(1.6)),
+            ct(
+                ModelKind::Std,
+                [0.3, 0.25, 0.2],
+                [0.5, 0.6, 0.7],
+                1.8,
+                0.3,
+                Some(1.6),
+            ),
         ),
         (
             "analytic-beckmann-s0.05".into(),
-            ct(ModelKind::Beckmann, [0.02, 0.03, 0.04], [1.0, 1.0, 1.0], 1.3, 0.05, None),
+            ct(
+                ModelKind::Beckmann,
+                [0.02, 0.03, 0.04],
+                [1.0, 1.0, 1.0],
+                1.3,
+                0.05,
+                None,
+            ),
         ),
         (
             "analytic-low".into(),
@@ -284,7 +305,10 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
             );
             summary.insert(
                 (name.clone(), preset.name()),
-                (total, fits.iter().map(|f| (f.params.model, f.eps)).collect()),
+                (
+                    total,
+                    fits.iter().map(|f| (f.params.model, f.eps)).collect(),
+                ),
             );
         }
     }

@@ -8,8 +8,7 @@
 
 use crate::brdf::ModelKind;
 use crate::fit::{
-    Comparison, FitOptions, Lookup, ModelFit, Preset, Progress, SampleSpec, SmithForm,
-    fit_material,
+    Comparison, FitOptions, Lookup, ModelFit, Preset, Progress, SampleSpec, SmithForm, fit_material,
 };
 use crate::merl::Merl;
 use anyhow::Context;
@@ -197,8 +196,8 @@ pub fn table_row(f: &ModelFit) -> String {
 
 /// Run `facetfit fit`.
 pub fn run(args: FitArgs) -> anyhow::Result<()> {
-    let merl = Merl::from_file(&args.file)
-        .with_context(|| format!("reading {}", args.file.display()))?;
+    let merl =
+        Merl::from_file(&args.file).with_context(|| format!("reading {}", args.file.display()))?;
     let opts = args.options();
     let tty = std::io::stderr().is_terminal();
     let progress = |p: &Progress| {

@@ -29,8 +29,8 @@ pub struct ScoreArgs {
 
 /// Run `facetfit score`.
 pub fn run(args: ScoreArgs) -> anyhow::Result<()> {
-    let merl = Merl::from_file(&args.file)
-        .with_context(|| format!("reading {}", args.file.display()))?;
+    let merl =
+        Merl::from_file(&args.file).with_context(|| format!("reading {}", args.file.display()))?;
     let text = std::fs::read_to_string(&args.params)
         .with_context(|| format!("reading {}", args.params.display()))?;
     let value: serde_json::Value = serde_json::from_str(&text)
