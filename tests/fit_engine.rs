@@ -62,14 +62,15 @@ fn fast_kernel_scores_equal_the_reference_scorer() {
                 assert_eq!(r.n_pairs, f.n_pairs);
                 // the kernel caches Λ per direction and sums in the same fixed order; the two
                 // differ only by floating-point reassociation inside one pair's product
+                // (plus 1e-13 absolute: a perfect cell-centre fit has ε at round-off, ~1e-14)
                 assert!(
-                    (r.eps - f.eps).abs() <= 1e-10 * r.eps.max(1e-300),
+                    (r.eps - f.eps).abs() <= 1e-10 * r.eps + 1e-13,
                     "{comparison:?} {smith:?} {}: kernel {} reference {}",
                     f.params.model,
                     f.eps,
                     r.eps
                 );
-                assert!((r.rmse - f.rmse).abs() <= 1e-10 * r.rmse.max(1e-300));
+                assert!((r.rmse - f.rmse).abs() <= 1e-10 * r.rmse + 1e-12);
             }
         }
     }
