@@ -191,22 +191,7 @@ impl ModelParams {
         check_rgb("rho", &self.rho, domain::RHO)?;
         check_closed("ni", self.ni, domain::NI)?;
         if kind == ModelKind::Low {
-            unused(&self.ks, "ks", kind)?;
-            unused(&self.sigma, "sigma", kind)?;
-            unused(&self.gamma, "gamma", kind)?;
-            let a = required(self.a, "A", kind)?;
-            check_rgb("A", &a, domain::A)?;
-            let b = required(self.b, "B", kind)?;
-            check_closed("B", b, domain::B)?;
-            let c = required(self.c, "C", kind)?;
-            check_closed("C", c, domain::C)?;
-            return Ok(Model::Low(Low {
-                rho: self.rho,
-                a,
-                ni: self.ni,
-                b,
-                c,
-            }));
+            return self.build_low();
         }
         unused(&self.a, "A", kind)?;
         unused(&self.b, "B", kind)?;
@@ -216,7 +201,17 @@ impl ModelParams {
         let sigma = required(self.sigma, "sigma", kind)?;
         check_closed("sigma", sigma, domain::SIGMA)?;
         let dist: Distribution = match (kind, self.gamma) {
-            (ModelKind::Std, Some(g)) => Std::isotropic(sigma, g)?.into(),
+            (ModelKind::Std, Some(g)) => {
+                // Smith's Λ is infinite for γ ≤ 3/2: no model exists there.
+                if !(g.is_finite() && g > 1.5) {
+                    return Err(BrdfError::OutOfRange {
+                        name: "gamma".to_string(),
+                        value: g,
+                        range: "(1.5, ∞) (finite; null means the Beckmann limit)",
+                    });
+                }
+                Std::isotropic(sigma, g)?.into()
+            }
             (ModelKind::Std, None) | (ModelKind::Beckmann, None) => {
                 Beckmann::isotropic(sigma)?.into()
             }
@@ -236,7 +231,7 @@ impl ModelParams {
                     range: "null (Beckmann is STD at γ = ∞)",
                 });
             }
-            (ModelKind::Low, _) => unreachable!("handled above"),
+            (ModelKind::Low, _) => return self.build_low(),
         };
         Ok(Model::CookTorrance(CookTorrance {
             rho: self.rho,
@@ -244,6 +239,27 @@ impl ModelParams {
             ni: self.ni,
             dist,
             smith,
+        }))
+    }
+
+    /// Löw's model: A, B, C required, the Cook–Torrance fields absent (ρ and ni already checked).
+    fn build_low(&self) -> Result<Model, BrdfError> {
+        let kind = self.model;
+        unused(&self.ks, "ks", kind)?;
+        unused(&self.sigma, "sigma", kind)?;
+        unused(&self.gamma, "gamma", kind)?;
+        let a = required(self.a, "A", kind)?;
+        check_rgb("A", &a, domain::A)?;
+        let b = required(self.b, "B", kind)?;
+        check_closed("B", b, domain::B)?;
+        let c = required(self.c, "C", kind)?;
+        check_closed("C", c, domain::C)?;
+        Ok(Model::Low(Low {
+            rho: self.rho,
+            a,
+            ni: self.ni,
+            b,
+            c,
         }))
     }
 

@@ -13,9 +13,10 @@ mod coords;
 mod decode;
 mod lookup;
 mod nbrdf;
-mod vec;
 mod write;
 
+/// Directions are the model core's vectors (local frame, n = (0, 0, 1)).
+pub use crate::brdf::Vec3;
 pub use coords::{
     HalfDiff, dir_from_spherical, dirs_to_half_diff, half_diff_to_dirs, half_diff_to_std,
     std_to_half_diff,
@@ -27,7 +28,6 @@ pub use lookup::{
     theta_h_index,
 };
 pub use nbrdf::{Nbrdf, NbrdfError};
-pub use vec::Vec3;
 pub use write::SynthOptions;
 
 use serde::Serialize;
@@ -91,7 +91,7 @@ impl std::fmt::Display for ValuePos {
             "{} channel, cell {} (θh bin {ih}, θd bin {id}, φd bin {ip}), byte offset {}",
             CHANNELS.get(self.channel).copied().unwrap_or("?"),
             self.cell,
-            self.byte_offset()
+            grouped(self.byte_offset() as u64)
         )
     }
 }
@@ -109,11 +109,20 @@ fn grouped(n: u64) -> String {
     out
 }
 
+/// "1 byte", "1,000 bytes".
+fn nbytes(n: u64) -> String {
+    if n == 1 {
+        "1 byte".to_string()
+    } else {
+        format!("{} bytes", grouped(n))
+    }
+}
+
 fn header_hint(dims: &[i32; 3]) -> &'static str {
     let swapped = dims.map(i32::swap_bytes);
     if swapped == DIMS {
         " (these are (90, 90, 180) byte-swapped: the file was written big-endian)"
-    } else if dims.iter().map(|&d| i64::from(d)).product::<i64>() == CELLS as i64 {
+    } else if dims.iter().map(|&d| i128::from(d)).product::<i128>() == CELLS as i128 {
         " (the product is right but the order is not; MERL's order is (θh, θd, φd))"
     } else {
         ""
@@ -127,9 +136,9 @@ fn header_hint(dims: &[i32; 3]) -> &'static str {
 pub enum MerlError {
     /// Fewer bytes than a MERL file has.
     #[error(
-        "not a MERL file: it is {} bytes, {} bytes shorter than a MERL file (truncated?); {VALID_FILE}",
-        grouped(*len),
-        grouped(FILE_BYTES as u64 - len)
+        "not a MERL file: it is {}, {} shorter than a MERL file (truncated?); {VALID_FILE}",
+        nbytes(*len),
+        nbytes((FILE_BYTES as u64).saturating_sub(*len))
     )]
     TooShort {
         /// The file's length.
@@ -137,9 +146,9 @@ pub enum MerlError {
     },
     /// More bytes than a MERL file has.
     #[error(
-        "not a MERL file: it is {} bytes, {} bytes longer than a MERL file; {VALID_FILE}",
-        grouped(*len),
-        grouped(len - FILE_BYTES as u64)
+        "not a MERL file: it is {}, {} longer than a MERL file; {VALID_FILE}",
+        nbytes(*len),
+        nbytes(len.saturating_sub(FILE_BYTES as u64))
     )]
     TooLong {
         /// The file's length.
@@ -158,7 +167,7 @@ pub enum MerlError {
     #[error(
         "the file holds {count} non-finite value{} ({nan} NaN, {inf} ±Inf); the first is in the \
          {first}; {VALID_FILE}",
-        if *count == 1 { "" } else { "s" }, inf = count - nan
+        if *count == 1 { "" } else { "s" }, inf = count.saturating_sub(*nan)
     )]
     NonFinite {
         /// How many values are NaN or ±Inf.
@@ -258,16 +267,17 @@ impl Merl {
     /// Parse and validate a whole file held in memory. This is the upload contract: every
     /// [`MerlError`] says in its Display what is wrong and what a valid file looks like.
     ///
-    /// One pass decodes the doubles straight from the slice into the table, while the sha256
-    /// of the bytes is computed on a second core.
+    /// One pass over the bytes, in 64 KiB blocks: each block is hashed (sha256) and decoded
+    /// straight into the table while it is in cache; no copy of the bytes is made. It stays on
+    /// the calling thread on purpose: hashing on a rayon thread saved ~15 ms on an idle machine
+    /// but made an upload wait behind any fit occupying the pool.
     pub fn from_bytes(bytes: &[u8]) -> Result<Merl, MerlError> {
         decode::check_header_and_len(bytes)?;
-        let (digest, decoded) = rayon::join(
-            || -> [u8; 32] { Sha256::digest(bytes).into() },
-            || decode::decode_body(&bytes[HEADER_BYTES..]),
-        );
-        let data = decoded?;
-        Merl::validated(data, digest)
+        let mut dec = MerlDecoder::new();
+        for block in bytes.chunks(64 * 1024) {
+            dec.push(block)?;
+        }
+        dec.finish()
     }
 
     /// Parse and validate from a reader (a file, a socket), decoding in 64 KiB chunks with no
