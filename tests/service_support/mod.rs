@@ -133,6 +133,7 @@ impl Fitter for PacedFitter {
                 wall_s: t0.elapsed().as_secs_f64(),
                 evaluations: u64::from(gens) * 100,
                 warnings: vec![],
+                options: opts.resolved(),
             });
         }
         Ok(fits)
