@@ -442,7 +442,7 @@ impl Ctx<'_> {
 
     /// The fast preset's red-channel shape search: random points and the seeds on the coarse
     /// set, Nelder–Mead from the best few on the coarse set, then Nelder–Mead on the full set
-    /// from the best two.
+    /// from the best coarse optimum and from the seeds.
     fn fast_red(&self, kind: ModelKind, seeds: &[Shape]) -> Result<Shape, FitError> {
         let d = fast_dim(kind);
         let bd = self.opts.bounds;
@@ -516,6 +516,12 @@ impl Ctx<'_> {
             let mut tops: Vec<Vec<f64>> = Vec::new();
             for (x, _) in &phase_a {
                 if tops.len() < FINE_STARTS && !tops.iter().any(|t| t == x) {
+                    tops.push(x.clone());
+                }
+            }
+            // the seeds are optima of the full set already (STD: the GGX and Beckmann shapes)
+            for x in &starts[..n_seeds] {
+                if !tops.iter().any(|t| t == x) {
                     tops.push(x.clone());
                 }
             }
