@@ -164,12 +164,8 @@ fn paper_preset_follows_the_seeds_rules_on_a_reduced_budget() {
     // the rule includes the specular peak, so it overestimates the true ρ of a glossy file
     assert!(rho_rule[0] > p.rho[0] * 1.05, "{rho_rule:?}");
     for f in &fits {
-        for c in 0..3 {
-            assert!(
-                (f.params.rho[c] - rho_rule[c]).abs() < 1e-12,
-                "{:?}",
-                f.params
-            );
+        for (got, want) in f.params.rho.iter().zip(&rho_rule) {
+            assert!((got - want).abs() < 1e-12, "{:?}", f.params);
         }
         match f.params.model {
             ModelKind::Low => assert!(f.params.a.is_some_and(|a| a[0] > 0.0)),

@@ -207,6 +207,9 @@ fn materials(args: &BenchArgs) -> anyhow::Result<Vec<(String, Source)>> {
     Ok(out)
 }
 
+/// Per material and preset: wall time of all models and ε per model.
+type Summary = (f64, Vec<(ModelKind, f64)>);
+
 /// Run `facetfit bench`.
 pub fn run(args: BenchArgs) -> anyhow::Result<()> {
     let mats = materials(&args)?;
@@ -228,8 +231,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
         args.samples.smith
     );
     // (material, preset) -> (total wall, [(model, eps)])
-    let mut summary: BTreeMap<(String, &'static str), (f64, Vec<(ModelKind, f64)>)> =
-        BTreeMap::new();
+    let mut summary: BTreeMap<(String, &'static str), Summary> = BTreeMap::new();
     for (name, src) in &mats {
         let t = std::time::Instant::now();
         let merl = match load(src) {

@@ -399,7 +399,7 @@ impl Ctx<'_> {
         let eps = lad.sum_abs / prep.geom.len().max(1) as f64;
         if eps.is_finite() {
             let prev = self.best_bits.fetch_min(eps.to_bits(), Ordering::Relaxed);
-            if e % 32 == 0 {
+            if e.is_multiple_of(32) {
                 self.report(
                     kind,
                     0,
@@ -840,8 +840,8 @@ fn seed_rho(prep: &Prepared, notes: &mut Vec<String>, spec: &SampleSpec) -> [f64
     for k in 0..prep.inc.len() {
         if prep.inc[k] == j0 {
             n += 1;
-            for c in 0..3 {
-                sum[c] += prep.m[c][k];
+            for (c, acc) in sum.iter_mut().enumerate() {
+                *acc += prep.m[c][k];
             }
         }
     }

@@ -32,7 +32,7 @@ pub(crate) struct Item {
 /// weight is zero. Reorders `items`.
 pub(crate) fn weighted_median(items: &mut [Item]) -> Option<(f64, u32)> {
     let total: f64 = items.iter().map(|it| it.w).sum();
-    if !(total > 0.0) || !total.is_finite() {
+    if total.is_nan() || total <= 0.0 || !total.is_finite() {
         return None;
     }
     let target = 0.5 * total;

@@ -217,7 +217,7 @@ impl Geometry {
         }
         let s = [i[0] + o[0], i[1] + o[1], i[2] + o[2]];
         let len = dot(&s, &s).sqrt();
-        if !(len > 0.0) {
+        if len.is_nan() || len <= 0.0 {
             return false;
         }
         let h = [s[0] / len, s[1] / len, s[2] / len];

@@ -55,7 +55,8 @@ pub fn synth_with(p: &ModelParams, opts: &SynthOptions) -> Merl {
 
 /// Cached tables, generated once per test binary (35 MB each).
 pub fn synth(p: &ModelParams) -> Arc<Merl> {
-    static CACHE: OnceLock<Mutex<Vec<(String, Arc<Merl>)>>> = OnceLock::new();
+    type Cache = Mutex<Vec<(String, Arc<Merl>)>>;
+    static CACHE: OnceLock<Cache> = OnceLock::new();
     let key = serde_json::to_string(p).expect("params serialise");
     let cache = CACHE.get_or_init(|| Mutex::new(Vec::new()));
     if let Some((_, m)) = cache
