@@ -80,15 +80,36 @@ pub fn analytic_materials() -> Vec<(String, ModelParams)> {
     vec![
         (
             "analytic-std-s0.1-g3".into(),
-            ct(ModelKind::Std, [0.1, 0.2, 0.05], [1.0, 0.8, 0.6], 1.5, 0.1, Some(3.0)),
+            ct(
+                ModelKind::Std,
+                [0.1, 0.2, 0.05],
+                [1.0, 0.8, 0.6],
+                1.5,
+                0.1,
+                Some(3.0),
+            ),
         ),
         (
             "analytic-std-s0.3-g1.6".into(),
-            ct(ModelKind::Std, [0.3, 0.25, 0.2], [0.5, 0.6, 0.7], 1.8, 0.3, Some(1.6)),
+            ct(
+                ModelKind::Std,
+                [0.3, 0.25, 0.2],
+                [0.5, 0.6, 0.7],
+                1.8,
+                0.3,
+                Some(1.6),
+            ),
         ),
         (
             "analytic-beckmann-s0.05".into(),
-            ct(ModelKind::Beckmann, [0.02, 0.03, 0.04], [1.0, 1.0, 1.0], 1.3, 0.05, None),
+            ct(
+                ModelKind::Beckmann,
+                [0.02, 0.03, 0.04],
+                [1.0, 1.0, 1.0],
+                1.3,
+                0.05,
+                None,
+            ),
         ),
         (
             "analytic-low".into(),
@@ -186,6 +207,9 @@ fn materials(args: &BenchArgs) -> anyhow::Result<Vec<(String, Source)>> {
     Ok(out)
 }
 
+/// Per material and preset: wall time of all models and ε per model.
+type Summary = (f64, Vec<(ModelKind, f64)>);
+
 /// Run `facetfit bench`.
 pub fn run(args: BenchArgs) -> anyhow::Result<()> {
     let mats = materials(&args)?;
@@ -207,8 +231,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
         args.samples.smith
     );
     // (material, preset) -> (total wall, [(model, eps)])
-    let mut summary: BTreeMap<(String, &'static str), (f64, Vec<(ModelKind, f64)>)> =
-        BTreeMap::new();
+    let mut summary: BTreeMap<(String, &'static str), Summary> = BTreeMap::new();
     for (name, src) in &mats {
         let t = std::time::Instant::now();
         let merl = match load(src) {
@@ -284,7 +307,10 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
             );
             summary.insert(
                 (name.clone(), preset.name()),
-                (total, fits.iter().map(|f| (f.params.model, f.eps)).collect()),
+                (
+                    total,
+                    fits.iter().map(|f| (f.params.model, f.eps)).collect(),
+                ),
             );
         }
     }

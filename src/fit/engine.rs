@@ -399,7 +399,7 @@ impl Ctx<'_> {
         let eps = lad.sum_abs / prep.geom.len().max(1) as f64;
         if eps.is_finite() {
             let prev = self.best_bits.fetch_min(eps.to_bits(), Ordering::Relaxed);
-            if e % 32 == 0 {
+            if e.is_multiple_of(32) {
                 self.report(
                     kind,
                     0,
@@ -442,7 +442,7 @@ impl Ctx<'_> {
 
     /// The fast preset's red-channel shape search: random points and the seeds on the coarse
     /// set, Nelder–Mead from the best few on the coarse set, then Nelder–Mead on the full set
-    /// from the best two.
+    /// from the best coarse optimum and from the seeds.
     fn fast_red(&self, kind: ModelKind, seeds: &[Shape]) -> Result<Shape, FitError> {
         let d = fast_dim(kind);
         let bd = self.opts.bounds;
@@ -516,6 +516,12 @@ impl Ctx<'_> {
             let mut tops: Vec<Vec<f64>> = Vec::new();
             for (x, _) in &phase_a {
                 if tops.len() < FINE_STARTS && !tops.iter().any(|t| t == x) {
+                    tops.push(x.clone());
+                }
+            }
+            // the seeds are optima of the full set already (STD: the GGX and Beckmann shapes)
+            for x in &starts[..n_seeds] {
+                if !tops.iter().any(|t| t == x) {
                     tops.push(x.clone());
                 }
             }
@@ -834,8 +840,8 @@ fn seed_rho(prep: &Prepared, notes: &mut Vec<String>, spec: &SampleSpec) -> [f64
     for k in 0..prep.inc.len() {
         if prep.inc[k] == j0 {
             n += 1;
-            for c in 0..3 {
-                sum[c] += prep.m[c][k];
+            for (c, acc) in sum.iter_mut().enumerate() {
+                *acc += prep.m[c][k];
             }
         }
     }
