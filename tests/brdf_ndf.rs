@@ -1,11 +1,11 @@
 //! The distributions against independent values: ∫ D(m)(m·n) dω = 1 by Gauss–Legendre
 //! quadrature; STD at γ = 2 against GGX; STD → Beckmann at the O(1/γ) rate; Smith's Λ against
 //! direct numerical integration of its definition; and the models' reciprocity and Fresnel
-//! limits. Every quadrature rule is built in tests/common, none by the code under test.
+//! limits. Every quadrature rule is built in tests/brdf_common, none by the code under test.
 
-mod common;
+mod brdf_common;
 
-use common::{gauss_legendre, gl_integrate};
+use brdf_common::{gauss_legendre, gl_integrate};
 use facetfit::brdf::{
     Beckmann, CookTorrance, Distribution, Ggx, Low, Model, Smith, Std, Vec3, fresnel_dielectric,
 };
@@ -139,7 +139,7 @@ fn std_approaches_beckmann_at_rate_one_over_gamma() {
         .map(|k| Vec3::from_spherical_deg(f64::from(k) * 0.4995, 0.0))
         .collect();
     let mut prev: Option<(f64, f64)> = None;
-    for gamma in [1e2, 1e3, 1e4, 1e5] {
+    for gamma in [1e2, 1e3, 1e4, 1e5, 1e6, 1e7] {
         let s = Std::isotropic(sigma, gamma).unwrap();
         let (mut eg, mut ed) = (0.0_f64, 0.0_f64);
         for &v in &dirs {
