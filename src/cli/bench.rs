@@ -207,6 +207,23 @@ fn materials(args: &BenchArgs) -> anyhow::Result<Vec<(String, Source)>> {
     Ok(out)
 }
 
+/// CPU seconds (user + system, all threads) this process has used so far, from
+/// `/proc/self/stat` (Linux, 100 clock ticks per second); 0 elsewhere. Printed beside wall time
+/// because the benchmark machine is shared: CPU time / 2 is what an idle 2-core machine would need
+/// at best.
+fn cpu_seconds() -> f64 {
+    let Ok(stat) = std::fs::read_to_string("/proc/self/stat") else {
+        return 0.0;
+    };
+    // fields after the ")" that closes the command name: state is field 3, utime 14, stime 15
+    let Some(rest) = stat.rfind(')').map(|i| &stat[i + 1..]) else {
+        return 0.0;
+    };
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let tick = |i: usize| f.get(i).and_then(|x| x.parse::<f64>().ok()).unwrap_or(0.0);
+    (tick(11) + tick(12)) / 100.0
+}
+
 /// Per material and preset: wall time of all models and ε per model.
 type Summary = (f64, Vec<(ModelKind, f64)>);
 
@@ -260,9 +277,11 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
                 ..FitOptions::default()
             };
             let t = std::time::Instant::now();
+            let cpu0 = cpu_seconds();
             let fits: Vec<ModelFit> = fit_material(&merl, &opts, &|_| {}, &AtomicBool::new(false))
                 .with_context(|| format!("fitting {name} with {}", preset.name()))?;
             let total = t.elapsed().as_secs_f64();
+            let cpu = cpu_seconds() - cpu0;
             for f in &fits {
                 let o = &f.options;
                 println!(
@@ -300,11 +319,21 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
             }
             csv.flush()?;
             println!(
-                "{:<6} {:<26} all models {:.3} s",
+                "{:<6} {:<26} all models {:.3} s wall, {:.3} s CPU",
                 preset.name(),
                 name,
-                total
+                total,
+                cpu
             );
+            writeln!(
+                csv,
+                "{},{},all,,,,{:.4},,,,,,,,,,{},\"cpu_s={:.3}\"",
+                preset.name(),
+                name,
+                total,
+                args.seed,
+                cpu
+            )?;
             summary.insert(
                 (name.clone(), preset.name()),
                 (
