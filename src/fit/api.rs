@@ -212,6 +212,12 @@ pub struct FitOptions {
     /// fixed to 1 for Cook–Torrance as in the seed; Löw's red A is always fitted).
     #[serde(default)]
     pub fit_red_ks: Option<bool>,
+    /// Whether the shape search scores a shape by the ε of all three channels (each with its exact
+    /// factors) instead of the red channel alone; `None`: the preset's (fast: all three, since
+    /// the shape is common to the channels and a red-only optimum can explain red's diffuse
+    /// with a broad lobe that fails green and blue; paper: red alone, as in the seed).
+    #[serde(default)]
+    pub shape_on_all_channels: Option<bool>,
     /// Population; `None`: the preset's (paper 5,000; fast 24 initial points).
     #[serde(default)]
     pub population: Option<usize>,
@@ -243,6 +249,7 @@ impl Default for FitOptions {
             smith: SmithForm::default(),
             rho_rule: None,
             fit_red_ks: None,
+            shape_on_all_channels: None,
             population: None,
             generations: None,
             polish_starts: None,
@@ -263,6 +270,7 @@ impl FitOptions {
                 RhoRule::Fitted
             })),
             fit_red_ks: Some(self.fit_red_ks.unwrap_or(!paper)),
+            shape_on_all_channels: Some(self.shape_on_all_channels.unwrap_or(!paper)),
             population: Some(self.population.unwrap_or(if paper { 5000 } else { 24 })),
             generations: Some(self.generations.unwrap_or(if paper { 100 } else { 0 })),
             polish_starts: Some(self.polish_starts.unwrap_or(if paper { 0 } else { 2 })),

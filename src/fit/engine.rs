@@ -10,7 +10,9 @@
 //!   [`SortedL1`] (the same sum, reordered).
 //! - `fast`: the model is linear in ρ and the specular factor once the shape is fixed, so for any
 //!   shape the L1-optimal factors are computed exactly ([`super::lad`]) and the search runs over
-//!   the shape alone: a small population of random points in the unit cube of a search space
+//!   the shape alone, scored by the ε of all three channels (option `shape_on_all_channels`; the
+//!   seed scores red alone, which on red-plastic picks a broad lobe that explains red's diffuse
+//!   and fails green and blue — ε 1.53e-2 against 1.40e-2 for the paper GA): a small population of random points in the unit cube of a search space
 //!   (ni linear, σ logarithmic, t = 1/γ ∈ [0, 1/γmin) linear with t = 0 exactly Beckmann — so STD
 //!   contains GGX (t = ½) and Beckmann; Löw's B on a log1p scale), then Nelder–Mead from the best
 //!   few, stopped when the best ε stops improving. STD's search is also started from the GGX and
@@ -159,6 +161,8 @@ pub(crate) struct Scratch {
     /// Warm start of the two-factor solver: the last pin and slope.
     pivot: Option<u32>,
     hint: Option<f64>,
+    /// Per-channel warm starts when the shape is scored on all channels.
+    warm: [(Option<u32>, Option<f64>); 3],
 }
 
 /// Fill `sc.s` with the shape of `sh`; false when the shape is not evaluable.
@@ -395,8 +399,19 @@ impl Ctx<'_> {
         if !fill_shape(kind, sh, &prep.geom, self.smith, sc) {
             return f64::INFINITY;
         }
-        let lad = solve(&prep.m[0], self.rule(kind, 0, b_fix), sc);
-        let eps = lad.sum_abs / prep.geom.len().max(1) as f64;
+        let channels = if self.opts.shape_on_all_channels == Some(true) {
+            3
+        } else {
+            1
+        };
+        let mut total = 0.0;
+        for c in 0..channels {
+            (sc.pivot, sc.hint) = sc.warm[c];
+            let fix = if c == 0 { b_fix } else { None };
+            total += solve(&prep.m[c], self.rule(kind, c, fix), sc).sum_abs;
+            sc.warm[c] = (sc.pivot, sc.hint);
+        }
+        let eps = total / (channels * prep.geom.len().max(1)) as f64;
         if eps.is_finite() {
             let prev = self.best_bits.fetch_min(eps.to_bits(), Ordering::Relaxed);
             if e.is_multiple_of(32) {
