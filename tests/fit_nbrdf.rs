@@ -53,24 +53,3 @@ fn std_nests_ggx_and_beckmann_on_every_nbrdf_material() {
     }
     assert!(failures.is_empty(), "nesting violated: {failures:#?}");
 }
-
-#[test]
-#[ignore]
-fn explore_red_plastic_ggx() {
-    let f = fit_common::shared_dir().join("data/nbrdf/red-plastic.json");
-    let net = Nbrdf::from_file(&f).expect("network parses");
-    let (merl, _) = Merl::from_nbrdf(&net, &SynthOptions::default()).expect("table builds");
-    for (pop, starts) in [(24, 2), (24, 4), (48, 4), (64, 6)] {
-        let opts = FitOptions {
-            models: vec![ModelKind::Ggx],
-            population: Some(pop),
-            polish_starts: Some(starts),
-            ..FitOptions::default()
-        };
-        let fits = fit_material(&merl, &opts, &|_| {}, &AtomicBool::new(false)).expect("fit runs");
-        eprintln!(
-            "pop {pop} starts {starts}: eps {:.6e} evals {} {:?}",
-            fits[0].eps, fits[0].evaluations, fits[0].params
-        );
-    }
-}

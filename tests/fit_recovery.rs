@@ -211,48 +211,6 @@ fn check_default(kind: ModelKind) {
 }
 
 #[test]
-#[ignore]
-fn explore_default() {
-    for kind in [
-        ModelKind::Std,
-        ModelKind::Ggx,
-        ModelKind::Beckmann,
-        ModelKind::Low,
-    ] {
-        for (j, p) in materials(kind).iter().enumerate() {
-            for spec in [SampleSpec::default(), default_set()] {
-                let opts = FitOptions {
-                    models: vec![kind],
-                    samples: spec,
-                    ..FitOptions::default()
-                };
-                let f = fit(p, &opts);
-                let q = &f.params;
-                let floor = score_params(
-                    &synth(p),
-                    p,
-                    &spec,
-                    Comparison::ExactPair,
-                    Default::default(),
-                    Default::default(),
-                )
-                .expect("s");
-                eprintln!(
-                    "{kind} {j} max {} eps/floor {:.3} ni {:.4} sigma {:.4} gamma {:.4} B {:.3} C {:.4}",
-                    spec.theta_i_max_deg,
-                    f.eps / floor.eps,
-                    rel(q.ni, p.ni),
-                    q.sigma.map_or(0.0, |s| rel(s, p.sigma.unwrap_or(1.0))),
-                    q.gamma.map_or(0.0, |s| rel(s, p.gamma.unwrap_or(1.0))),
-                    q.b.map_or(0.0, |s| rel(s, p.b.unwrap_or(1.0))),
-                    q.c.map_or(0.0, |s| rel(s, p.c.unwrap_or(1.0)))
-                );
-            }
-        }
-    }
-}
-
-#[test]
 fn std_recovered_at_cell_centres() {
     check_centre(ModelKind::Std);
 }
