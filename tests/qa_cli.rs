@@ -631,3 +631,67 @@ fn group(n: usize) -> String {
     }
     out
 }
+
+/// A negative value written as a separate word (`--B -1`) reaches the range check instead of
+/// being taken for a flag by the argument parser.
+#[test]
+fn negative_values_get_the_range_error_not_a_usage_error() {
+    let low = [
+        "eval",
+        "--model",
+        "low",
+        "--A",
+        "1",
+        "--ni",
+        "1.5",
+        "--theta-i",
+        "30",
+        "--theta-o",
+        "20",
+    ];
+    let mut a = low.to_vec();
+    a.extend(["--B", "-1", "--C", "1"]);
+    fails(&a, 1, &["B = -1", "[0, 100000]"]);
+    let mut a = low.to_vec();
+    a.extend(["--B", "10", "--C", "-1"]);
+    fails(&a, 1, &["C = -1", "[0, 2]"]);
+    let ct = [
+        "eval",
+        "--model",
+        "std",
+        "--gamma",
+        "2",
+        "--ks",
+        "1",
+        "--ni",
+        "1.5",
+        "--theta-i",
+        "30",
+        "--theta-o",
+        "20",
+    ];
+    let mut a = ct.to_vec();
+    a.extend(["--sigma", "-0.1"]);
+    fails(&a, 1, &["sigma = -0.1", "[0.005, 1]"]);
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("x.binary");
+    let out = out.to_str().expect("utf-8 path");
+    fails(
+        &[
+            "synth", "-o", out, "--model", "ggx", "--sigma", "-0.2", "--ni", "1.5", "--ks", "1",
+        ],
+        1,
+        &["sigma = -0.2", "[0.005, 1]"],
+    );
+    assert!(!Path::new(out).exists(), "a rejected synth wrote {out}");
+}
+
+/// An unreadable path is reported once, not once per level of the error chain.
+#[test]
+fn io_errors_are_not_printed_twice() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let d = dir.path().to_str().expect("utf-8 path");
+    let (c, _, err) = run(&["info", d]);
+    assert_eq!(c, 1, "{err}");
+    assert_eq!(err.matches("os error").count(), 1, "{err}");
+}

@@ -20,31 +20,31 @@ pub struct EvalArgs {
     #[arg(long)]
     pub model: ModelKind,
     /// Roughness σ (std, ggx, beckmann), in [0.005, 1].
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub sigma: Option<f64>,
     /// STD shape γ > 1.5 (std only); `inf` means the Beckmann limit (exact Beckmann code path).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub gamma: Option<String>,
     /// Refractive index of the Fresnel term, in [1, 3].
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub ni: f64,
     /// Diffuse albedo ρ: r,g,b (or one value for all three), each in [0, 1].
-    #[arg(long, default_value = "0,0,0")]
+    #[arg(long, default_value = "0,0,0", allow_negative_numbers = true)]
     pub rho: String,
     /// Specular factor ρs (Cook–Torrance models): r,g,b or one value, each in [0, 3].
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub ks: Option<String>,
     /// Löw's lobe height A: r,g,b or one value, each in [0, 100].
-    #[arg(long = "A")]
+    #[arg(long = "A", allow_negative_numbers = true)]
     pub a: Option<String>,
     /// Löw's B, in [0, 1e5].
-    #[arg(long = "B")]
+    #[arg(long = "B", allow_negative_numbers = true)]
     pub b: Option<f64>,
     /// Löw's C, in [0, 2].
-    #[arg(long = "C")]
+    #[arg(long = "C", allow_negative_numbers = true)]
     pub c: Option<f64>,
     /// Smith G of the Cook–Torrance models: separable (default) or correlated.
-    #[arg(long, default_value = "separable")]
+    #[arg(long, default_value = "separable", allow_negative_numbers = true)]
     pub smith: String,
     /// Polar angle of the incident direction i, degrees in [0, 90).
     #[arg(long, allow_negative_numbers = true)]

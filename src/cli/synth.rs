@@ -38,28 +38,28 @@ pub struct ModelArgs {
     #[arg(long)]
     pub model: Option<ModelKind>,
     /// Diffuse albedo ρ: r,g,b (or one value for all three), each in [0, 1].
-    #[arg(long, value_parser = parse_rgb, default_value = "0,0,0")]
+    #[arg(long, value_parser = parse_rgb, default_value = "0,0,0", allow_negative_numbers = true)]
     pub rho: [f64; 3],
     /// Specular factor ρs (Cook–Torrance models): r,g,b or one value, each in [0, 3].
-    #[arg(long, value_parser = parse_rgb)]
+    #[arg(long, value_parser = parse_rgb, allow_negative_numbers = true)]
     pub ks: Option<[f64; 3]>,
     /// Refractive index of the Fresnel term, in [1, 3].
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub ni: Option<f64>,
     /// Roughness σ (std, ggx, beckmann), in [0.005, 1].
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub sigma: Option<f64>,
     /// STD shape γ > 1.5 (std only); `inf` means the Beckmann limit.
-    #[arg(long, value_parser = parse_gamma)]
+    #[arg(long, value_parser = parse_gamma, allow_negative_numbers = true)]
     pub gamma: Option<Gamma>,
     /// Löw's lobe height A: r,g,b or one value, each in [0, 100].
-    #[arg(long = "A", value_parser = parse_rgb)]
+    #[arg(long = "A", value_parser = parse_rgb, allow_negative_numbers = true)]
     pub a: Option<[f64; 3]>,
     /// Löw's B, in [0, 1e5].
-    #[arg(long = "B")]
+    #[arg(long = "B", allow_negative_numbers = true)]
     pub b: Option<f64>,
     /// Löw's C, in [0, 2].
-    #[arg(long = "C")]
+    #[arg(long = "C", allow_negative_numbers = true)]
     pub c: Option<f64>,
 }
 

@@ -194,9 +194,10 @@ pub enum MerlError {
          file has about 1.1 million valid cells; {VALID_FILE}"
     )]
     NoValidCells,
-    /// Reading the input failed.
+    /// Reading the input failed. The I/O error is part of the message and deliberately not a
+    /// `source()`, so that error chains (`{:#}`) do not print it twice.
     #[error("could not read the MERL data: {0}")]
-    Io(#[from] std::io::Error),
+    Io(std::io::Error),
     /// A value table of the wrong length was handed to the constructor.
     #[error("a MERL table holds 3 × 1,458,000 = 4,374,000 values, not {0}")]
     WrongValueCount(usize),
@@ -229,6 +230,12 @@ pub struct ChannelStats {
     pub mean: f64,
     /// Largest value.
     pub max: f64,
+}
+
+impl From<std::io::Error> for MerlError {
+    fn from(e: std::io::Error) -> Self {
+        MerlError::Io(e)
+    }
 }
 
 impl ChannelStats {

@@ -10,17 +10,18 @@
 
 use serde::Deserialize;
 
-/// What can be wrong with an NBRDF file.
+/// What can be wrong with an NBRDF file. Wrapped errors are part of the message, not a
+/// `source()`, so that error chains (`{:#}`) do not print them twice.
 #[derive(Debug, thiserror::Error)]
 pub enum NbrdfError {
     /// Reading the file failed.
     #[error("could not read the NBRDF file: {0}")]
-    Io(#[from] std::io::Error),
+    Io(std::io::Error),
     /// Not the JSON shape of an NBRDF network.
     #[error(
         "not an NBRDF network (expected {{\"material\", \"layers\": [{{\"weights\", \"bias\"}}, …]}}): {0}"
     )]
-    Json(#[from] serde_json::Error),
+    Json(serde_json::Error),
     /// Layer sizes that do not chain from 6 inputs to 3 outputs.
     #[error("NBRDF layers do not fit together: {0}")]
     Shape(String),
@@ -30,6 +31,18 @@ pub enum NbrdfError {
         /// 0-based layer index.
         layer: usize,
     },
+}
+
+impl From<std::io::Error> for NbrdfError {
+    fn from(e: std::io::Error) -> Self {
+        NbrdfError::Io(e)
+    }
+}
+
+impl From<serde_json::Error> for NbrdfError {
+    fn from(e: serde_json::Error) -> Self {
+        NbrdfError::Json(e)
+    }
 }
 
 #[derive(Deserialize)]
