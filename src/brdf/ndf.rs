@@ -29,6 +29,44 @@ fn check_roughness(name: &'static str, v: f64) -> Result<(), BrdfError> {
     }
 }
 
+/// The roughness (αx, αy) every distribution here shares, with the reciprocals their formulas
+/// use: one type, so that one place validates it and forms the quadratic form and z.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Roughness {
+    ax: f64,
+    ay: f64,
+    inv_ax2: f64,
+    inv_ay2: f64,
+    /// 1/(π αx αy), the normalisation of every D here.
+    inv_norm: f64,
+}
+
+impl Roughness {
+    fn new(ax: f64, ay: f64) -> Result<Self, BrdfError> {
+        check_roughness("sigma_x", ax)?;
+        check_roughness("sigma_y", ay)?;
+        Ok(Roughness {
+            ax,
+            ay,
+            inv_ax2: 1.0 / (ax * ax),
+            inv_ay2: 1.0 / (ay * ay),
+            inv_norm: 1.0 / (PI * ax * ay),
+        })
+    }
+
+    /// m_x²/αx² + m_y²/αy² (times 1/m_z², this is e(m) of std-math.md §2.1).
+    #[inline]
+    fn slope2(&self, m: Vec3) -> f64 {
+        m.x * m.x * self.inv_ax2 + m.y * m.y * self.inv_ay2
+    }
+
+    /// z = v_z / √(αx² v_x² + αy² v_y²).
+    #[inline]
+    fn z(&self, v: Vec3) -> f64 {
+        z_of(self.ax, self.ay, v)
+    }
+}
+
 /// σx² v_x² + σy² v_y²: the squared projected roughness times sin²θ_v.
 #[inline]
 fn proj_rough2(sx: f64, sy: f64, v: Vec3) -> f64 {
@@ -63,16 +101,11 @@ fn g1_from(v: Vec3, m: Vec3, lambda: f64) -> f64 {
 /// one log1p, one exp, two square roots and one continued fraction.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Std {
-    sx: f64,
-    sy: f64,
+    r: Roughness,
     gamma: f64,
     /// c = a = γ − 1.
     c: f64,
     inv_c: f64,
-    inv_sx2: f64,
-    inv_sy2: f64,
-    /// 1/(π σx σy).
-    inv_norm: f64,
     /// K = Γ(γ−½)/(√π Γ(γ)) = 1/(a·B(a, ½)).
     k: f64,
     /// g(γ) = √c Γ(γ−3/2)/(2√π Γ(γ−1)).
@@ -89,8 +122,7 @@ impl Std {
     /// user-facing range γ ≤ 50 is [`crate::brdf::ModelParams::check_user_range`]. The
     /// Beckmann limit γ = ∞ is [`Beckmann`], never a large γ.
     pub fn new(sigma_x: f64, sigma_y: f64, gamma: f64) -> Result<Self, BrdfError> {
-        check_roughness("sigma_x", sigma_x)?;
-        check_roughness("sigma_y", sigma_y)?;
+        let r = Roughness::new(sigma_x, sigma_y)?;
         if !(gamma.is_finite() && gamma > 1.0) {
             return Err(BrdfError::OutOfRange {
                 name: "gamma".to_string(),
@@ -100,14 +132,10 @@ impl Std {
         }
         let c = gamma - 1.0;
         Ok(Std {
-            sx: sigma_x,
-            sy: sigma_y,
+            r,
             gamma,
             c,
             inv_c: 1.0 / c,
-            inv_sx2: 1.0 / (sigma_x * sigma_x),
-            inv_sy2: 1.0 / (sigma_y * sigma_y),
-            inv_norm: 1.0 / (PI * sigma_x * sigma_y),
             k: gamma_half_ratio(gamma) / SQRT_PI,
             // g(γ) has a pole at γ = 3/2 (Γ(γ−3/2)); at and below it Λ is infinite.
             g: if gamma > 1.5 {
@@ -126,11 +154,11 @@ impl Std {
 
     /// σx.
     pub fn sigma_x(&self) -> f64 {
-        self.sx
+        self.r.ax
     }
     /// σy.
     pub fn sigma_y(&self) -> f64 {
-        self.sy
+        self.r.ay
     }
     /// γ.
     pub fn gamma(&self) -> f64 {
@@ -148,12 +176,12 @@ impl Std {
         if m.z <= 0.0 {
             return 0.0;
         }
-        let s2 = m.x * m.x * self.inv_sx2 + m.y * m.y * self.inv_sy2;
+        let s2 = self.r.slope2(m);
         let mz2 = m.z * m.z;
         if m.z >= MZ_LOG_PATH {
             // log1p form: accurate at very large γ where pow(1+e/c) − … would lose digits.
             let e = s2 / mz2;
-            (-self.gamma * (e * self.inv_c).ln_1p()).exp() * self.inv_norm / (mz2 * mz2)
+            (-self.gamma * (e * self.inv_c).ln_1p()).exp() * self.r.inv_norm / (mz2 * mz2)
         } else {
             // Grazing normal: m_z⁴ underflows, so use ln D = ln(1/πσxσy) − 4 ln m_z − γ ln(1+E)
             // with E = s2/(c m_z²) ≫ 1 and ln(1+E) = ln E + log1p(1/E). For γ < 2 the true D
@@ -162,7 +190,7 @@ impl Std {
             let lmz = m.z.ln();
             let ln_e = (s2 * self.inv_c).ln() - 2.0 * lmz;
             let ln_1pe = ln_e + (-ln_e).exp().ln_1p();
-            let ln_d = self.inv_norm.ln() - 4.0 * lmz - self.gamma * ln_1pe;
+            let ln_d = self.r.inv_norm.ln() - 4.0 * lmz - self.gamma * ln_1pe;
             ln_d.exp().min(f64::MAX)
         }
     }
@@ -170,7 +198,7 @@ impl Std {
     /// z = v_z / √(σx² v_x² + σy² v_y²), +∞ at normal incidence. For v_z > 0.
     #[inline]
     pub fn z(&self, v: Vec3) -> f64 {
-        z_of(self.sx, self.sy, v)
+        self.r.z(v)
     }
 
     /// Smith's Λ(v); +∞ for v at or below the horizon (complete masking).
@@ -231,24 +259,14 @@ impl Std {
 /// The GGX (Trowbridge–Reitz) distribution with roughness (αx, αy); STD at γ = 2.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Ggx {
-    ax: f64,
-    ay: f64,
-    inv_ax2: f64,
-    inv_ay2: f64,
-    inv_norm: f64,
+    r: Roughness,
 }
 
 impl Ggx {
     /// A GGX distribution; any finite α > 0.
     pub fn new(alpha_x: f64, alpha_y: f64) -> Result<Self, BrdfError> {
-        check_roughness("sigma_x", alpha_x)?;
-        check_roughness("sigma_y", alpha_y)?;
         Ok(Ggx {
-            ax: alpha_x,
-            ay: alpha_y,
-            inv_ax2: 1.0 / (alpha_x * alpha_x),
-            inv_ay2: 1.0 / (alpha_y * alpha_y),
-            inv_norm: 1.0 / (PI * alpha_x * alpha_y),
+            r: Roughness::new(alpha_x, alpha_y)?,
         })
     }
 
@@ -259,11 +277,11 @@ impl Ggx {
 
     /// αx.
     pub fn alpha_x(&self) -> f64 {
-        self.ax
+        self.r.ax
     }
     /// αy.
     pub fn alpha_y(&self) -> f64 {
-        self.ay
+        self.r.ay
     }
 
     /// D(m) = 1/(π αx αy m_z⁴ (1+e)²), evaluated as 1/(π αx αy (m_z² + m_x²/αx² + m_y²/αy²)²):
@@ -274,14 +292,14 @@ impl Ggx {
         if m.z <= 0.0 {
             return 0.0;
         }
-        let t = m.z * m.z + m.x * m.x * self.inv_ax2 + m.y * m.y * self.inv_ay2;
-        self.inv_norm / (t * t)
+        let t = m.z * m.z + self.r.slope2(m);
+        self.r.inv_norm / (t * t)
     }
 
     /// z = v_z / √(αx² v_x² + αy² v_y²).
     #[inline]
     pub fn z(&self, v: Vec3) -> f64 {
-        z_of(self.ax, self.ay, v)
+        self.r.z(v)
     }
 
     /// Smith's Λ(v) = (√(1 + 1/z²) − 1)/2, evaluated as ½·w/(√(1+w)+1) with w = 1/z² formed
@@ -292,7 +310,7 @@ impl Ggx {
         if v.z <= 0.0 {
             return f64::INFINITY;
         }
-        let w = proj_rough2(self.ax, self.ay, v) / (v.z * v.z);
+        let w = proj_rough2(self.r.ax, self.r.ay, v) / (v.z * v.z);
         0.5 * w / ((1.0 + w).sqrt() + 1.0)
     }
 
@@ -317,24 +335,14 @@ impl Ggx {
 /// code path (never approximated by a large γ).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Beckmann {
-    ax: f64,
-    ay: f64,
-    inv_ax2: f64,
-    inv_ay2: f64,
-    inv_norm: f64,
+    r: Roughness,
 }
 
 impl Beckmann {
     /// A Beckmann distribution; any finite α > 0.
     pub fn new(alpha_x: f64, alpha_y: f64) -> Result<Self, BrdfError> {
-        check_roughness("sigma_x", alpha_x)?;
-        check_roughness("sigma_y", alpha_y)?;
         Ok(Beckmann {
-            ax: alpha_x,
-            ay: alpha_y,
-            inv_ax2: 1.0 / (alpha_x * alpha_x),
-            inv_ay2: 1.0 / (alpha_y * alpha_y),
-            inv_norm: 1.0 / (PI * alpha_x * alpha_y),
+            r: Roughness::new(alpha_x, alpha_y)?,
         })
     }
 
@@ -345,11 +353,11 @@ impl Beckmann {
 
     /// αx.
     pub fn alpha_x(&self) -> f64 {
-        self.ax
+        self.r.ax
     }
     /// αy.
     pub fn alpha_y(&self) -> f64 {
-        self.ay
+        self.r.ay
     }
 
     /// D(m) = exp(−e) / (π αx αy m_z⁴), e = (m_x²/αx² + m_y²/αy²)/m_z².
@@ -359,20 +367,20 @@ impl Beckmann {
         if m.z <= 0.0 {
             return 0.0;
         }
-        let s2 = m.x * m.x * self.inv_ax2 + m.y * m.y * self.inv_ay2;
+        let s2 = self.r.slope2(m);
         let mz2 = m.z * m.z;
         if m.z >= MZ_LOG_PATH {
-            (-s2 / mz2).exp() * self.inv_norm / (mz2 * mz2)
+            (-s2 / mz2).exp() * self.r.inv_norm / (mz2 * mz2)
         } else {
             // m_z⁴ would underflow against exp(−e) → 0 (0·∞): log space, where e = ∞ gives 0.
-            (self.inv_norm.ln() - s2 / mz2 - 4.0 * m.z.ln()).exp()
+            (self.r.inv_norm.ln() - s2 / mz2 - 4.0 * m.z.ln()).exp()
         }
     }
 
     /// z = v_z / √(αx² v_x² + αy² v_y²).
     #[inline]
     pub fn z(&self, v: Vec3) -> f64 {
-        z_of(self.ax, self.ay, v)
+        self.r.z(v)
     }
 
     /// Smith's Λ(v); +∞ at or below the horizon.
@@ -480,9 +488,9 @@ impl Distribution {
     /// The roughness (σx, σy) (α for GGX and Beckmann).
     pub fn roughness(&self) -> (f64, f64) {
         match self {
-            Distribution::Std(d) => (d.sx, d.sy),
-            Distribution::Ggx(d) => (d.ax, d.ay),
-            Distribution::Beckmann(d) => (d.ax, d.ay),
+            Distribution::Std(d) => (d.r.ax, d.r.ay),
+            Distribution::Ggx(d) => (d.r.ax, d.r.ay),
+            Distribution::Beckmann(d) => (d.r.ax, d.r.ay),
         }
     }
 
