@@ -14,7 +14,7 @@ use facetfit::api::{ServerConfig, serve};
 use facetfit::brdf::{ModelKind, ModelParams};
 use facetfit::fit::{FitError, FitOptions, ModelFit, Progress};
 use facetfit::jobs::{Engine, Fitter};
-use facetfit::merl::{Merl, SynthOptions, Vec3};
+use facetfit::merl::{Merl, SynthOptions};
 use serde_json::json;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -69,8 +69,7 @@ fn ggx_file(sigma: f64) -> Vec<u8> {
         c: None,
     };
     let model = params.to_model().expect("valid parameters");
-    let v = |d: Vec3| facetfit::brdf::Vec3::new(d.x, d.y, d.z);
-    Merl::from_fn(|i, o| model.eval(v(i), v(o)), &SynthOptions::default())
+    Merl::from_fn(|i, o| model.eval(i, o), &SynthOptions::default())
         .expect("valid table")
         .to_bytes()
 }

@@ -40,8 +40,7 @@ pub fn ggx_merl(sigma: f64) -> Vec<u8> {
         c: None,
     };
     let model = params.to_model().expect("valid parameters");
-    let v = |d: Vec3| facetfit::brdf::Vec3::new(d.x, d.y, d.z);
-    Merl::from_fn(|i, o| model.eval(v(i), v(o)), &SynthOptions::default())
+    Merl::from_fn(|i, o| model.eval(i, o), &SynthOptions::default())
         .expect("a GGX table is valid")
         .to_bytes()
 }
