@@ -407,16 +407,29 @@ async fn every_4xx_is_a_problem_with_an_actionable_detail() {
     assert!(head.starts_with("HTTP/1.1 413"), "{head}");
     assert!(head.contains("application/problem+json") && head.contains("larger than the limit"));
     // chunked (no Content-Length) past the limit: 413 too
-    let chunks: Vec<Result<Vec<u8>, std::io::Error>> =
-        (0..40).map(|_| Ok(vec![0u8; 1024 * 1024])).collect();
-    let r = reqwest::Client::new()
-        .post(srv.url("/v1/materials"))
-        .body(reqwest::Body::wrap_stream(futures_util::stream::iter(
-            chunks,
-        )))
-        .send()
-        .await
-        .unwrap();
+    // The server answers 413 and closes while the client is still sending; the client may then
+    // see the connection reset before it reads the answer (a transport race, not a server
+    // fault). Retry on such a send error; the 413 problem itself must still be observed.
+    let mut answered = None;
+    for attempt in 0..5 {
+        let chunks: Vec<Result<Vec<u8>, std::io::Error>> =
+            (0..40).map(|_| Ok(vec![0u8; 1024 * 1024])).collect();
+        match reqwest::Client::new()
+            .post(srv.url("/v1/materials"))
+            .body(reqwest::Body::wrap_stream(futures_util::stream::iter(
+                chunks,
+            )))
+            .send()
+            .await
+        {
+            Ok(r) => {
+                answered = Some(r);
+                break;
+            }
+            Err(e) => eprintln!("chunked oversize upload, attempt {attempt}: {e}"),
+        }
+    }
+    let r = answered.expect("the chunked oversize upload was never answered in 5 attempts");
     assert_problem(r, 413, "larger than the limit").await;
     let (_, list) = srv.get_json("/v1/materials").await;
     assert_eq!(list["total"], 0, "nothing rejected was committed");
