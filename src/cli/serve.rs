@@ -23,6 +23,11 @@ pub struct ServeArgs {
     /// Threads of the fit pool (0: one per core).
     #[arg(long, env = "FACETFIT_FIT_THREADS", default_value_t = 0)]
     pub fit_threads: usize,
+    /// Niceness added to the fit threads (Linux; 0 keeps them at the server's priority), so
+    /// HTTP requests preempt fits while fits still use every idle core.
+    #[arg(long, env = "FACETFIT_FIT_NICE", default_value_t = crate::jobs::DEFAULT_FIT_NICE,
+          value_parser = clap::value_parser!(i32).range(0..=19))]
+    pub fit_nice: i32,
     /// Synthesise one material, upload it and fit it, so a newcomer sees a result at once.
     #[arg(long, env = "FACETFIT_DEMO", default_value_t = false)]
     pub demo: bool,
@@ -56,6 +61,7 @@ pub fn run(args: ServeArgs) -> anyhow::Result<()> {
         let mut cfg = crate::api::ServerConfig::new(&args.data_dir);
         cfg.jobs.concurrent_jobs = args.concurrent_jobs;
         cfg.jobs.fit_threads = args.fit_threads;
+        cfg.jobs.fit_nice = args.fit_nice;
         cfg.demo = args.demo;
         crate::api::serve(
             listener,

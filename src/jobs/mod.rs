@@ -6,6 +6,7 @@
 //! [`crate::fit::fit_material`] through the [`Fitter`] trait).
 
 mod metrics;
+pub mod priority;
 mod runner;
 
 pub use metrics::{BUCKETS_S, Histogram, Metrics};
@@ -24,6 +25,11 @@ pub struct JobsConfig {
     pub concurrent_jobs: usize,
     /// Threads of the rayon pool fits run on (0: one per core).
     pub fit_threads: usize,
+    /// Niceness added to the fit pool's threads (Linux; at most 19 in all, 0: unchanged), so
+    /// the async runtime that answers HTTP preempts a fit at once while fits still use every
+    /// core when the API is idle. Where the kernel refuses, the server warns and fits run at
+    /// normal priority.
+    pub fit_nice: i32,
     /// A claim holds the job this long without a heartbeat.
     pub lease: Duration,
     /// Heartbeat (and progress persistence) period.
@@ -47,6 +53,7 @@ impl Default for JobsConfig {
         Self {
             concurrent_jobs: 1,
             fit_threads: 0,
+            fit_nice: DEFAULT_FIT_NICE,
             lease: Duration::from_secs(30),
             heartbeat: Duration::from_secs(1),
             max_attempts: 3,
@@ -57,6 +64,10 @@ impl Default for JobsConfig {
         }
     }
 }
+
+/// The default of [`JobsConfig::fit_nice`]: with the runtime at 0 and the fits at 10, the kernel
+/// weighs a runtime worker about ten times a fit thread (CFS weights 1024 and 110).
+pub const DEFAULT_FIT_NICE: i32 = 10;
 
 /// Runs one fit. The production implementation is [`Engine`]; the trait exists so that the
 /// queue's own behaviour (retries, cancel, shutdown) can be exercised with fits of a chosen

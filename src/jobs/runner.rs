@@ -69,16 +69,39 @@ impl Outcome {
 }
 
 impl Runner {
-    /// Build the pool (its rayon threads are named `fit-N`).
+    /// Build the pool (its rayon threads are named `fit-N`, and each lowers its own priority by
+    /// `cfg.fit_nice` when it starts; see [`super::priority`]).
     pub fn new(
         store: Store,
         fitter: Arc<dyn Fitter>,
         cfg: JobsConfig,
         metrics: Arc<Metrics>,
     ) -> Result<Self, rayon::ThreadPoolBuildError> {
+        let nice = cfg.fit_nice;
+        if nice > 0 {
+            tracing::info!(
+                nice_increment = nice,
+                "fit threads run at a lower scheduling priority, so the API answers while fits \
+                 use every core"
+            );
+        }
+        // Only the first thread that fails says so: the reason is the same for all.
+        let warned = Arc::new(AtomicBool::new(false));
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(cfg.fit_threads)
             .thread_name(|i| format!("fit-{i}"))
+            .start_handler(move |i| match super::priority::lower_current_thread(nice) {
+                Ok(now) => tracing::debug!(thread = i, nice = now, "fit thread started"),
+                Err(e) => {
+                    if !warned.swap(true, Ordering::Relaxed) {
+                        tracing::warn!(
+                            error = %e,
+                            "could not lower the fit threads' priority; fits run at normal \
+                             priority and GETs may wait behind them"
+                        );
+                    }
+                }
+            })
             .build()?;
         let owner_base = format!(
             "{}:{}-{}",
