@@ -126,10 +126,19 @@ fn summary(name: &str, mut v: Vec<f64>) {
 
 #[tokio::main(flavor = "multi_thread", worker_threads = 2)]
 async fn main() {
-    let synthetic = std::env::args().any(|a| a == "--synthetic-load");
+    let args: Vec<String> = std::env::args().collect();
+    let synthetic = args.iter().any(|a| a == "--synthetic-load");
     let dir = tempfile::tempdir().expect("tempdir");
     let mut cfg = ServerConfig::new(dir.path());
     cfg.jobs.concurrent_jobs = 1;
+    if let Some(n) = args
+        .iter()
+        .position(|a| a == "--fit-nice")
+        .and_then(|i| args.get(i + 1))
+    {
+        cfg.jobs.fit_nice = n.parse().expect("--fit-nice takes an integer 0-19");
+    }
+    let fit_nice = cfg.jobs.fit_nice;
     let fitter: Arc<dyn Fitter> = if synthetic {
         Arc::new(Burn)
     } else {
@@ -154,6 +163,8 @@ async fn main() {
         },
         std::thread::available_parallelism().map_or(0, |n| n.get())
     );
+    println!("fit threads' niceness increment: {fit_nice}");
+    println!("load average at start: {}", loadavg());
 
     let base_file = ggx_file(0.2);
     // 1a. upload-to-queued on an idle server (each job is cancelled at once so none runs)
@@ -213,7 +224,18 @@ async fn main() {
     }
     summary("upload-to-queued, during a fit", busy);
 
-    // 2. GETs during the fit and 20 concurrent uploads
+    // 2a. GETs during the fit alone
+    let mut set = tokio::task::JoinSet::new();
+    for t in 0..8 {
+        set.spawn(get_loop(client.clone(), base.clone(), job_id, t, 50));
+    }
+    let mut gets = Vec::new();
+    while let Some(r) = set.join_next().await {
+        gets.extend(r.expect("task").1);
+    }
+    per_route("GET during a fit", &gets);
+
+    // 2b. GETs during the fit and 20 concurrent uploads
     let mut set = tokio::task::JoinSet::new();
     for k in 0..20 {
         let (client, base, bytes) = (client.clone(), base.clone(), variant(&base_file, 200 + k));
@@ -229,30 +251,7 @@ async fn main() {
         });
     }
     for t in 0..8 {
-        let (client, base) = (client.clone(), base.clone());
-        set.spawn(async move {
-            let mut lat = Vec::new();
-            let mut worst = 200;
-            for k in 0..100 {
-                let path = match (t + k) % 4 {
-                    0 => format!("/v1/jobs/{job_id}"),
-                    1 => "/v1/fits".to_string(),
-                    2 => "/v1/materials".to_string(),
-                    _ => "/healthz".to_string(),
-                };
-                let t0 = Instant::now();
-                let r = client
-                    .get(format!("{base}{path}"))
-                    .send()
-                    .await
-                    .expect("get");
-                let s = r.status().as_u16();
-                let _ = r.bytes().await;
-                lat.push(t0.elapsed().as_secs_f64());
-                worst = worst.max(s);
-            }
-            (worst, lat)
-        });
+        set.spawn(get_loop(client.clone(), base.clone(), job_id, t, 100));
     }
     let mut gets = Vec::new();
     let mut worst = 0;
@@ -261,7 +260,7 @@ async fn main() {
         worst = worst.max(s);
         gets.extend(lat);
     }
-    summary("GET during a fit + 20 concurrent uploads", gets);
+    per_route("GET during a fit + 20 concurrent uploads", &gets);
     println!("highest status seen: {worst}");
     let j: serde_json::Value = client
         .get(format!("{base}/v1/jobs/{job_id}"))
@@ -275,6 +274,70 @@ async fn main() {
         "background job still {} (progress {})",
         j["status"], j["progress"]
     );
+    println!("load average at end: {}", loadavg());
     let _ = stop_tx.send(());
     let _ = server.await;
+}
+
+/// `n` GETs in sequence, cycling through four routes; returns the highest status and the
+/// (route, seconds) of each.
+async fn get_loop(
+    client: reqwest::Client,
+    base: String,
+    job_id: i64,
+    t: usize,
+    n: usize,
+) -> (u16, Vec<(usize, f64)>) {
+    let mut lat = Vec::new();
+    let mut worst = 200;
+    for k in 0..n {
+        let route = (t + k) % 4;
+        let path = match route {
+            0 => format!("/v1/jobs/{job_id}"),
+            1 => "/v1/fits".to_string(),
+            2 => "/v1/materials".to_string(),
+            _ => "/healthz".to_string(),
+        };
+        let t0 = Instant::now();
+        let r = client
+            .get(format!("{base}{path}"))
+            .send()
+            .await
+            .expect("get");
+        let s = r.status().as_u16();
+        let _ = r.bytes().await;
+        lat.push((route, t0.elapsed().as_secs_f64()));
+        worst = worst.max(s);
+    }
+    (worst, lat)
+}
+
+/// All GETs, then each route.
+fn per_route(title: &str, gets: &[(usize, f64)]) {
+    summary(title, gets.iter().map(|&(_, l)| l).collect());
+    for (route, name) in [
+        "  GET /v1/jobs/{id}",
+        "  GET /v1/fits",
+        "  GET /v1/materials",
+        "  GET /healthz",
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        summary(
+            name,
+            gets.iter()
+                .filter(|&&(r, _)| r == route)
+                .map(|&(_, l)| l)
+                .collect(),
+        );
+    }
+}
+
+/// The 1, 5 and 15 minute load averages (Linux), so a run says how busy the machine was.
+fn loadavg() -> String {
+    std::fs::read_to_string("/proc/loadavg").map_or_else(
+        |_| "unknown".into(),
+        |s| s.split_whitespace().take(3).collect::<Vec<_>>().join(" "),
+    )
 }

@@ -51,6 +51,42 @@ pub(crate) fn page(limit: Option<i64>, offset: Option<i64>) -> Result<(i64, i64)
     Ok((limit, offset))
 }
 
+/// A body that sends nothing for this long is refused (408), so a stalled client cannot hold
+/// one of the few upload permits.
+pub(crate) const UPLOAD_IDLE_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(30);
+/// How much more of a body refused as too large is read (and discarded) before the 413 is sent.
+pub(crate) const DRAIN_MAX_BYTES: usize = 8 * 1024 * 1024;
+/// How long the server waits for the rest of a body refused as too large.
+pub(crate) const DRAIN_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(2);
+
+/// Read and discard the rest of a refused body, up to [`DRAIN_MAX_BYTES`] and for at most
+/// [`DRAIN_TIMEOUT`]; true when the body ended within those bounds.
+///
+/// Why: a server that answers and closes while the client is still sending leaves unread bytes
+/// in its socket, so the kernel answers the close with a reset, which can reach the client
+/// before it has read the 413 (it then sees "connection reset" instead of the reason). A body
+/// that ends within the bounds is read to its end, the 413 is read by every client, and the
+/// connection stays usable; past the bounds the server answers and closes anyway, so a huge or
+/// stalled body cannot hold the server.
+async fn drain<S, E>(stream: &mut S) -> bool
+where
+    S: futures_util::Stream<Item = Result<axum::body::Bytes, E>> + Unpin,
+{
+    let mut left = DRAIN_MAX_BYTES;
+    let to_end = async {
+        while let Some(chunk) = stream.next().await {
+            match chunk {
+                Ok(c) if c.len() <= left => left -= c.len(),
+                _ => return false,
+            }
+        }
+        true
+    };
+    tokio::time::timeout(DRAIN_TIMEOUT, to_end)
+        .await
+        .unwrap_or(false)
+}
+
 fn too_large(limit: usize) -> ApiError {
     ApiError::new(
         StatusCode::PAYLOAD_TOO_LARGE,
@@ -80,6 +116,7 @@ fn too_large(limit: usize) -> ApiError {
         (status = 200, description = "The same bytes were uploaded before", body = Material,
             links(("GetMaterial" = (operation_id = "get_material", parameters(("id" = "$response.body#/id")))))),
         (status = 400, description = "The body could not be read", body = Problem, content_type = "application/problem+json"),
+        (status = 408, description = "The body stopped arriving for 30 s", body = Problem, content_type = "application/problem+json"),
         (status = 413, description = "Larger than the limit", body = Problem, content_type = "application/problem+json"),
         (status = 422, description = "Not a valid MERL file, with the reason", body = Problem, content_type = "application/problem+json"),
     )
@@ -106,10 +143,29 @@ pub async fn upload_material(
     if declared.is_some_and(|n| n > limit as u64) {
         return Err(too_large(limit));
     }
+    // At most `upload_permits` uploads are read, parsed and stored at a time; the others wait
+    // here with their bodies unread (TCP holds their senders back), so a burst of uploads
+    // cannot fill the runtime's workers with body copying and make GETs queue behind it.
+    let permit = st
+        .upload_permits
+        .clone()
+        .acquire_owned()
+        .await
+        .map_err(ApiError::internal)?;
     let mut buf: Vec<u8> =
         Vec::with_capacity(declared.map_or(crate::jobs::MERL_FILE_BYTES, |n| n as usize));
     let mut stream = body.into_data_stream();
-    while let Some(chunk) = stream.next().await {
+    loop {
+        let Ok(next) = tokio::time::timeout(UPLOAD_IDLE_TIMEOUT, stream.next()).await else {
+            return Err(ApiError::new(
+                StatusCode::REQUEST_TIMEOUT,
+                format!(
+                    "no part of the upload body arrived for {} s; send the file again",
+                    UPLOAD_IDLE_TIMEOUT.as_secs()
+                ),
+            ));
+        };
+        let Some(chunk) = next else { break };
         let chunk = chunk.map_err(|e| {
             ApiError::new(
                 StatusCode::BAD_REQUEST,
@@ -117,29 +173,25 @@ pub async fn upload_material(
             )
         })?;
         if buf.len() + chunk.len() > limit {
-            // The rest of the body is never read: the connection cannot be reused.
+            // Nothing was written anywhere yet: dropping the buffer discards the upload.
+            drop(buf);
+            drop(permit);
             let mut resp = too_large(limit).into_response();
-            resp.headers_mut().insert(
-                header::CONNECTION,
-                header::HeaderValue::from_static("close"),
-            );
+            if !drain(&mut stream).await {
+                // The rest of the body is not read: the connection cannot be reused.
+                resp.headers_mut().insert(
+                    header::CONNECTION,
+                    header::HeaderValue::from_static("close"),
+                );
+            }
             return Ok(resp);
         }
         buf.extend_from_slice(&chunk);
     }
-    // Parse, validate and hash (the parser hashes on a second core while it decodes) off the
-    // async runtime, one upload at a time per permit so a burst of uploads cannot starve the
-    // runtime threads that answer GETs.
+    // Parse, validate and hash (one pass over the bytes) off the async runtime.
     let buf = Arc::new(buf);
     let check = buf.clone();
-    let permit = st
-        .upload_permits
-        .clone()
-        .acquire_owned()
-        .await
-        .map_err(ApiError::internal)?;
     let sha = tokio::task::spawn_blocking(move || {
-        let _permit = permit;
         crate::merl::Merl::from_bytes(&check).map(|m| m.sha256_hex())
     })
     .await
@@ -151,6 +203,7 @@ pub async fn upload_material(
         .store
         .insert_material(&sha, q.name.as_deref(), len)
         .await?;
+    drop(permit);
     tracing::info!(sha = %sha, created, "material uploaded");
     let status = if created {
         StatusCode::CREATED

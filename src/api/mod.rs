@@ -40,7 +40,7 @@ pub struct AppState {
     max_upload_bytes: usize,
     max_attempts: i64,
     sse_poll: Duration,
-    /// Uploads parsed and validated at the same time.
+    /// Uploads read, parsed, validated and stored at the same time (the others wait unread).
     upload_permits: Arc<tokio::sync::Semaphore>,
 }
 
