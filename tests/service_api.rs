@@ -361,6 +361,133 @@ async fn cancel_stops_within_a_generation() {
     srv.stop().await;
 }
 
+/// Read one HTTP/1.1 response (head and a Content-Length body) from `s`, waiting at most
+/// `wait` for each read; returns the head (lowercased) and the body.
+async fn read_response(s: &mut tokio::net::TcpStream, wait: Duration) -> (String, String) {
+    use tokio::io::AsyncReadExt;
+    let mut out = Vec::new();
+    let mut buf = vec![0u8; 4096];
+    loop {
+        let text = String::from_utf8_lossy(&out).to_string();
+        if let Some(end) = text.find("\r\n\r\n") {
+            let head = text[..end].to_ascii_lowercase();
+            let len: usize = head
+                .lines()
+                .find_map(|l| l.strip_prefix("content-length:"))
+                .map(|v| v.trim().parse().unwrap())
+                .unwrap_or(0);
+            if out.len() >= end + 4 + len {
+                let body = String::from_utf8_lossy(&out[end + 4..end + 4 + len]).into_owned();
+                return (head, body);
+            }
+        }
+        let n = tokio::time::timeout(wait, s.read(&mut buf))
+            .await
+            .expect("the server did not answer in time")
+            .expect("read failed");
+        assert!(n > 0, "connection closed mid-response: {text}");
+        out.extend_from_slice(&buf[..n]);
+    }
+}
+
+/// One HTTP/1.1 chunk of the chunked transfer coding.
+fn http_chunk(data: &[u8]) -> Vec<u8> {
+    let mut c = format!("{:x}\r\n", data.len()).into_bytes();
+    c.extend_from_slice(data);
+    c.extend_from_slice(b"\r\n");
+    c
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn oversize_bodies_are_drained_and_stalled_uploads_time_out() {
+    use tokio::io::{AsyncReadExt, AsyncWriteExt};
+    let limit = 1024 * 1024;
+    let srv = TestServer::start(Arc::new(PacedFitter::new(100)), None, |c| {
+        c.max_upload_bytes = limit;
+        c.upload_idle_timeout = Duration::from_millis(300);
+    })
+    .await;
+    let addr = srv.base.trim_start_matches("http://").to_string();
+    let head = "POST /v1/materials HTTP/1.1\r\nHost: x\r\n\
+                Content-Type: application/octet-stream\r\nTransfer-Encoding: chunked\r\n\r\n";
+    let piece = vec![7u8; 64 * 1024];
+
+    // 1.5 × the limit, chunked, complete: the server reads it to its end, answers 413, and the
+    // same connection then serves another request
+    let mut s = tokio::net::TcpStream::connect(&addr).await.unwrap();
+    s.write_all(head.as_bytes()).await.unwrap();
+    for _ in 0..24 {
+        s.write_all(&http_chunk(&piece)).await.unwrap();
+    }
+    s.write_all(b"0\r\n\r\n").await.unwrap();
+    let (h, body) = read_response(&mut s, Duration::from_secs(10)).await;
+    assert!(h.starts_with("http/1.1 413"), "{h}");
+    assert!(
+        body.contains("larger than the limit of 1048576 bytes"),
+        "{body}"
+    );
+    assert!(
+        !h.contains("connection: close"),
+        "a drained body keeps the connection: {h}"
+    );
+    s.write_all(b"GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n")
+        .await
+        .unwrap();
+    let (h, body) = read_response(&mut s, Duration::from_secs(10)).await;
+    assert!(h.starts_with("http/1.1 200"), "{h}");
+    assert!(body.contains("\"ok\""), "{body}");
+
+    // past the limit and then stalled: the drain gives up after its timeout, answers 413 and
+    // closes the connection
+    let mut s = tokio::net::TcpStream::connect(&addr).await.unwrap();
+    s.write_all(head.as_bytes()).await.unwrap();
+    for _ in 0..17 {
+        s.write_all(&http_chunk(&piece)).await.unwrap();
+    }
+    let (h, body) = read_response(&mut s, Duration::from_secs(10)).await;
+    assert!(h.starts_with("http/1.1 413"), "{h}");
+    assert!(body.contains("larger than the limit"), "{body}");
+    assert!(h.contains("connection: close"), "{h}");
+    let mut rest = [0u8; 16];
+    let n = tokio::time::timeout(Duration::from_secs(10), s.read(&mut rest))
+        .await
+        .expect("the server did not close the connection")
+        .unwrap_or(0);
+    assert_eq!(
+        n, 0,
+        "the server closes after a body it did not read to the end"
+    );
+
+    // within the limit but stalled mid-body: 408 with the reason
+    let mut s = tokio::net::TcpStream::connect(&addr).await.unwrap();
+    s.write_all(
+        format!(
+            "POST /v1/materials HTTP/1.1\r\nHost: x\r\n\
+             Content-Type: application/octet-stream\r\nContent-Length: {limit}\r\n\r\n"
+        )
+        .as_bytes(),
+    )
+    .await
+    .unwrap();
+    s.write_all(&piece).await.unwrap();
+    let (h, body) = read_response(&mut s, Duration::from_secs(10)).await;
+    assert!(h.starts_with("http/1.1 408"), "{h}");
+    assert!(h.contains("content-type: application/problem+json"), "{h}");
+    assert!(
+        body.contains("no part of the upload body arrived for 0.3 s"),
+        "{body}"
+    );
+
+    // none of it was committed, and no temporary file is left
+    let (_, list) = srv.get_json("/v1/materials").await;
+    assert_eq!(list["total"], 0);
+    for sub in ["objects", "tmp"] {
+        let n = std::fs::read_dir(srv.dir.path().join(sub)).unwrap().count();
+        assert_eq!(n, 0, "{sub}/ is not empty");
+    }
+    srv.stop().await;
+}
+
 /// Send raw request bytes (headers only) and read what the server answers before any body.
 async fn raw_request(base: &str, head: &str) -> String {
     use tokio::io::{AsyncReadExt, AsyncWriteExt};
@@ -406,30 +533,19 @@ async fn every_4xx_is_a_problem_with_an_actionable_detail() {
     .await;
     assert!(head.starts_with("HTTP/1.1 413"), "{head}");
     assert!(head.contains("application/problem+json") && head.contains("larger than the limit"));
-    // chunked (no Content-Length) past the limit: 413 too
-    // The server answers 413 and closes while the client is still sending; the client may then
-    // see the connection reset before it reads the answer (a transport race, not a server
-    // fault). Retry on such a send error; the 413 problem itself must still be observed.
-    let mut answered = None;
-    for attempt in 0..5 {
-        let chunks: Vec<Result<Vec<u8>, std::io::Error>> =
-            (0..40).map(|_| Ok(vec![0u8; 1024 * 1024])).collect();
-        match reqwest::Client::new()
-            .post(srv.url("/v1/materials"))
-            .body(reqwest::Body::wrap_stream(futures_util::stream::iter(
-                chunks,
-            )))
-            .send()
-            .await
-        {
-            Ok(r) => {
-                answered = Some(r);
-                break;
-            }
-            Err(e) => eprintln!("chunked oversize upload, attempt {attempt}: {e}"),
-        }
-    }
-    let r = answered.expect("the chunked oversize upload was never answered in 5 attempts");
+    // chunked (no Content-Length) past the limit: 413 too, on the first try (the server reads
+    // and discards the rest of the body before it answers, so the client is never reset
+    // mid-send)
+    let chunks: Vec<Result<Vec<u8>, std::io::Error>> =
+        (0..40).map(|_| Ok(vec![0u8; 1024 * 1024])).collect();
+    let r = reqwest::Client::new()
+        .post(srv.url("/v1/materials"))
+        .body(reqwest::Body::wrap_stream(futures_util::stream::iter(
+            chunks,
+        )))
+        .send()
+        .await
+        .expect("the chunked oversize upload must be answered, not reset");
     assert_problem(r, 413, "larger than the limit").await;
     let (_, list) = srv.get_json("/v1/materials").await;
     assert_eq!(list["total"], 0, "nothing rejected was committed");
@@ -437,6 +553,10 @@ async fn every_4xx_is_a_problem_with_an_actionable_detail() {
         .unwrap()
         .count();
     assert_eq!(leftovers, 0);
+    let temporaries = std::fs::read_dir(srv.dir.path().join("tmp"))
+        .unwrap()
+        .count();
+    assert_eq!(temporaries, 0);
 
     // unknown routes and ids
     assert_problem(

@@ -93,3 +93,86 @@ async fn concurrent_uploads_and_polls_during_a_fit_see_no_5xx() {
     let srv = Arc::try_unwrap(srv).ok().expect("no other handle");
     srv.stop().await;
 }
+
+/// The niceness of the calling thread as the kernel reports it in `/proc/thread-self/stat`
+/// (field 19), read independently of the code under test; `None` off Linux.
+fn proc_thread_nice() -> Option<i32> {
+    let stat = std::fs::read_to_string("/proc/thread-self/stat").ok()?;
+    // the command name (field 2) is in parentheses and may hold spaces: skip past it
+    let rest = stat.get(stat.rfind(')')? + 2..)?;
+    rest.split_whitespace().nth(16)?.parse().ok()
+}
+
+/// Records the name and niceness of every thread of the fit pool, then succeeds with no fits.
+#[derive(Default)]
+struct NiceProbe {
+    seen: std::sync::Mutex<Vec<(String, Option<i32>)>>,
+}
+
+impl facetfit::jobs::Fitter for NiceProbe {
+    fn fit(
+        &self,
+        _material: &[u8],
+        _opts: &facetfit::fit::FitOptions,
+        _progress: &(dyn Fn(&facetfit::fit::Progress) + Sync),
+        _cancel: &std::sync::atomic::AtomicBool,
+    ) -> Result<Vec<facetfit::fit::ModelFit>, facetfit::fit::FitError> {
+        let seen = rayon::broadcast(|_| {
+            let name = std::thread::current().name().unwrap_or("").to_string();
+            (name, proc_thread_nice())
+        });
+        self.seen.lock().unwrap().extend(seen);
+        Ok(Vec::new())
+    }
+}
+
+/// The fit pool's threads run `fit_nice` (default 10) above the server's niceness, at most 19;
+/// with 0 they keep it. (Whether that shortens GETs is measured by the bench, not here.)
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn fit_threads_run_at_the_configured_lower_priority() {
+    let Some(base) = proc_thread_nice() else {
+        eprintln!("skipping: no /proc/thread-self/stat (per-thread niceness is Linux-only)");
+        return;
+    };
+    assert_eq!(
+        facetfit::api::ServerConfig::new(".").jobs.fit_nice,
+        10,
+        "the documented default"
+    );
+    for nice in [None, Some(0), Some(3)] {
+        let probe = Arc::new(NiceProbe::default());
+        let srv = TestServer::start(probe.clone(), None, |c| {
+            c.jobs.fit_threads = 2;
+            if let Some(n) = nice {
+                c.jobs.fit_nice = n;
+            }
+        })
+        .await;
+        let bytes = lambertian_merl([0.5, 0.5, 0.5]);
+        let sha = sha256_hex(&bytes);
+        assert_eq!(srv.upload(bytes).await.status(), 201);
+        let job: serde_json::Value = srv
+            .post_job(json!({"material": sha, "models": ["ggx"]}))
+            .await
+            .json()
+            .await
+            .unwrap();
+        let id = job["id"].as_i64().unwrap();
+        srv.wait_job(id, Duration::from_secs(20), |j| j["status"] == "succeeded")
+            .await;
+        let expected = (base + nice.unwrap_or(10)).min(19);
+        let mut seen = probe.seen.lock().unwrap().clone();
+        seen.sort();
+        assert_eq!(
+            seen,
+            vec![
+                ("fit-0".to_string(), Some(expected)),
+                ("fit-1".to_string(), Some(expected)),
+            ],
+            "fit_nice {nice:?} over a server at niceness {base}"
+        );
+        // the runtime's threads keep the server's priority
+        assert_eq!(proc_thread_nice(), Some(base));
+        srv.stop().await;
+    }
+}

@@ -51,9 +51,6 @@ pub(crate) fn page(limit: Option<i64>, offset: Option<i64>) -> Result<(i64, i64)
     Ok((limit, offset))
 }
 
-/// A body that sends nothing for this long is refused (408), so a stalled client cannot hold
-/// one of the few upload permits.
-pub(crate) const UPLOAD_IDLE_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(30);
 /// How much more of a body refused as too large is read (and discarded) before the 413 is sent.
 pub(crate) const DRAIN_MAX_BYTES: usize = 8 * 1024 * 1024;
 /// How long the server waits for the rest of a body refused as too large.
@@ -116,7 +113,7 @@ fn too_large(limit: usize) -> ApiError {
         (status = 200, description = "The same bytes were uploaded before", body = Material,
             links(("GetMaterial" = (operation_id = "get_material", parameters(("id" = "$response.body#/id")))))),
         (status = 400, description = "The body could not be read", body = Problem, content_type = "application/problem+json"),
-        (status = 408, description = "The body stopped arriving for 30 s", body = Problem, content_type = "application/problem+json"),
+        (status = 408, description = "The body stopped arriving (for 30 s by default)", body = Problem, content_type = "application/problem+json"),
         (status = 413, description = "Larger than the limit", body = Problem, content_type = "application/problem+json"),
         (status = 422, description = "Not a valid MERL file, with the reason", body = Problem, content_type = "application/problem+json"),
     )
@@ -156,12 +153,12 @@ pub async fn upload_material(
         Vec::with_capacity(declared.map_or(crate::jobs::MERL_FILE_BYTES, |n| n as usize));
     let mut stream = body.into_data_stream();
     loop {
-        let Ok(next) = tokio::time::timeout(UPLOAD_IDLE_TIMEOUT, stream.next()).await else {
+        let Ok(next) = tokio::time::timeout(st.upload_idle_timeout, stream.next()).await else {
             return Err(ApiError::new(
                 StatusCode::REQUEST_TIMEOUT,
                 format!(
-                    "no part of the upload body arrived for {} s; send the file again",
-                    UPLOAD_IDLE_TIMEOUT.as_secs()
+                    "no part of the upload body arrived for {:.1} s; send the file again",
+                    st.upload_idle_timeout.as_secs_f64()
                 ),
             ));
         };

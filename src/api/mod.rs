@@ -38,6 +38,7 @@ pub struct AppState {
     metrics: Arc<Metrics>,
     shutdown: CancellationToken,
     max_upload_bytes: usize,
+    upload_idle_timeout: Duration,
     max_attempts: i64,
     sse_poll: Duration,
     /// Uploads read, parsed, validated and stored at the same time (the others wait unread).
@@ -53,6 +54,9 @@ pub struct ServerConfig {
     pub jobs: JobsConfig,
     /// Upload size limit (default 36 MiB: one MERL file and some slack).
     pub max_upload_bytes: usize,
+    /// An upload whose body sends nothing for this long is refused with 408 (default 30 s), so
+    /// a stalled client cannot hold one of the few upload permits.
+    pub upload_idle_timeout: Duration,
     /// How often an SSE stream looks at its job.
     pub sse_poll: Duration,
     /// The hard deadline of a shutdown: past it, open connections are dropped.
@@ -68,6 +72,7 @@ impl ServerConfig {
             data_dir: data_dir.into(),
             jobs: JobsConfig::default(),
             max_upload_bytes: 36 * 1024 * 1024,
+            upload_idle_timeout: Duration::from_secs(30),
             sse_poll: Duration::from_millis(250),
             shutdown_deadline: Duration::from_secs(8),
             demo: false,
@@ -318,6 +323,7 @@ pub async fn serve(
         metrics,
         shutdown: token.clone(),
         max_upload_bytes: cfg.max_upload_bytes,
+        upload_idle_timeout: cfg.upload_idle_timeout,
         max_attempts: cfg.jobs.max_attempts,
         sse_poll: cfg.sse_poll,
         upload_permits: Arc::new(tokio::sync::Semaphore::new(2)),
