@@ -437,6 +437,29 @@ async fn oversize_bodies_are_drained_and_stalled_uploads_time_out() {
     assert!(h.starts_with("http/1.1 200"), "{h}");
     assert!(body.contains("\"ok\""), "{body}");
 
+    // the same for a JSON body past the 2 MiB limit of the other routes, sent whole without
+    // waiting for an answer
+    let json_body = format!("{{\"material\":\"{}\"}}", "a".repeat(3 * 1024 * 1024));
+    s.write_all(
+        format!(
+            "POST /v1/jobs HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n\
+             Content-Length: {}\r\n\r\n{json_body}",
+            json_body.len()
+        )
+        .as_bytes(),
+    )
+    .await
+    .unwrap();
+    let (h, body) = read_response(&mut s, Duration::from_secs(10)).await;
+    assert!(h.starts_with("http/1.1 413"), "{h}");
+    assert!(body.contains("2 MiB allowed for JSON bodies"), "{body}");
+    assert!(!h.contains("connection: close"), "{h}");
+    s.write_all(b"GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n")
+        .await
+        .unwrap();
+    let (h, _) = read_response(&mut s, Duration::from_secs(10)).await;
+    assert!(h.starts_with("http/1.1 200"), "{h}");
+
     // past the limit and then stalled: the drain gives up after its timeout, answers 413 and
     // closes the connection
     let mut s = tokio::net::TcpStream::connect(&addr).await.unwrap();
@@ -694,7 +717,8 @@ async fn every_4xx_is_a_problem_with_an_actionable_detail() {
         .send()
         .await
         .unwrap();
-    assert_eq!(r.status(), 413, "JSON bodies keep the 2 MiB default limit");
+    // JSON bodies keep the 2 MiB default limit
+    assert_problem(r, 413, "larger than the 2 MiB allowed for JSON bodies").await;
 
     // table queries
     assert_problem(

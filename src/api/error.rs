@@ -161,6 +161,10 @@ where
     async fn from_request(req: Request, state: &S) -> Result<Self, Self::Rejection> {
         match axum::Json::<T>::from_request(req, state).await {
             Ok(axum::Json(v)) => Ok(Json(v)),
+            Err(rej) if rej.status() == StatusCode::PAYLOAD_TOO_LARGE => Err(ApiError::new(
+                rej.status(),
+                "the request body is larger than the 2 MiB allowed for JSON bodies",
+            )),
             Err(rej) => Err(ApiError::new(rej.status(), rej.body_text())),
         }
     }

@@ -51,39 +51,6 @@ pub(crate) fn page(limit: Option<i64>, offset: Option<i64>) -> Result<(i64, i64)
     Ok((limit, offset))
 }
 
-/// How much more of a body refused as too large is read (and discarded) before the 413 is sent.
-pub(crate) const DRAIN_MAX_BYTES: usize = 8 * 1024 * 1024;
-/// How long the server waits for the rest of a body refused as too large.
-pub(crate) const DRAIN_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(2);
-
-/// Read and discard the rest of a refused body, up to [`DRAIN_MAX_BYTES`] and for at most
-/// [`DRAIN_TIMEOUT`]; true when the body ended within those bounds.
-///
-/// Why: a server that answers and closes while the client is still sending leaves unread bytes
-/// in its socket, so the kernel answers the close with a reset, which can reach the client
-/// before it has read the 413 (it then sees "connection reset" instead of the reason). A body
-/// that ends within the bounds is read to its end, the 413 is read by every client, and the
-/// connection stays usable; past the bounds the server answers and closes anyway, so a huge or
-/// stalled body cannot hold the server.
-async fn drain<S, E>(stream: &mut S) -> bool
-where
-    S: futures_util::Stream<Item = Result<axum::body::Bytes, E>> + Unpin,
-{
-    let mut left = DRAIN_MAX_BYTES;
-    let to_end = async {
-        while let Some(chunk) = stream.next().await {
-            match chunk {
-                Ok(c) if c.len() <= left => left -= c.len(),
-                _ => return false,
-            }
-        }
-        true
-    };
-    tokio::time::timeout(DRAIN_TIMEOUT, to_end)
-        .await
-        .unwrap_or(false)
-}
-
 fn too_large(limit: usize) -> ApiError {
     ApiError::new(
         StatusCode::PAYLOAD_TOO_LARGE,
@@ -170,18 +137,10 @@ pub async fn upload_material(
             )
         })?;
         if buf.len() + chunk.len() > limit {
-            // Nothing was written anywhere yet: dropping the buffer discards the upload.
-            drop(buf);
-            drop(permit);
-            let mut resp = too_large(limit).into_response();
-            if !drain(&mut stream).await {
-                // The rest of the body is not read: the connection cannot be reused.
-                resp.headers_mut().insert(
-                    header::CONNECTION,
-                    header::HeaderValue::from_static("close"),
-                );
-            }
-            return Ok(resp);
+            // Nothing was written anywhere yet: dropping the buffer discards the upload. The
+            // rest of the body is read and discarded after this answer (see `super::drain`),
+            // so the client reads the 413 instead of a reset.
+            return Err(too_large(limit));
         }
         buf.extend_from_slice(&chunk);
     }

@@ -6,6 +6,7 @@
 //! [`crate::store`] and [`crate::jobs`]).
 
 mod demo;
+mod drain;
 pub mod error;
 mod fits;
 mod jobs;
@@ -155,6 +156,7 @@ fn app(state: AppState) -> Router {
     router
         .fallback(error::not_found_fallback)
         .layer(axum::middleware::from_fn(error::problem_for_plain_errors))
+        .layer(axum::middleware::from_fn(drain::drain_unread_body))
         .layer(tower_http::catch_panic::CatchPanicLayer::custom(
             |_: Box<dyn std::any::Any + Send>| {
                 error::problem_response(
