@@ -3,12 +3,16 @@
 //!
 //! 1. upload-to-queued latency: `POST /v1/materials` (a 35 MB MERL file) followed by
 //!    `POST /v1/jobs` until its 202, per material, on an idle server and while a fit runs;
-//! 2. GET latency (p50, p99, max) of `/v1/jobs/{id}`, `/v1/fits`, `/v1/materials`, `/healthz`
-//!    while a fit runs on every core and 20 uploads run concurrently.
+//! 2. GET latency (p50, p99, max, in all and per route) of `/v1/jobs/{id}`, `/v1/fits`,
+//!    `/v1/materials`, `/healthz` while a fit runs on every core, first alone, then with 20
+//!    uploads running concurrently.
 //!
 //! `cargo run --release --example service_bench` uses the real fitting engine (a `paper`
 //! preset fit as the background load). `-- --synthetic-load` replaces the background fit by a
-//! job that keeps every core busy without fitting (for builds whose engine is missing).
+//! job that keeps every core busy without fitting (for builds whose engine is missing);
+//! `-- --fit-nice N` sets the fit threads' niceness increment (default 10; 0 for the old
+//! behaviour). The load average at start and end is printed: other work on the machine moves
+//! the tail latencies more than anything here.
 
 use facetfit::api::{ServerConfig, serve};
 use facetfit::brdf::{ModelKind, ModelParams};
