@@ -186,6 +186,12 @@ pub(crate) fn fill_shape(
     }
 }
 
+thread_local! {
+    /// The `paper` objective's buffers, one per worker thread: an evaluation of the default set
+    /// would otherwise allocate and free 0.4 MB 300,000 times per model.
+    static PAPER_SCRATCH: std::cell::RefCell<Scratch> = std::cell::RefCell::new(Scratch::default());
+}
+
 /// Which factors are fixed, and the box of the free ones.
 #[derive(Debug, Clone, Copy)]
 struct FactorRule {
@@ -669,12 +675,20 @@ impl Ctx<'_> {
         let red_fix = self.red_b_fix(kind);
         let objective = |x: &[f64]| {
             let (sh, bx) = Self::decode_paper(kind, x, factor_param);
-            let mut sc = Scratch::default();
             // the GA's own evaluation counter is authoritative; do not double count here
-            if !fill_shape(kind, &sh, &self.prep.geom, self.smith, &mut sc) {
-                return f64::INFINITY;
-            }
-            solve(&self.prep.m[0], self.rule(kind, 0, bx.or(red_fix)), &mut sc).sum_abs / self.n()
+            PAPER_SCRATCH.with_borrow_mut(|sc| {
+                if !fill_shape(kind, &sh, &self.prep.geom, self.smith, sc) {
+                    return f64::INFINITY;
+                }
+                let rule = self.rule(kind, 0, bx.or(red_fix));
+                let m = &self.prep.m[0];
+                match (rule.a_fix, rule.b_fix) {
+                    // the seed's case (ρ by its rule, the red factor fixed or a GA parameter):
+                    // the sum alone
+                    (Some(a), Some(b)) => kernel::l1_sum(m, &sc.s, a, b) / self.n(),
+                    _ => solve(m, rule, sc).sum_abs / self.n(),
+                }
+            })
         };
         let base = self.evals.load(Ordering::Relaxed);
         let mut on_gen = |g: u32, e: u64, best: f64| {

@@ -34,6 +34,10 @@ use super::rng::{Purpose, StreamKey};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, Ordering};
 
+/// Individuals evaluated between two progress reports and cancellation checks: ~0.5 s of a
+/// `paper` fit on two cores.
+pub(crate) const CHUNK: usize = 1024;
+
 /// A parameter's range.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Range {
@@ -171,17 +175,42 @@ impl<'a> Ga<'a> {
     }
 
     /// Evaluate every individual whose ε is unknown, in parallel.
+    #[cfg(test)]
     pub(crate) fn evaluate(&mut self, objective: &(dyn Fn(&[f64]) -> f64 + Sync)) {
+        let never = AtomicBool::new(false);
+        self.evaluate_reporting(objective, &mut |_, _| {}, &never);
+    }
+
+    /// [`Self::evaluate`] in chunks of [`CHUNK`] individuals, calling `on_chunk(evaluations,
+    /// best ε)` after each chunk of a generation that needs more than one, and stopping early
+    /// (false) when `cancel` is set: a generation of 5,000 takes seconds, and the service shows
+    /// progress and honours a cancel within it. The chunking does not change any result.
+    pub(crate) fn evaluate_reporting(
+        &mut self,
+        objective: &(dyn Fn(&[f64]) -> f64 + Sync),
+        on_chunk: &mut dyn FnMut(u64, f64),
+        cancel: &AtomicBool,
+    ) -> bool {
         let d = self.dim();
         let todo: Vec<usize> = (0..self.len()).filter(|&i| self.eps[i].is_none()).collect();
-        let x = &self.x;
-        let vals: Vec<f64> = todo
-            .par_iter()
-            .map(|&i| finite_or_inf(objective(&x[i * d..(i + 1) * d])))
-            .collect();
-        for (i, v) in todo.into_iter().zip(vals) {
-            self.eps[i] = Some(v);
+        for chunk in todo.chunks(CHUNK) {
+            if cancel.load(Ordering::Relaxed) {
+                return false;
+            }
+            let x = &self.x;
+            let vals: Vec<f64> = chunk
+                .par_iter()
+                .map(|&i| finite_or_inf(objective(&x[i * d..(i + 1) * d])))
+                .collect();
+            for (&i, v) in chunk.iter().zip(vals) {
+                self.eps[i] = Some(v);
+            }
+            self.evaluations += chunk.len() as u64;
+            if todo.len() > CHUNK {
+                on_chunk(self.evaluations, self.best().1);
+            }
         }
+        true
     }
 
     /// Position of the best evaluated individual (lowest ε, then lowest position).
@@ -302,7 +331,8 @@ pub(crate) struct GaOutcome {
 }
 
 /// Run the GA: `on_generation(generation, evaluations, best ε)` after the initial population and
-/// after every loop; returns `None` when `cancel` was set (checked every generation).
+/// after every loop, and within a generation after every [`CHUNK`] evaluations; returns `None`
+/// when `cancel` was set (checked before every chunk of evaluations).
 pub(crate) fn run(
     ranges: &[Range],
     cfg: GaConfig,
@@ -312,19 +342,19 @@ pub(crate) fn run(
     cancel: &AtomicBool,
 ) -> Option<GaOutcome> {
     let mut ga = Ga::new(ranges, cfg, key);
-    let count = |ga: &Ga| ga.eps.iter().filter(|e| e.is_none()).count() as u64;
-    ga.evaluations += count(&ga);
-    ga.evaluate(objective);
-    on_generation(0, ga.evaluations, ga.best().1);
-    for g in 1..=cfg.generations {
+    for g in 0..=cfg.generations {
         if cancel.load(Ordering::Relaxed) {
             return None;
         }
-        let survivors = ga.select(g);
-        ga.crossover(g, &survivors);
-        ga.mutate(g);
-        ga.evaluations += count(&ga);
-        ga.evaluate(objective);
+        if g > 0 {
+            let survivors = ga.select(g);
+            ga.crossover(g, &survivors);
+            ga.mutate(g);
+        }
+        let mut on_chunk = |e: u64, best: f64| on_generation(g, e, best);
+        if !ga.evaluate_reporting(objective, &mut on_chunk, cancel) {
+            return None;
+        }
         on_generation(g, ga.evaluations, ga.best().1);
     }
     if cancel.load(Ordering::Relaxed) {
@@ -485,6 +515,42 @@ mod tests {
         }
         assert!(out.best_eps < 1e-3, "{}", out.best_eps);
         assert!(out.evaluations < 300 * 41 && out.evaluations > 300);
+    }
+
+    #[test]
+    fn a_large_generation_reports_progress_and_can_be_cancelled_midway() {
+        let r = ranges();
+        let p = 5 * CHUNK / 2;
+        let mut trace = Vec::new();
+        let out = run(
+            &r,
+            GaConfig::seed(p, 0),
+            key(),
+            &bowl,
+            &mut |g, e, best| trace.push((g, e, best)),
+            &AtomicBool::new(false),
+        );
+        assert!(out.is_some());
+        let evals: Vec<u64> = trace.iter().map(|t| t.1).collect();
+        let c = CHUNK as u64;
+        assert_eq!(evals, vec![c, 2 * c, p as u64, p as u64], "{trace:?}");
+        assert!(trace.iter().all(|t| t.0 == 0 && t.2.is_finite()));
+        // cancelled after the first chunk: no outcome, and no further chunk was evaluated
+        let cancel = AtomicBool::new(false);
+        let mut seen = Vec::new();
+        let out = run(
+            &r,
+            GaConfig::seed(p, 3),
+            key(),
+            &bowl,
+            &mut |_, e, _| {
+                seen.push(e);
+                cancel.store(true, Ordering::Relaxed);
+            },
+            &cancel,
+        );
+        assert!(out.is_none());
+        assert_eq!(seen, vec![c]);
     }
 
     #[test]

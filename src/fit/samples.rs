@@ -144,7 +144,7 @@ impl SampleSpec {
 /// Per-pair geometry, structure of arrays, for the pairs a model is evaluated at. The Smith Λ of
 /// an isotropic distribution depends on a direction only through its cosine, so Λ is computed once
 /// per distinct cosine (`lam_cos`) and each pair refers to its two entries.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub(crate) struct Geometry {
     /// cos θi.
     pub cos_i: Vec<f64>,
@@ -154,6 +154,11 @@ pub(crate) struct Geometry {
     pub cos_h: Vec<f64>,
     /// sin θh = √(hx² + hy²) (isotropic distributions need only θh).
     pub sin_h: Vec<f64>,
+    /// 1 / cos²θh, so that the kernel's tan²θh costs a product, not a division.
+    pub inv_cos2_h: Vec<f64>,
+    /// The smallest cos θh of the set (+∞ when empty): the kernel's fast path needs cos⁴θh
+    /// far from underflow.
+    pub min_cos_h: f64,
     /// The Fresnel argument ½(|i·h| + |o·h|), as the model core computes it.
     pub i_dot_h: Vec<f64>,
     /// 1 / (4 cos θi cos θo).
@@ -174,7 +179,32 @@ fn dot(a: &Dir, b: &Dir) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
+impl Default for Geometry {
+    fn default() -> Self {
+        Geometry::empty()
+    }
+}
+
 impl Geometry {
+    /// A set with no pair.
+    pub(crate) fn empty() -> Self {
+        Geometry {
+            cos_i: Vec::new(),
+            cos_o: Vec::new(),
+            cos_h: Vec::new(),
+            sin_h: Vec::new(),
+            inv_cos2_h: Vec::new(),
+            min_cos_h: f64::INFINITY,
+            i_dot_h: Vec::new(),
+            inv_4cc: Vec::new(),
+            g_ts: Vec::new(),
+            lam_i: Vec::new(),
+            lam_o: Vec::new(),
+            lam_cos: Vec::new(),
+            lam_sin: Vec::new(),
+        }
+    }
+
     /// Number of pairs.
     pub(crate) fn len(&self) -> usize {
         self.cos_i.len()
@@ -182,7 +212,7 @@ impl Geometry {
 
     /// The sub-geometry of the pairs `keep` (in that order), with its own compact Λ table.
     pub(crate) fn select(&self, keep: &[usize]) -> Geometry {
-        let mut g = Geometry::default();
+        let mut g = Geometry::empty();
         let mut remap: HashMap<u32, u32> = HashMap::new();
         let mut slot = |g: &mut Geometry, old: u32| -> u32 {
             let n = g.lam_cos.len() as u32;
@@ -197,6 +227,8 @@ impl Geometry {
             g.cos_o.push(self.cos_o[k]);
             g.cos_h.push(self.cos_h[k]);
             g.sin_h.push(self.sin_h[k]);
+            g.inv_cos2_h.push(self.inv_cos2_h[k]);
+            g.min_cos_h = g.min_cos_h.min(self.cos_h[k]);
             g.i_dot_h.push(self.i_dot_h[k]);
             g.inv_4cc.push(self.inv_4cc[k]);
             g.g_ts.push(self.g_ts[k]);
@@ -243,6 +275,8 @@ impl Geometry {
         self.cos_o.push(co);
         self.cos_h.push(ch);
         self.sin_h.push(sh);
+        self.inv_cos2_h.push(1.0 / (ch * ch));
+        self.min_cos_h = self.min_cos_h.min(ch);
         self.i_dot_h.push(idh);
         self.inv_4cc.push(0.25 / (ci * co));
         self.g_ts.push(g_ts.max(0.0));
