@@ -306,19 +306,44 @@ impl IsoD for GgxD {
     }
 }
 
-/// The vectorised per-pair pass: `out[k]` holds G_k/(4 cos θi cos θo) on entry and s_k on exit.
+/// The vectorised per-pair pass: s_k into `out` (of the set's length). `gdir` holds per distinct
+/// direction 1/(1 + Λ) when `SEPARABLE` (G = G1(i)·G1(o): one reciprocal per direction instead of
+/// one per pair), Λ itself otherwise (G = 1/(1 + Λi + Λo)).
 #[inline(always)]
-fn ct_pass<D: IsoD>(g: &Geometry, d: &D, nn: f64, out: &mut [f64]) {
+fn ct_pass<D: IsoD, const SEPARABLE: bool>(
+    g: &Geometry,
+    d: &D,
+    nn: f64,
+    gdir: &[f64],
+    out: &mut [f64],
+) {
     let n = out.len();
-    let (cos_h, sin_h, ic2, idh) = (
+    let (cos_h, sin_h, ic2, idh, i4, li, lo) = (
         &g.cos_h[..n],
         &g.sin_h[..n],
         &g.inv_cos2_h[..n],
         &g.i_dot_h[..n],
+        &g.inv_4cc[..n],
+        &g.lam_i[..n],
+        &g.lam_o[..n],
     );
+    let Some(last) = gdir.len().checked_sub(1) else {
+        return out.fill(0.0);
+    };
     for k in 0..n {
+        // The indices are < gdir.len() by construction; `min` lets the compiler see it, drop
+        // the bounds checks and gather.
+        let (gi, go) = (
+            gdir[(li[k] as usize).min(last)],
+            gdir[(lo[k] as usize).min(last)],
+        );
+        let gg = if SEPARABLE {
+            gi * go * i4[k]
+        } else {
+            i4[k] / (1.0 + gi + go)
+        };
         let dd = d.d(sin_h[k] * sin_h[k], ic2[k], cos_h[k]);
-        let v = fresnel_v(idh[k], nn) * dd * out[k];
+        let v = fresnel_v(idh[k], nn) * dd * gg;
         out[k] = if v.is_finite() { v } else { 0.0 };
     }
 }
@@ -348,8 +373,14 @@ mod avx2 {
     use super::{Geometry, IsoD};
 
     #[target_feature(enable = "avx2")]
-    pub(super) fn ct_pass<D: IsoD>(g: &Geometry, d: &D, nn: f64, out: &mut [f64]) {
-        super::ct_pass(g, d, nn, out)
+    pub(super) fn ct_pass<D: IsoD, const SEPARABLE: bool>(
+        g: &Geometry,
+        d: &D,
+        nn: f64,
+        gdir: &[f64],
+        out: &mut [f64],
+    ) {
+        super::ct_pass::<D, SEPARABLE>(g, d, nn, gdir, out)
     }
 
     #[target_feature(enable = "avx2")]
@@ -371,15 +402,22 @@ fn use_avx2() -> bool {
     }
 }
 
-fn ct_pass_dispatch<D: IsoD>(g: &Geometry, d: &D, nn: f64, out: &mut [f64], simd: bool) {
+fn ct_pass_dispatch<D: IsoD, const SEPARABLE: bool>(
+    g: &Geometry,
+    d: &D,
+    nn: f64,
+    gdir: &[f64],
+    out: &mut [f64],
+    simd: bool,
+) {
     #[cfg(target_arch = "x86_64")]
     if simd && use_avx2() {
         // SAFETY: the function only requires the AVX2 instruction set, and
         // `is_x86_feature_detected!("avx2")` has just confirmed that this CPU supports it.
-        return unsafe { avx2::ct_pass(g, d, nn, out) };
+        return unsafe { avx2::ct_pass::<D, SEPARABLE>(g, d, nn, gdir, out) };
     }
     let _ = simd;
-    ct_pass(g, d, nn, out)
+    ct_pass::<D, SEPARABLE>(g, d, nn, gdir, out)
 }
 
 fn low_pass_dispatch(g: &Geometry, nn: f64, b: f64, c: f64, out: &mut [f64], simd: bool) {
@@ -403,30 +441,18 @@ fn ct_fast<L: Lobe, D: IsoD>(
 ) {
     lambdas(g, lobe, lam);
     out.clear();
-    out.reserve(g.len());
+    out.resize(g.len(), 0.0);
+    let nn = (ni - 1.0) * (ni + 1.0);
+    let simd = SIMD.with(|s| s.get());
     match smith {
         Smith::Separable => {
-            // G = G1(i)·G1(o): one reciprocal per direction instead of one per pair.
             for l in lam.iter_mut() {
                 *l = 1.0 / (1.0 + *l);
             }
-            out.extend(
-                g.lam_i
-                    .iter()
-                    .zip(&g.lam_o)
-                    .zip(&g.inv_4cc)
-                    .map(|((&i, &o), &c)| lam[i as usize] * lam[o as usize] * c),
-            );
+            ct_pass_dispatch::<D, true>(g, d, nn, lam, out, simd)
         }
-        Smith::HeightCorrelated => out.extend(
-            g.lam_i
-                .iter()
-                .zip(&g.lam_o)
-                .zip(&g.inv_4cc)
-                .map(|((&i, &o), &c)| c / (1.0 + lam[i as usize] + lam[o as usize])),
-        ),
+        Smith::HeightCorrelated => ct_pass_dispatch::<D, false>(g, d, nn, lam, out, simd),
     }
-    ct_pass_dispatch(g, d, (ni - 1.0) * (ni + 1.0), out, SIMD.with(|s| s.get()));
 }
 
 /// Cook–Torrance shape s_k for every pair into `out`; `lam` is scratch for Λ per direction.
@@ -829,7 +855,14 @@ mod timing {
             let base = time(&mut || ct_shape(&g, d, 1.5, Smith::Separable, &mut lam, &mut out));
             simd(true);
             let refr = time(&mut || ct_reference(&g, d, 1.5, Smith::Separable, &mut lam, &mut out));
-            println!("{name:9} avx2 {fast:6.2}  baseline {base:6.2}  reference {refr:6.2} ns/pair");
+            let lam_only = time(&mut || match d {
+                Distribution::Std(x) => lambdas(&g, x, &mut lam),
+                Distribution::Ggx(x) => lambdas(&g, x, &mut lam),
+                Distribution::Beckmann(x) => lambdas(&g, x, &mut lam),
+            });
+            println!(
+                "{name:9} avx2 {fast:6.2}  baseline {base:6.2}  reference {refr:6.2} ns/pair  (of which Λ {lam_only:5.2})"
+            );
         }
         let fast = time(&mut || low_shape(&g, 1.5, 700.0, 1.9, &mut out));
         simd(false);
