@@ -142,7 +142,15 @@ async fn main() {
     {
         cfg.jobs.fit_nice = n.parse().expect("--fit-nice takes an integer 0-19");
     }
+    if let Some(n) = args
+        .iter()
+        .position(|a| a == "--concurrent-uploads")
+        .and_then(|i| args.get(i + 1))
+    {
+        cfg.concurrent_uploads = n.parse().expect("--concurrent-uploads takes an integer");
+    }
     let fit_nice = cfg.jobs.fit_nice;
+    let uploads = cfg.concurrent_uploads;
     let fitter: Arc<dyn Fitter> = if synthetic {
         Arc::new(Burn)
     } else {
@@ -167,7 +175,7 @@ async fn main() {
         },
         std::thread::available_parallelism().map_or(0, |n| n.get())
     );
-    println!("fit threads' niceness increment: {fit_nice}");
+    println!("fit threads' niceness increment: {fit_nice}; uploads at a time: {uploads}");
     println!("load average at start: {}", loadavg());
 
     let base_file = ggx_file(0.2);
@@ -231,7 +239,7 @@ async fn main() {
     // 2a. GETs during the fit alone
     let mut set = tokio::task::JoinSet::new();
     for t in 0..8 {
-        set.spawn(get_loop(client.clone(), base.clone(), job_id, t, 50));
+        set.spawn(get_loop(client.clone(), base.clone(), job_id, t, 50, None));
     }
     let mut gets = Vec::new();
     while let Some(r) = set.join_next().await {
@@ -239,10 +247,14 @@ async fn main() {
     }
     per_route("GET during a fit", &gets);
 
-    // 2b. GETs during the fit and 20 concurrent uploads
+    // 2b. GETs during the fit and 20 concurrent uploads, for as long as any upload runs (the
+    // server takes them a few at a time)
     let mut set = tokio::task::JoinSet::new();
+    let burst = Instant::now();
+    let uploading = Arc::new(std::sync::atomic::AtomicUsize::new(20));
     for k in 0..20 {
         let (client, base, bytes) = (client.clone(), base.clone(), variant(&base_file, 200 + k));
+        let uploading = uploading.clone();
         set.spawn(async move {
             let r = client
                 .post(format!("{base}/v1/materials"))
@@ -251,11 +263,19 @@ async fn main() {
                 .send()
                 .await
                 .expect("upload");
+            uploading.fetch_sub(1, Ordering::Relaxed);
             (r.status().as_u16(), Vec::new())
         });
     }
     for t in 0..8 {
-        set.spawn(get_loop(client.clone(), base.clone(), job_id, t, 100));
+        set.spawn(get_loop(
+            client.clone(),
+            base.clone(),
+            job_id,
+            t,
+            100,
+            Some(uploading.clone()),
+        ));
     }
     let mut gets = Vec::new();
     let mut worst = 0;
@@ -264,6 +284,10 @@ async fn main() {
         worst = worst.max(s);
         gets.extend(lat);
     }
+    println!(
+        "20 concurrent uploads took {:.2} s in all",
+        burst.elapsed().as_secs_f64()
+    );
     per_route("GET during a fit + 20 concurrent uploads", &gets);
     println!("highest status seen: {worst}");
     let j: serde_json::Value = client
@@ -283,18 +307,25 @@ async fn main() {
     let _ = server.await;
 }
 
-/// `n` GETs in sequence, cycling through four routes; returns the highest status and the
-/// (route, seconds) of each.
+/// At least `n` GETs in sequence (and more while `until_zero` is above 0), cycling through four
+/// routes; returns the highest status and the (route, seconds) of each.
 async fn get_loop(
     client: reqwest::Client,
     base: String,
     job_id: i64,
     t: usize,
     n: usize,
+    until_zero: Option<Arc<std::sync::atomic::AtomicUsize>>,
 ) -> (u16, Vec<(usize, f64)>) {
     let mut lat = Vec::new();
     let mut worst = 200;
-    for k in 0..n {
+    let mut k = 0;
+    while k < n
+        || until_zero
+            .as_ref()
+            .is_some_and(|c| c.load(Ordering::Relaxed) > 0)
+    {
+        k += 1;
         let route = (t + k) % 4;
         let path = match route {
             0 => format!("/v1/jobs/{job_id}"),

@@ -107,7 +107,7 @@ pub async fn upload_material(
     if declared.is_some_and(|n| n > limit as u64) {
         return Err(too_large(limit));
     }
-    // At most `upload_permits` uploads are read, parsed and stored at a time; the others wait
+    // At most `upload_permits` uploads are read and parsed at a time; the others wait
     // here with their bodies unread (TCP holds their senders back), so a burst of uploads
     // cannot fill the runtime's workers with body copying and make GETs queue behind it.
     let permit = st
@@ -153,13 +153,14 @@ pub async fn upload_material(
     .await
     .map_err(ApiError::internal)?
     .map_err(|reason| ApiError::unprocessable(reason.to_string()))?;
+    // Writing and fsyncing the object is I/O, not CPU: let the next upload be read meanwhile.
+    drop(permit);
     let len = buf.len() as i64;
     st.store.put_object(&sha, buf).await?;
     let (row, created) = st
         .store
         .insert_material(&sha, q.name.as_deref(), len)
         .await?;
-    drop(permit);
     tracing::info!(sha = %sha, created, "material uploaded");
     let status = if created {
         StatusCode::CREATED

@@ -55,6 +55,11 @@ pub struct ServerConfig {
     pub jobs: JobsConfig,
     /// Upload size limit (default 36 MiB: one MERL file and some slack).
     pub max_upload_bytes: usize,
+    /// Uploads read, validated and stored at the same time (default: half the cores, at least
+    /// one); the others wait with their bodies unread, so a burst of uploads leaves cores to
+    /// the runtime that answers GETs (on 2 cores, 1 at a time halved GET p99 against 2 in
+    /// `examples/service_bench.rs`).
+    pub concurrent_uploads: usize,
     /// An upload whose body sends nothing for this long is refused with 408 (default 30 s), so
     /// a stalled client cannot hold one of the few upload permits.
     pub upload_idle_timeout: Duration,
@@ -74,6 +79,8 @@ impl ServerConfig {
             jobs: JobsConfig::default(),
             max_upload_bytes: 36 * 1024 * 1024,
             upload_idle_timeout: Duration::from_secs(30),
+            concurrent_uploads: std::thread::available_parallelism()
+                .map_or(1, |n| (n.get() / 2).max(1)),
             sse_poll: Duration::from_millis(250),
             shutdown_deadline: Duration::from_secs(8),
             demo: false,
@@ -328,7 +335,7 @@ pub async fn serve(
         upload_idle_timeout: cfg.upload_idle_timeout,
         max_attempts: cfg.jobs.max_attempts,
         sse_poll: cfg.sse_poll,
-        upload_permits: Arc::new(tokio::sync::Semaphore::new(2)),
+        upload_permits: Arc::new(tokio::sync::Semaphore::new(cfg.concurrent_uploads.max(1))),
     };
     let addr = listener.local_addr()?;
     if cfg.demo {
