@@ -136,11 +136,17 @@ pub(crate) fn offset_nonneg(r: &[f64], scratch: &mut Vec<Item>) -> f64 {
     weighted_median(scratch).map_or(0.0, |(a, _)| a.max(0.0))
 }
 
+/// Relative half-widths of the brackets around a slope hint, narrowest first: one pass over the
+/// data keeps only the items inside the widest, and the selection runs over the narrowest that
+/// holds the median (on the NBRDF materials ±5 % keeps ~40 % of the items, ±0.25 % a few %).
+const BRACKETS: [f64; 3] = [0.0025, 0.01, 0.05];
+
 /// The weighted median of the slopes (m_k − m_j)/(s_k − s_j) with weights |s_k − s_j| over
-/// k with s_k ≠ s_j. With a `hint` of where it lies, one pass sums the weight below and above a
-/// ±5 % bracket around the hint and keeps only the items inside; when the median is inside,
-/// two sentinel items standing for the outside weight make the small selection exact. Otherwise
-/// (or without a hint) all items are selected.
+/// k with s_k ≠ s_j. With a `hint` of where it lies, one pass sums the weight below and above
+/// the widest of [`BRACKETS`] around the hint and keeps only the items inside; a second pass over
+/// those finds the narrowest bracket holding the median and keeps only its items, and two
+/// sentinel items standing for the outside weight make the small selection exact. When the
+/// median is outside every bracket (or without a hint) all items are selected.
 fn slope_median(
     m: &[f64],
     s: &[f64],
@@ -150,7 +156,8 @@ fn slope_median(
 ) -> Option<(f64, u32)> {
     let (mj, sj) = (m[j], s[j]);
     if let Some(h) = hint.filter(|h| h.is_finite()) {
-        let d = 0.05 * h.abs() + 1e-300;
+        let wide = BRACKETS[BRACKETS.len() - 1];
+        let d = wide * h.abs() + 1e-300;
         let (lo, hi) = (h - d, h + d);
         let (mut w_all, mut w_lo, mut w_hi) = (0.0, 0.0, 0.0);
         scratch.clear();
@@ -174,21 +181,47 @@ fn slope_median(
                 });
             }
         }
-        if w_lo < 0.5 * w_all && w_hi < 0.5 * w_all && !scratch.is_empty() {
-            scratch.push(Item {
-                v: f64::NEG_INFINITY,
-                w: w_lo,
-                k: u32::MAX,
+        let half = 0.5 * w_all;
+        if w_lo < half && w_hi < half && !scratch.is_empty() {
+            // weight below / above each narrower bracket
+            let nb = BRACKETS.len() - 1;
+            let mut lo_w = [w_lo; BRACKETS.len() - 1];
+            let mut hi_w = [w_hi; BRACKETS.len() - 1];
+            let bounds: [(f64, f64); BRACKETS.len() - 1] = std::array::from_fn(|l| {
+                let d = BRACKETS[l] * h.abs() + 1e-300;
+                (h - d, h + d)
             });
-            scratch.push(Item {
-                v: f64::INFINITY,
-                w: w_hi,
-                k: u32::MAX,
-            });
-            if let Some(r) = weighted_median(scratch)
-                && r.1 != u32::MAX
-            {
-                return Some(r);
+            for it in scratch.iter() {
+                for l in 0..nb {
+                    if it.v < bounds[l].0 {
+                        lo_w[l] += it.w;
+                    } else if it.v > bounds[l].1 {
+                        hi_w[l] += it.w;
+                    }
+                }
+            }
+            let mut sent = (w_lo, w_hi);
+            if let Some(l) = (0..nb).find(|&l| lo_w[l] < half && hi_w[l] < half) {
+                let (blo, bhi) = bounds[l];
+                scratch.retain(|it| it.v >= blo && it.v <= bhi);
+                sent = (lo_w[l], hi_w[l]);
+            }
+            if !scratch.is_empty() {
+                scratch.push(Item {
+                    v: f64::NEG_INFINITY,
+                    w: sent.0,
+                    k: u32::MAX,
+                });
+                scratch.push(Item {
+                    v: f64::INFINITY,
+                    w: sent.1,
+                    k: u32::MAX,
+                });
+                if let Some(r) = weighted_median(scratch)
+                    && r.1 != u32::MAX
+                {
+                    return Some(r);
+                }
             }
         }
     }
@@ -207,9 +240,51 @@ fn slope_median(
     weighted_median(scratch)
 }
 
+/// Σ|m − a − b s| (bit-identical to [`l1`]) and whether the line through the data points `j`
+/// and `k` (s_j ≠ s_k) is an optimum of the unconstrained LAD problem: 0 must lie in the
+/// subdifferential Σ_{r≠0} −sign(r_i)(1, s_i) + λ_j(1, s_j) + λ_k(1, s_k) with λ ∈ [−1, 1],
+/// i.e. the 2×2 system for (λ_j, λ_k) has a solution in the unit box. Any other exactly-zero
+/// residual makes the answer `false` (the caller then confirms by another descent step).
+fn l1_and_optimal(m: &[f64], s: &[f64], a: f64, b: f64, j: usize, k: usize) -> (f64, bool) {
+    const CHUNK: usize = super::metrics::CHUNK;
+    let n = m.len();
+    let (mut total, mut g0, mut g1) = (0.0, 0.0, 0.0);
+    let mut ties = false;
+    let mut c = 0;
+    while c < n {
+        let mut acc = 0.0;
+        for i in c..(c + CHUNK).min(n) {
+            let r = m[i] - a - b * s[i];
+            acc += r.abs();
+            if i == j || i == k {
+                continue;
+            }
+            if r > 0.0 {
+                g0 += 1.0;
+                g1 += s[i];
+            } else if r < 0.0 {
+                g0 -= 1.0;
+                g1 -= s[i];
+            } else {
+                ties = true;
+            }
+        }
+        total += acc;
+        c += CHUNK;
+    }
+    if ties || j == k || j >= n || k >= n || s[j] == s[k] {
+        return (total, false);
+    }
+    let lk = (g1 - g0 * s[j]) / (s[k] - s[j]);
+    let lj = g0 - lk;
+    let tol = 1.0 + 1e-12;
+    (total, lj.abs() <= tol && lk.abs() <= tol)
+}
+
 /// Unconstrained two-factor LAD by Wesolowsky's descent, pinned first through `start`; `hint`
 /// is a guess of the slope (the previous solution of a nearby problem) that speeds up the
-/// weighted medians without changing their result.
+/// weighted medians without changing their result. After each step the subgradient condition at
+/// the new vertex is checked in the same pass as the sum, which spares the final confirming step.
 pub(crate) fn lad_line(
     m: &[f64],
     s: &[f64],
@@ -255,7 +330,7 @@ pub(crate) fn lad_line(
         };
         let a = mj - b * sj;
         hint = Some(b);
-        let sum_abs = l1(m, s, a, b);
+        let (sum_abs, optimal) = l1_and_optimal(m, s, a, b, pivot as usize, next as usize);
         match best {
             Some(prev) if sum_abs >= prev.sum_abs => break,
             _ => {
@@ -266,6 +341,9 @@ pub(crate) fn lad_line(
                     pivot: next,
                 })
             }
+        }
+        if optimal {
+            break;
         }
         pivot = next;
     }
@@ -480,6 +558,32 @@ mod tests {
                 &mut sc,
             );
             assert!((warm.sum_abs - fit.sum_abs).abs() <= 1e-12 * brute);
+        }
+    }
+
+    #[test]
+    fn the_optimality_check_agrees_with_brute_force_over_all_vertices() {
+        for seed in 0..10 {
+            let (m, s) = data(40, 400 + seed, seed % 2 == 0);
+            let brute = brute_line(&m, &s);
+            let mut n_opt = 0;
+            for j in 0..m.len() {
+                for k in 0..m.len() {
+                    if j == k || s[j] == s[k] {
+                        continue;
+                    }
+                    let b = (m[k] - m[j]) / (s[k] - s[j]);
+                    let a = m[j] - b * s[j];
+                    let (sum, optimal) = l1_and_optimal(&m, &s, a, b, j, k);
+                    assert_eq!(sum.to_bits(), l1(&m, &s, a, b).to_bits());
+                    if optimal {
+                        n_opt += 1;
+                        assert!(sum <= brute * (1.0 + 1e-12), "seed {seed}: ({j}, {k})");
+                    }
+                }
+            }
+            // the optimal vertex (both orders of its two pins) is recognised
+            assert!(n_opt >= 2, "seed {seed}: {n_opt}");
         }
     }
 
