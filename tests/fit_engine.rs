@@ -243,7 +243,9 @@ fn fast_beats_the_paper_preset_on_a_reduced_budget() {
 fn cancellation_stops_within_a_generation_and_progress_flows() {
     let merl = synth(&glossy());
     let cancel = AtomicBool::new(false);
-    let seen = Mutex::new(0u32);
+    // models run concurrently: each stops within a generation of the flag, so each reports at
+    // most generations 0, 1, 2 and the one in flight
+    let seen = Mutex::new(std::collections::HashMap::<ModelKind, u32>::new());
     let opts = FitOptions {
         preset: Preset::Paper,
         population: Some(50),
@@ -256,7 +258,7 @@ fn cancellation_stops_within_a_generation_and_progress_flows() {
         &opts,
         &|p| {
             let mut s = seen.lock().expect("lock");
-            *s += 1;
+            *s.entry(p.model).or_default() += 1;
             assert!(p.best_eps.is_finite());
             if p.generation == 2 {
                 cancel.store(true, Ordering::Relaxed);
@@ -265,7 +267,8 @@ fn cancellation_stops_within_a_generation_and_progress_flows() {
         &cancel,
     );
     assert!(matches!(r, Err(FitError::Cancelled)), "{r:?}");
-    assert!(*seen.lock().expect("lock") <= 4);
+    let seen = seen.lock().expect("lock");
+    assert!(seen.values().all(|n| *n <= 4), "{seen:?}");
     // a flag set before the start cancels the fast preset too
     let r = fit_material(
         &merl,

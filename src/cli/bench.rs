@@ -4,6 +4,12 @@
 //! and material, writing the same as `bench.csv` (and `summary.csv`: per material and preset,
 //! the wall time of all models and, when both presets ran, the ε ratio fast/paper).
 //!
+//! The "all models" wall and CPU times are those of a user's fit of a file: parsing the file's
+//! bytes (held in memory, so no disk time), preparing the sample set and fitting every model.
+//! Synthesising a material's table (from an NBRDF network or analytic parameters) is not timed.
+//! A model's own `wall_s` runs from its start to its end; models run concurrently, so those do
+//! not add up to the material's wall time.
+//!
 //! Owns: argument parsing, material synthesis for the run, printing. Must not touch: the fitting.
 
 use super::fit::{SampleArgs, parse_preset};
@@ -142,15 +148,19 @@ enum Source {
     File(PathBuf),
 }
 
-fn load(src: &Source) -> anyhow::Result<Merl> {
+/// The material as the bytes of its MERL file: synthesised materials are written through the
+/// MERL writer in memory (untimed), files are read as they are.
+fn load(src: &Source) -> anyhow::Result<Vec<u8>> {
     match src {
-        Source::Analytic(p) => synth(p),
+        Source::Analytic(p) => Ok(synth(p)?.to_bytes()),
         Source::Nbrdf(path) => {
             let net = Nbrdf::from_file(path).with_context(|| format!("{}", path.display()))?;
-            Ok(Merl::from_nbrdf(&net, &SynthOptions::default())?.0)
+            Ok(Merl::from_nbrdf(&net, &SynthOptions::default())?
+                .0
+                .to_bytes())
         }
         Source::File(path) => {
-            Merl::from_file(path).with_context(|| format!("reading {}", path.display()))
+            std::fs::read(path).with_context(|| format!("reading {}", path.display()))
         }
     }
 }
@@ -251,14 +261,14 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
     let mut summary: BTreeMap<(String, &'static str), Summary> = BTreeMap::new();
     for (name, src) in &mats {
         let t = std::time::Instant::now();
-        let merl = match load(src) {
+        let bytes = match load(src) {
             Ok(m) => m,
             Err(e) => {
                 eprintln!("skipping {name}: {e:#}");
                 continue;
             }
         };
-        eprintln!("{name}: table ready in {:.2} s", t.elapsed().as_secs_f64());
+        eprintln!("{name}: file ready in {:.2} s", t.elapsed().as_secs_f64());
         for &preset in &args.presets {
             let opts = FitOptions {
                 models: args.models.clone(),
@@ -276,10 +286,13 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
                     .flatten(),
                 ..FitOptions::default()
             };
+            // timed as a user runs a fit on a file: parse, prepare, fit (not the synthesis)
             let t = std::time::Instant::now();
             let cpu0 = cpu_seconds();
+            let merl = Merl::from_bytes(&bytes).with_context(|| format!("parsing {name}"))?;
             let fits: Vec<ModelFit> = fit_material(&merl, &opts, &|_| {}, &AtomicBool::new(false))
                 .with_context(|| format!("fitting {name} with {}", preset.name()))?;
+            drop(merl);
             let total = t.elapsed().as_secs_f64();
             let cpu = cpu_seconds() - cpu0;
             for f in &fits {

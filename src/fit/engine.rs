@@ -21,6 +21,14 @@
 //!   path at γ = 2 and the GGX one). t below 1e-7 (γ above 1e7) is snapped to 0 (Beckmann): the
 //!   two differ there by |ΔG1| ≲ 1.5e-8 (std-math.md §4).
 //!
+//! Models run concurrently (`rayon::join`): GGX and Beckmann side by side, STD as soon as both
+//! are done (fast preset; with `paper` it needs nothing), Löw alongside all of them. Each model has
+//! its own context and evaluation count, and nothing a model computes depends on the others'
+//! timing, so results are bit-identical whatever the thread count. A model's `wall_s` is its own
+//! span from start to end; spans overlap, so they do not add up to the material's wall time, and
+//! STD's excludes the GGX and Beckmann fits it starts from (their evaluations are added to STD's
+//! count only when they were not asked for).
+//!
 //! Owns: the procedure, warnings on degenerate inputs. Must not touch: the formulas (`brdf`), the
 //! file format (`merl`), async runtimes.
 
@@ -331,7 +339,7 @@ struct Candidate {
 struct Ctx<'a> {
     prep: &'a Prepared,
     /// The coarse set of the fast preset's global phase (every 4th pair), when the set is large.
-    coarse: Option<Prepared>,
+    coarse: Option<&'a Prepared>,
     opts: FitOptions,
     smith: Smith,
     /// a = ρ/π fixed by the seed's rule, per channel.
@@ -466,7 +474,7 @@ impl Ctx<'_> {
             model: model_tag(kind),
             channel: 0,
         };
-        let coarse = self.coarse.as_ref().unwrap_or(self.prep);
+        let coarse = self.coarse.unwrap_or(self.prep);
         let pop = self.opts.population.unwrap_or(24);
         let n_seeds = seeds.len();
         let mut starts: Vec<Vec<f64>> = seeds.iter().map(|sh| encode_fast(kind, sh, &bd)).collect();
@@ -938,9 +946,10 @@ pub(crate) fn fit_prepared(
     };
     let coarse =
         (opts.preset == Preset::Fast && n >= COARSE_MIN_PAIRS).then(|| prep.subsample(COARSE_STEP));
-    let ctx = Ctx {
+    // one context per model: the models run concurrently and each counts its own evaluations
+    let ctx_for = || Ctx {
         prep,
-        coarse,
+        coarse: coarse.as_ref(),
         opts: opts.clone(),
         smith: opts.smith.into(),
         rho_fixed,
@@ -949,92 +958,137 @@ pub(crate) fn fit_prepared(
         evals: AtomicU64::new(0),
         best_bits: AtomicU64::new(f64::INFINITY.to_bits()),
     };
-    // order: GGX and Beckmann before STD (STD's fast search starts from their optima)
-    let mut order: Vec<ModelKind> = opts.models.clone();
-    order.sort_by_key(|k| match k {
-        ModelKind::Ggx => 0,
-        ModelKind::Beckmann => 1,
-        ModelKind::Std => 2,
-        ModelKind::Low => 3,
-    });
-    let mut done: HashMap<ModelKind, (ModelFit, Candidate)> = HashMap::new();
-    for kind in order {
-        let t0 = Instant::now();
-        ctx.evals.store(0, Ordering::Relaxed);
-        ctx.best_bits
-            .store(f64::INFINITY.to_bits(), Ordering::Relaxed);
-        let mut extra_evals = 0;
-        let cand = match opts.preset {
-            Preset::Paper => ctx.paper_fit(kind)?,
-            Preset::Fast => {
-                let mut seeds = Vec::new();
-                let mut alts = Vec::new();
-                if kind == ModelKind::Std {
-                    for k in [ModelKind::Ggx, ModelKind::Beckmann] {
-                        let cand = match done.get(&k) {
-                            Some((_, c)) => c.clone(),
-                            None => {
-                                // not requested: fit it for STD's sake, and count its cost
-                                let c = fast_candidate(&ctx, k, &[])?;
-                                extra_evals += ctx.evals.swap(0, Ordering::Relaxed);
-                                c
-                            }
-                        };
-                        let mut sh = cand.shape;
-                        sh.gamma = if k == ModelKind::Ggx { Some(2.0) } else { None };
-                        seeds.push(sh);
-                        alts.push(sh);
-                    }
-                }
-                let own = fast_candidate(&ctx, kind, &seeds)?;
-                // nesting: keep the best of STD's optimum and the GGX / Beckmann shapes
-                let mut best = (
-                    own.clone(),
-                    ctx.finish(&own).map_or(f64::INFINITY, |s| s.1.eps),
-                );
-                for sh in alts {
-                    if let Some((a, b, _)) = ctx.exact_factors(kind, &sh) {
-                        let c = Candidate {
-                            kind,
-                            shape: sh,
-                            a,
-                            b,
-                        };
-                        if let Some((_, sc)) = ctx.finish(&c)
-                            && sc.eps < best.1
-                        {
-                            best = (c, sc.eps);
-                        }
-                    }
-                }
-                best.0
-            }
-        };
-        if ctx.cancelled() {
-            return Err(FitError::Cancelled);
+    let wants = |k: ModelKind| opts.models.contains(&k);
+    let fast = opts.preset == Preset::Fast;
+    // STD's fast search starts from the GGX and Beckmann optima: those two are fitted whenever STD
+    // is asked for, and STD waits for them; Löw (and, for `paper`, everything) runs alongside
+    let need_ct = |k: ModelKind| wants(k) || (fast && wants(ModelKind::Std));
+    let fit_opt = |k: ModelKind| -> Option<Result<Fitted, FitError>> {
+        need_ct(k).then(|| run_model(&ctx_for(), k, &[], &notes))
+    };
+    let ((ggx, beckmann, std), low) = rayon::join(
+        || {
+            let (g, b) = rayon::join(|| fit_opt(ModelKind::Ggx), || fit_opt(ModelKind::Beckmann));
+            // a failed GGX or Beckmann fit is reported below (it is in the list whether asked
+            // for or not), so STD is skipped then
+            let failed = [&g, &b].iter().any(|d| matches!(d, Some(Err(_))));
+            let std = (wants(ModelKind::Std) && !failed).then(|| {
+                let deps: Vec<&Fitted> = if fast {
+                    [&g, &b]
+                        .into_iter()
+                        .filter_map(|d| d.as_ref().and_then(|r| r.as_ref().ok()))
+                        .collect()
+                } else {
+                    Vec::new()
+                };
+                run_model(&ctx_for(), ModelKind::Std, &deps, &notes)
+            });
+            (g, b, std)
+        },
+        || wants(ModelKind::Low).then(|| run_model(&ctx_for(), ModelKind::Low, &[], &notes)),
+    );
+    let mut done: HashMap<ModelKind, Fitted> = HashMap::new();
+    for (k, r) in [
+        (ModelKind::Ggx, ggx),
+        (ModelKind::Beckmann, beckmann),
+        (ModelKind::Std, std),
+        (ModelKind::Low, low),
+    ] {
+        if let Some(r) = r {
+            done.insert(k, r?);
         }
-        let Some((params, score)) = ctx.finish(&cand) else {
-            return Err(FitError::NotFittable(format!(
-                "model {kind}: the fitted parameters could not be evaluated"
-            )));
-        };
-        let fit = ModelFit {
-            warnings: warnings(&ctx, &params, &notes),
-            params,
-            eps: score.eps,
-            rmse: score.rmse,
-            n_pairs: score.n,
-            wall_s: t0.elapsed().as_secs_f64(),
-            evaluations: ctx.evals.load(Ordering::Relaxed) + extra_evals,
-            options: opts.clone(),
-        };
-        done.insert(kind, (fit, cand));
+    }
+    if cancel.load(Ordering::Relaxed) {
+        return Err(FitError::Cancelled);
+    }
+    // STD's count includes the GGX / Beckmann fits it needed when those were not asked for
+    let mut extra = 0;
+    for k in [ModelKind::Ggx, ModelKind::Beckmann] {
+        if !wants(k)
+            && let Some(f) = done.get(&k)
+        {
+            extra += f.0.evaluations;
+        }
+    }
+    if let Some(f) = done.get_mut(&ModelKind::Std) {
+        f.0.evaluations += extra;
     }
     Ok(opts
         .models
         .iter()
         .filter_map(|k| done.remove(k).map(|(f, _)| f))
         .collect())
+}
+
+/// A finished model: its report and the candidate it came from (STD's seeds).
+type Fitted = (ModelFit, Candidate);
+
+/// Fit one model in its own context; `deps` are the GGX and Beckmann fits STD starts from (fast
+/// preset). `wall_s` is this model's own time from its start to its end: models overlap, so the
+/// times do not add up to the material's wall time, and STD's excludes the fits it starts from.
+fn run_model(
+    ctx: &Ctx,
+    kind: ModelKind,
+    deps: &[&Fitted],
+    notes: &[String],
+) -> Result<Fitted, FitError> {
+    let t0 = Instant::now();
+    let cand = match ctx.opts.preset {
+        Preset::Paper => ctx.paper_fit(kind)?,
+        Preset::Fast => {
+            let mut seeds = Vec::new();
+            for (_, c) in deps {
+                let mut sh = c.shape;
+                sh.gamma = if c.kind == ModelKind::Ggx {
+                    Some(2.0)
+                } else {
+                    None
+                };
+                seeds.push(sh);
+            }
+            let own = fast_candidate(ctx, kind, &seeds)?;
+            // nesting: keep the best of STD's optimum and the GGX / Beckmann shapes
+            let mut best = (
+                own.clone(),
+                ctx.finish(&own).map_or(f64::INFINITY, |s| s.1.eps),
+            );
+            for sh in seeds {
+                if let Some((a, b, _)) = ctx.exact_factors(kind, &sh) {
+                    let c = Candidate {
+                        kind,
+                        shape: sh,
+                        a,
+                        b,
+                    };
+                    if let Some((_, sc)) = ctx.finish(&c)
+                        && sc.eps < best.1
+                    {
+                        best = (c, sc.eps);
+                    }
+                }
+            }
+            best.0
+        }
+    };
+    if ctx.cancelled() {
+        return Err(FitError::Cancelled);
+    }
+    let Some((params, score)) = ctx.finish(&cand) else {
+        return Err(FitError::NotFittable(format!(
+            "model {kind}: the fitted parameters could not be evaluated"
+        )));
+    };
+    let fit = ModelFit {
+        warnings: warnings(ctx, &params, notes),
+        params,
+        eps: score.eps,
+        rmse: score.rmse,
+        n_pairs: score.n,
+        wall_s: t0.elapsed().as_secs_f64(),
+        evaluations: ctx.evals.load(Ordering::Relaxed),
+        options: ctx.opts.clone(),
+    };
+    Ok((fit, cand))
 }
 
 /// The fast preset's fit of one model: the red shape search, then exact factors everywhere.
