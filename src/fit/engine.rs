@@ -169,8 +169,6 @@ pub(crate) struct Scratch {
     /// Warm start of the two-factor solver: the last pin and slope.
     pivot: Option<u32>,
     hint: Option<f64>,
-    /// Per-channel warm starts when the shape is scored on all channels.
-    warm: [(Option<u32>, Option<f64>); 3],
 }
 
 /// Fill `sc.s` with the shape of `sh`; false when the shape is not evaluable.
@@ -259,6 +257,10 @@ fn model_tag(kind: ModelKind) -> u64 {
         ModelKind::Beckmann => 2,
         ModelKind::Low => 3,
     }
+}
+
+fn knob(name: &str, d: f64) -> f64 {
+    std::env::var(name).ok().and_then(|v| v.parse().ok()).unwrap_or(d)
 }
 
 /// Smallest t = 1/γ kept distinct from 0 (Beckmann).
@@ -399,6 +401,7 @@ impl Ctx<'_> {
         sh: &Shape,
         b_fix: Option<f64>,
         sc: &mut Scratch,
+        warm: &mut [lad::Warm; 3],
     ) -> f64 {
         if self.cancelled() {
             return f64::INFINITY;
@@ -413,11 +416,15 @@ impl Ctx<'_> {
             1
         };
         let mut total = 0.0;
-        for c in 0..channels {
-            (sc.pivot, sc.hint) = sc.warm[c];
+        for (c, w) in warm.iter_mut().enumerate().take(channels) {
             let fix = if c == 0 { b_fix } else { None };
-            total += solve(&prep.m[c], self.rule(kind, c, fix), sc).sum_abs;
-            sc.warm[c] = (sc.pivot, sc.hint);
+            let rule = self.rule(kind, c, fix);
+            total += if rule.a_fix.is_none() && rule.b_fix.is_none() {
+                lad::lad_box_warm(&prep.m[c], &sc.s, rule.a_max, rule.b_max, w, &mut sc.items)
+                    .sum_abs
+            } else {
+                solve(&prep.m[c], rule, sc).sum_abs
+            };
         }
         let eps = total / (channels * prep.geom.len().max(1)) as f64;
         if eps.is_finite() {
@@ -448,9 +455,17 @@ impl Ctx<'_> {
         let bd = self.opts.bounds;
         let b_fix = self.red_b_fix(kind);
         let mut sc = Scratch::default();
+        let mut warm = [lad::Warm::default(); 3];
         let mut f = |u: &[f64]| {
             let outside: f64 = u.iter().map(|x| (x - x.clamp(0.0, 1.0)).abs()).sum();
-            let e = self.red_eps(kind, prep, &decode_fast(kind, u, &bd), b_fix, &mut sc);
+            let e = self.red_eps(
+                kind,
+                prep,
+                &decode_fast(kind, u, &bd),
+                b_fix,
+                &mut sc,
+                &mut warm,
+            );
             e * (1.0 + outside)
         };
         let x0: Vec<f64> = x0.iter().map(|x| x.clamp(0.0, 1.0)).collect();
@@ -475,7 +490,7 @@ impl Ctx<'_> {
             channel: 0,
         };
         let coarse = self.coarse.unwrap_or(self.prep);
-        let pop = self.opts.population.unwrap_or(24);
+        let pop = knob("FF_POP", self.opts.population.unwrap_or(24) as f64) as usize;
         let n_seeds = seeds.len();
         let mut starts: Vec<Vec<f64>> = seeds.iter().map(|sh| encode_fast(kind, sh, &bd)).collect();
         starts.extend((0..pop).map(|i| {
@@ -487,7 +502,15 @@ impl Ctx<'_> {
             .par_iter()
             .map(|u| {
                 let mut sc = Scratch::default();
-                self.red_eps(kind, coarse, &decode_fast(kind, u, &bd), b_fix, &mut sc)
+                let mut warm = [lad::Warm::default(); 3];
+                self.red_eps(
+                    kind,
+                    coarse,
+                    &decode_fast(kind, u, &bd),
+                    b_fix,
+                    &mut sc,
+                    &mut warm,
+                )
             })
             .collect();
         if self.cancelled() {
@@ -503,9 +526,9 @@ impl Ctx<'_> {
         order.sort_by(|&a, &b| vals[a].total_cmp(&vals[b]).then(a.cmp(&b)));
         let mut chosen: Vec<usize> = (0..n_seeds).collect();
         // with seeds (STD from the GGX and Beckmann optima) one random start is enough
-        let n_random = self.opts.polish_starts.unwrap_or(3);
+        let n_random = knob("FF_PS", self.opts.polish_starts.unwrap_or(3) as f64) as usize;
         let n_random = if n_seeds > 0 {
-            n_random.min(1)
+            n_random.min(knob("FF_STD_RANDOM", 1.0) as usize)
         } else {
             n_random
         };
@@ -513,11 +536,11 @@ impl Ctx<'_> {
         if chosen.is_empty() {
             chosen.extend(order.first());
         }
-        let budget = self.opts.polish_evals.unwrap_or(300);
+        let budget = knob("FF_BUDGET", self.opts.polish_evals.unwrap_or(300) as f64) as u64;
         let coarse_cfg = NmConfig {
             max_evals: budget,
-            patience: 4 * d as u32,
-            ftol: 1e-6,
+            patience: (knob("FF_COARSE_PAT", 4.0) * d as f64) as u32,
+            ftol: knob("FF_COARSE_FTOL", 1e-6),
         };
         let mut phase_a: Vec<(Vec<f64>, f64)> = chosen
             .par_iter()
@@ -544,18 +567,18 @@ impl Ctx<'_> {
             }
             // the seeds are optima of the full set already (STD: the GGX and Beckmann shapes)
             for x in &starts[..n_seeds] {
-                if !tops.iter().any(|t| t == x) {
+                if knob("FF_FINE_SEEDS", 1.0) > 0.0 && !tops.iter().any(|t| t == x) {
                     tops.push(x.clone());
                 }
             }
             let fine_cfg = NmConfig {
-                max_evals: (budget / 4).max(8),
-                patience: 2 * d as u32,
-                ftol: 1e-8,
+                max_evals: (budget / knob("FF_FINE_DIV", 4.0) as u64).max(8),
+                patience: (knob("FF_FINE_PAT", 2.0) * d as f64) as u32,
+                ftol: knob("FF_FINE_FTOL", 1e-8),
             };
             let fine: Vec<(Vec<f64>, f64)> = tops
                 .par_iter()
-                .map(|x| self.polish(kind, self.prep, x, 0.01, fine_cfg))
+                .map(|x| self.polish(kind, self.prep, x, knob("FF_FINE_STEP", 0.01), fine_cfg))
                 .collect();
             best = (best.0, f64::INFINITY);
             for (x, f) in fine {
@@ -945,7 +968,7 @@ pub(crate) fn fit_prepared(
         _ => None,
     };
     let coarse =
-        (opts.preset == Preset::Fast && n >= COARSE_MIN_PAIRS).then(|| prep.subsample(COARSE_STEP));
+        (opts.preset == Preset::Fast && n >= COARSE_MIN_PAIRS).then(|| prep.subsample(knob("FF_COARSE_STEP", COARSE_STEP as f64) as usize));
     // one context per model: the models run concurrently and each counts its own evaluations
     let ctx_for = || Ctx {
         prep,

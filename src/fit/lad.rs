@@ -281,6 +281,61 @@ fn l1_and_optimal(m: &[f64], s: &[f64], a: f64, b: f64, j: usize, k: usize) -> (
     (total, lj.abs() <= tol && lk.abs() <= tol)
 }
 
+/// Warm start of the two-factor solver for a sequence of nearby problems (the shapes a local
+/// search visits): the two data points the last optimal line passed through, and its slope.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct Warm {
+    /// The last line's two pins (j, k).
+    pub pins: Option<(u32, u32)>,
+    /// The last slope.
+    pub hint: Option<f64>,
+}
+
+/// [`lad_box`] warm-started from `warm`, which it updates. The line through the last pins is
+/// tried first: when the subgradient condition holds there (the optimal vertex did not move,
+/// common late in a local search), one pass over the data is the whole solve.
+pub(crate) fn lad_box_warm(
+    m: &[f64],
+    s: &[f64],
+    a_max: f64,
+    b_max: f64,
+    warm: &mut Warm,
+    scratch: &mut Vec<Item>,
+) -> Lad {
+    let n = m.len();
+    let mut free = None;
+    if let Some((j, k)) = warm.pins
+        && (j as usize) < n
+        && (k as usize) < n
+        && s[j as usize] != s[k as usize]
+    {
+        let (j, k) = (j as usize, k as usize);
+        let b = (m[k] - m[j]) / (s[k] - s[j]);
+        let a = m[j] - b * s[j];
+        let (sum_abs, optimal) = l1_and_optimal(m, s, a, b, j, k);
+        if optimal {
+            free = Some((
+                Lad {
+                    a,
+                    b,
+                    sum_abs,
+                    pivot: k as u32,
+                },
+                j as u32,
+            ));
+        } else {
+            warm.hint = Some(b);
+        }
+    }
+    let (free, from) = match free {
+        Some(f) => f,
+        None => lad_line_from(m, s, warm.pins.map(|p| p.1), warm.hint, scratch),
+    };
+    warm.pins = Some((from, free.pivot));
+    warm.hint = Some(free.b);
+    lad_box_from_free(m, s, a_max, b_max, free, scratch)
+}
+
 /// Unconstrained two-factor LAD by Wesolowsky's descent, pinned first through `start`; `hint`
 /// is a guess of the slope (the previous solution of a nearby problem) that speeds up the
 /// weighted medians without changing their result. After each step the subgradient condition at
@@ -292,6 +347,17 @@ pub(crate) fn lad_line(
     hint: Option<f64>,
     scratch: &mut Vec<Item>,
 ) -> Lad {
+    lad_line_from(m, s, start, hint, scratch).0
+}
+
+/// [`lad_line`] with the other pin of the returned line (its `pivot` is the first).
+fn lad_line_from(
+    m: &[f64],
+    s: &[f64],
+    start: Option<u32>,
+    hint: Option<f64>,
+    scratch: &mut Vec<Item>,
+) -> (Lad, u32) {
     let n = m.len();
     let mut hint = hint;
     let mut pivot = match start {
@@ -307,7 +373,7 @@ pub(crate) fn lad_line(
             weighted_median(scratch).map_or(0, |(_, k)| k)
         }
     };
-    let mut best: Option<Lad> = None;
+    let mut best: Option<(Lad, u32)> = None;
     for _ in 0..100 {
         let (mj, sj) = (m[pivot as usize], s[pivot as usize]);
         let Some((b, next)) = slope_median(m, s, pivot as usize, hint, scratch) else {
@@ -321,25 +387,31 @@ pub(crate) fn lad_line(
                 }));
                 weighted_median(scratch).map_or(0.0, |(a, _)| a)
             };
-            return Lad {
-                a,
-                b: 0.0,
-                sum_abs: l1(m, s, a, 0.0),
+            return (
+                Lad {
+                    a,
+                    b: 0.0,
+                    sum_abs: l1(m, s, a, 0.0),
+                    pivot,
+                },
                 pivot,
-            };
+            );
         };
         let a = mj - b * sj;
         hint = Some(b);
         let (sum_abs, optimal) = l1_and_optimal(m, s, a, b, pivot as usize, next as usize);
         match best {
-            Some(prev) if sum_abs >= prev.sum_abs => break,
+            Some((prev, _)) if sum_abs >= prev.sum_abs => break,
             _ => {
-                best = Some(Lad {
-                    a,
-                    b,
-                    sum_abs,
-                    pivot: next,
-                })
+                best = Some((
+                    Lad {
+                        a,
+                        b,
+                        sum_abs,
+                        pivot: next,
+                    },
+                    pivot,
+                ))
             }
         }
         if optimal {
@@ -347,12 +419,15 @@ pub(crate) fn lad_line(
         }
         pivot = next;
     }
-    best.unwrap_or(Lad {
-        a: 0.0,
-        b: 0.0,
-        sum_abs: l1(m, s, 0.0, 0.0),
-        pivot: 0,
-    })
+    best.unwrap_or((
+        Lad {
+            a: 0.0,
+            b: 0.0,
+            sum_abs: l1(m, s, 0.0, 0.0),
+            pivot: 0,
+        },
+        0,
+    ))
 }
 
 /// Two-factor LAD with a ≥ 0 and b ≥ 0 (the box without upper ends).
@@ -374,6 +449,18 @@ pub(crate) fn lad_box(
     scratch: &mut Vec<Item>,
 ) -> Lad {
     let free = lad_line(m, s, start, hint, scratch);
+    lad_box_from_free(m, s, a_max, b_max, free, scratch)
+}
+
+/// The box solution given the unconstrained one.
+fn lad_box_from_free(
+    m: &[f64],
+    s: &[f64],
+    a_max: f64,
+    b_max: f64,
+    free: Lad,
+    scratch: &mut Vec<Item>,
+) -> Lad {
     if free.a >= 0.0 && free.b >= 0.0 && free.a <= a_max && free.b <= b_max {
         return free;
     }
