@@ -259,10 +259,6 @@ fn model_tag(kind: ModelKind) -> u64 {
     }
 }
 
-fn knob(name: &str, d: f64) -> f64 {
-    std::env::var(name).ok().and_then(|v| v.parse().ok()).unwrap_or(d)
-}
-
 /// Smallest t = 1/γ kept distinct from 0 (Beckmann).
 const T_SNAP: f64 = 1e-7;
 
@@ -490,7 +486,7 @@ impl Ctx<'_> {
             channel: 0,
         };
         let coarse = self.coarse.unwrap_or(self.prep);
-        let pop = knob("FF_POP", self.opts.population.unwrap_or(24) as f64) as usize;
+        let pop = self.opts.population.unwrap_or(24);
         let n_seeds = seeds.len();
         let mut starts: Vec<Vec<f64>> = seeds.iter().map(|sh| encode_fast(kind, sh, &bd)).collect();
         starts.extend((0..pop).map(|i| {
@@ -526,21 +522,23 @@ impl Ctx<'_> {
         order.sort_by(|&a, &b| vals[a].total_cmp(&vals[b]).then(a.cmp(&b)));
         let mut chosen: Vec<usize> = (0..n_seeds).collect();
         // with seeds (STD from the GGX and Beckmann optima) one random start is enough
-        let n_random = knob("FF_PS", self.opts.polish_starts.unwrap_or(3) as f64) as usize;
-        let n_random = if n_seeds > 0 {
-            n_random.min(knob("FF_STD_RANDOM", 1.0) as usize)
-        } else {
-            n_random
+        // GGX and Beckmann (two shape parameters) use half of them, rounded up: with the default
+        // patience a second start changed no ε on the 20 NBRDF materials
+        let n_random = self.opts.polish_starts.unwrap_or(2);
+        let n_random = match kind {
+            _ if n_seeds > 0 => n_random.min(1),
+            ModelKind::Ggx | ModelKind::Beckmann => n_random.div_ceil(2),
+            _ => n_random,
         };
         chosen.extend(order.iter().take(n_random));
         if chosen.is_empty() {
             chosen.extend(order.first());
         }
-        let budget = knob("FF_BUDGET", self.opts.polish_evals.unwrap_or(300) as f64) as u64;
+        let budget = self.opts.polish_evals.unwrap_or(300);
         let coarse_cfg = NmConfig {
             max_evals: budget,
-            patience: (knob("FF_COARSE_PAT", 4.0) * d as f64) as u32,
-            ftol: knob("FF_COARSE_FTOL", 1e-6),
+            patience: coarse_patience(kind) * d as u32,
+            ftol: 1e-6,
         };
         let mut phase_a: Vec<(Vec<f64>, f64)> = chosen
             .par_iter()
@@ -566,19 +564,25 @@ impl Ctx<'_> {
                 }
             }
             // the seeds are optima of the full set already (STD: the GGX and Beckmann shapes)
-            for x in &starts[..n_seeds] {
-                if knob("FF_FINE_SEEDS", 1.0) > 0.0 && !tops.iter().any(|t| t == x) {
+            // (STD: the GGX and Beckmann shapes); only the better of them on the coarse set is
+            // polished again (the other changed no ε on the 20 NBRDF materials), and both stay
+            // candidates for STD's result (nesting)
+            let mut seed_order: Vec<usize> = (0..n_seeds).collect();
+            seed_order.sort_by(|&a, &b| vals[a].total_cmp(&vals[b]).then(a.cmp(&b)));
+            seed_order.truncate(FINE_SEEDS);
+            for x in seed_order.iter().map(|&i| &starts[i]) {
+                if !tops.iter().any(|t| t == x) {
                     tops.push(x.clone());
                 }
             }
             let fine_cfg = NmConfig {
-                max_evals: (budget / knob("FF_FINE_DIV", 4.0) as u64).max(8),
-                patience: (knob("FF_FINE_PAT", 2.0) * d as f64) as u32,
-                ftol: knob("FF_FINE_FTOL", 1e-8),
+                max_evals: (budget / 4).max(8),
+                patience: 2 * d as u32,
+                ftol: 1e-8,
             };
             let fine: Vec<(Vec<f64>, f64)> = tops
                 .par_iter()
-                .map(|x| self.polish(kind, self.prep, x, knob("FF_FINE_STEP", 0.01), fine_cfg))
+                .map(|x| self.polish(kind, self.prep, x, 0.01, fine_cfg))
                 .collect();
             best = (best.0, f64::INFINITY);
             for (x, f) in fine {
@@ -899,8 +903,18 @@ const COARSE_STEP: usize = 4;
 /// … when the full set has at least this many pairs.
 const COARSE_MIN_PAIRS: usize = 8000;
 
-/// Full-set polishes started from the best coarse optima.
+/// Full-set polishes started from the best coarse optima …
 const FINE_STARTS: usize = 1;
+/// … and from the best of the seeds (STD: the GGX or Beckmann optimum).
+const FINE_SEEDS: usize = 1;
+
+/// Coarse-set Nelder–Mead stops after this many iterations per dimension without a relative
+/// improvement of 1e-6. STD keeps 4 (3 cost aluminium 0.33 % of ε); for the others 3 saves
+/// ~10 % of their evaluations and, with GGX and Beckmann's single start, cost at most 0.22 % of
+/// ε on the 20 NBRDF materials (nickel GGX; all other ratios ≤ 1.0008).
+fn coarse_patience(kind: ModelKind) -> u32 {
+    if kind == ModelKind::Std { 4 } else { 3 }
+}
 
 /// Fewest valid pairs a fit needs.
 const MIN_PAIRS: usize = 16;
@@ -968,7 +982,7 @@ pub(crate) fn fit_prepared(
         _ => None,
     };
     let coarse =
-        (opts.preset == Preset::Fast && n >= COARSE_MIN_PAIRS).then(|| prep.subsample(knob("FF_COARSE_STEP", COARSE_STEP as f64) as usize));
+        (opts.preset == Preset::Fast && n >= COARSE_MIN_PAIRS).then(|| prep.subsample(COARSE_STEP));
     // one context per model: the models run concurrently and each counts its own evaluations
     let ctx_for = || Ctx {
         prep,
