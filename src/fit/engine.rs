@@ -21,6 +21,14 @@
 //!   path at γ = 2 and the GGX one). t below 1e-7 (γ above 1e7) is snapped to 0 (Beckmann): the
 //!   two differ there by |ΔG1| ≲ 1.5e-8 (std-math.md §4).
 //!
+//! Models run concurrently (`rayon::join`): GGX and Beckmann side by side, STD as soon as both
+//! are done (fast preset; with `paper` it needs nothing), Löw alongside all of them. Each model has
+//! its own context and evaluation count, and nothing a model computes depends on the others'
+//! timing, so results are bit-identical whatever the thread count. A model's `wall_s` is its own
+//! span from start to end; spans overlap, so they do not add up to the material's wall time, and
+//! STD's excludes the GGX and Beckmann fits it starts from (their evaluations are added to STD's
+//! count only when they were not asked for).
+//!
 //! Owns: the procedure, warnings on degenerate inputs. Must not touch: the formulas (`brdf`), the
 //! file format (`merl`), async runtimes.
 
@@ -161,8 +169,6 @@ pub(crate) struct Scratch {
     /// Warm start of the two-factor solver: the last pin and slope.
     pivot: Option<u32>,
     hint: Option<f64>,
-    /// Per-channel warm starts when the shape is scored on all channels.
-    warm: [(Option<u32>, Option<f64>); 3],
 }
 
 /// Fill `sc.s` with the shape of `sh`; false when the shape is not evaluable.
@@ -337,7 +343,7 @@ struct Candidate {
 struct Ctx<'a> {
     prep: &'a Prepared,
     /// The coarse set of the fast preset's global phase (every 4th pair), when the set is large.
-    coarse: Option<Prepared>,
+    coarse: Option<&'a Prepared>,
     opts: FitOptions,
     smith: Smith,
     /// a = ρ/π fixed by the seed's rule, per channel.
@@ -397,6 +403,7 @@ impl Ctx<'_> {
         sh: &Shape,
         b_fix: Option<f64>,
         sc: &mut Scratch,
+        warm: &mut [lad::Warm; 3],
     ) -> f64 {
         if self.cancelled() {
             return f64::INFINITY;
@@ -411,11 +418,15 @@ impl Ctx<'_> {
             1
         };
         let mut total = 0.0;
-        for c in 0..channels {
-            (sc.pivot, sc.hint) = sc.warm[c];
+        for (c, w) in warm.iter_mut().enumerate().take(channels) {
             let fix = if c == 0 { b_fix } else { None };
-            total += solve(&prep.m[c], self.rule(kind, c, fix), sc).sum_abs;
-            sc.warm[c] = (sc.pivot, sc.hint);
+            let rule = self.rule(kind, c, fix);
+            total += if rule.a_fix.is_none() && rule.b_fix.is_none() {
+                lad::lad_box_warm(&prep.m[c], &sc.s, rule.a_max, rule.b_max, w, &mut sc.items)
+                    .sum_abs
+            } else {
+                solve(&prep.m[c], rule, sc).sum_abs
+            };
         }
         let eps = total / (channels * prep.geom.len().max(1)) as f64;
         if eps.is_finite() {
@@ -446,9 +457,17 @@ impl Ctx<'_> {
         let bd = self.opts.bounds;
         let b_fix = self.red_b_fix(kind);
         let mut sc = Scratch::default();
+        let mut warm = [lad::Warm::default(); 3];
         let mut f = |u: &[f64]| {
             let outside: f64 = u.iter().map(|x| (x - x.clamp(0.0, 1.0)).abs()).sum();
-            let e = self.red_eps(kind, prep, &decode_fast(kind, u, &bd), b_fix, &mut sc);
+            let e = self.red_eps(
+                kind,
+                prep,
+                &decode_fast(kind, u, &bd),
+                b_fix,
+                &mut sc,
+                &mut warm,
+            );
             e * (1.0 + outside)
         };
         let x0: Vec<f64> = x0.iter().map(|x| x.clamp(0.0, 1.0)).collect();
@@ -472,7 +491,7 @@ impl Ctx<'_> {
             model: model_tag(kind),
             channel: 0,
         };
-        let coarse = self.coarse.as_ref().unwrap_or(self.prep);
+        let coarse = self.coarse.unwrap_or(self.prep);
         let pop = self.opts.population.unwrap_or(24);
         let n_seeds = seeds.len();
         let mut starts: Vec<Vec<f64>> = seeds.iter().map(|sh| encode_fast(kind, sh, &bd)).collect();
@@ -485,7 +504,15 @@ impl Ctx<'_> {
             .par_iter()
             .map(|u| {
                 let mut sc = Scratch::default();
-                self.red_eps(kind, coarse, &decode_fast(kind, u, &bd), b_fix, &mut sc)
+                let mut warm = [lad::Warm::default(); 3];
+                self.red_eps(
+                    kind,
+                    coarse,
+                    &decode_fast(kind, u, &bd),
+                    b_fix,
+                    &mut sc,
+                    &mut warm,
+                )
             })
             .collect();
         if self.cancelled() {
@@ -501,11 +528,13 @@ impl Ctx<'_> {
         order.sort_by(|&a, &b| vals[a].total_cmp(&vals[b]).then(a.cmp(&b)));
         let mut chosen: Vec<usize> = (0..n_seeds).collect();
         // with seeds (STD from the GGX and Beckmann optima) one random start is enough
-        let n_random = self.opts.polish_starts.unwrap_or(3);
-        let n_random = if n_seeds > 0 {
-            n_random.min(1)
-        } else {
-            n_random
+        // GGX and Beckmann (two shape parameters) use half of them, rounded up: with the default
+        // patience a second start changed no ε on the 20 NBRDF materials
+        let n_random = self.opts.polish_starts.unwrap_or(2);
+        let n_random = match kind {
+            _ if n_seeds > 0 => n_random.min(1),
+            ModelKind::Ggx | ModelKind::Beckmann => n_random.div_ceil(2),
+            _ => n_random,
         };
         chosen.extend(order.iter().take(n_random));
         if chosen.is_empty() {
@@ -514,7 +543,7 @@ impl Ctx<'_> {
         let budget = self.opts.polish_evals.unwrap_or(300);
         let coarse_cfg = NmConfig {
             max_evals: budget,
-            patience: 4 * d as u32,
+            patience: coarse_patience(kind) * d as u32,
             ftol: 1e-6,
         };
         let mut phase_a: Vec<(Vec<f64>, f64)> = chosen
@@ -541,7 +570,13 @@ impl Ctx<'_> {
                 }
             }
             // the seeds are optima of the full set already (STD: the GGX and Beckmann shapes)
-            for x in &starts[..n_seeds] {
+            // (STD: the GGX and Beckmann shapes); only the better of them on the coarse set is
+            // polished again (the other changed no ε on the 20 NBRDF materials), and both stay
+            // candidates for STD's result (nesting)
+            let mut seed_order: Vec<usize> = (0..n_seeds).collect();
+            seed_order.sort_by(|&a, &b| vals[a].total_cmp(&vals[b]).then(a.cmp(&b)));
+            seed_order.truncate(FINE_SEEDS);
+            for x in seed_order.iter().map(|&i| &starts[i]) {
                 if !tops.iter().any(|t| t == x) {
                     tops.push(x.clone());
                 }
@@ -882,8 +917,18 @@ const COARSE_STEP: usize = 4;
 /// … when the full set has at least this many pairs.
 const COARSE_MIN_PAIRS: usize = 8000;
 
-/// Full-set polishes started from the best coarse optima.
+/// Full-set polishes started from the best coarse optima …
 const FINE_STARTS: usize = 1;
+/// … and from the best of the seeds (STD: the GGX or Beckmann optimum).
+const FINE_SEEDS: usize = 1;
+
+/// Coarse-set Nelder–Mead stops after this many iterations per dimension without a relative
+/// improvement of 1e-6. STD keeps 4 (3 cost aluminium 0.33 % of ε); for the others 3 saves
+/// ~10 % of their evaluations and, with GGX and Beckmann's single start, cost at most 0.22 % of
+/// ε on the 20 NBRDF materials (nickel GGX; all other ratios ≤ 1.0008).
+fn coarse_patience(kind: ModelKind) -> u32 {
+    if kind == ModelKind::Std { 4 } else { 3 }
+}
 
 /// Fewest valid pairs a fit needs.
 const MIN_PAIRS: usize = 16;
@@ -952,9 +997,10 @@ pub(crate) fn fit_prepared(
     };
     let coarse =
         (opts.preset == Preset::Fast && n >= COARSE_MIN_PAIRS).then(|| prep.subsample(COARSE_STEP));
-    let ctx = Ctx {
+    // one context per model: the models run concurrently and each counts its own evaluations
+    let ctx_for = || Ctx {
         prep,
-        coarse,
+        coarse: coarse.as_ref(),
         opts: opts.clone(),
         smith: opts.smith.into(),
         rho_fixed,
@@ -963,92 +1009,137 @@ pub(crate) fn fit_prepared(
         evals: AtomicU64::new(0),
         best_bits: AtomicU64::new(f64::INFINITY.to_bits()),
     };
-    // order: GGX and Beckmann before STD (STD's fast search starts from their optima)
-    let mut order: Vec<ModelKind> = opts.models.clone();
-    order.sort_by_key(|k| match k {
-        ModelKind::Ggx => 0,
-        ModelKind::Beckmann => 1,
-        ModelKind::Std => 2,
-        ModelKind::Low => 3,
-    });
-    let mut done: HashMap<ModelKind, (ModelFit, Candidate)> = HashMap::new();
-    for kind in order {
-        let t0 = Instant::now();
-        ctx.evals.store(0, Ordering::Relaxed);
-        ctx.best_bits
-            .store(f64::INFINITY.to_bits(), Ordering::Relaxed);
-        let mut extra_evals = 0;
-        let cand = match opts.preset {
-            Preset::Paper => ctx.paper_fit(kind)?,
-            Preset::Fast => {
-                let mut seeds = Vec::new();
-                let mut alts = Vec::new();
-                if kind == ModelKind::Std {
-                    for k in [ModelKind::Ggx, ModelKind::Beckmann] {
-                        let cand = match done.get(&k) {
-                            Some((_, c)) => c.clone(),
-                            None => {
-                                // not requested: fit it for STD's sake, and count its cost
-                                let c = fast_candidate(&ctx, k, &[])?;
-                                extra_evals += ctx.evals.swap(0, Ordering::Relaxed);
-                                c
-                            }
-                        };
-                        let mut sh = cand.shape;
-                        sh.gamma = if k == ModelKind::Ggx { Some(2.0) } else { None };
-                        seeds.push(sh);
-                        alts.push(sh);
-                    }
-                }
-                let own = fast_candidate(&ctx, kind, &seeds)?;
-                // nesting: keep the best of STD's optimum and the GGX / Beckmann shapes
-                let mut best = (
-                    own.clone(),
-                    ctx.finish(&own).map_or(f64::INFINITY, |s| s.1.eps),
-                );
-                for sh in alts {
-                    if let Some((a, b, _)) = ctx.exact_factors(kind, &sh) {
-                        let c = Candidate {
-                            kind,
-                            shape: sh,
-                            a,
-                            b,
-                        };
-                        if let Some((_, sc)) = ctx.finish(&c)
-                            && sc.eps < best.1
-                        {
-                            best = (c, sc.eps);
-                        }
-                    }
-                }
-                best.0
-            }
-        };
-        if ctx.cancelled() {
-            return Err(FitError::Cancelled);
+    let wants = |k: ModelKind| opts.models.contains(&k);
+    let fast = opts.preset == Preset::Fast;
+    // STD's fast search starts from the GGX and Beckmann optima: those two are fitted whenever STD
+    // is asked for, and STD waits for them; Löw (and, for `paper`, everything) runs alongside
+    let need_ct = |k: ModelKind| wants(k) || (fast && wants(ModelKind::Std));
+    let fit_opt = |k: ModelKind| -> Option<Result<Fitted, FitError>> {
+        need_ct(k).then(|| run_model(&ctx_for(), k, &[], &notes))
+    };
+    let ((ggx, beckmann, std), low) = rayon::join(
+        || {
+            let (g, b) = rayon::join(|| fit_opt(ModelKind::Ggx), || fit_opt(ModelKind::Beckmann));
+            // a failed GGX or Beckmann fit is reported below (it is in the list whether asked
+            // for or not), so STD is skipped then
+            let failed = [&g, &b].iter().any(|d| matches!(d, Some(Err(_))));
+            let std = (wants(ModelKind::Std) && !failed).then(|| {
+                let deps: Vec<&Fitted> = if fast {
+                    [&g, &b]
+                        .into_iter()
+                        .filter_map(|d| d.as_ref().and_then(|r| r.as_ref().ok()))
+                        .collect()
+                } else {
+                    Vec::new()
+                };
+                run_model(&ctx_for(), ModelKind::Std, &deps, &notes)
+            });
+            (g, b, std)
+        },
+        || wants(ModelKind::Low).then(|| run_model(&ctx_for(), ModelKind::Low, &[], &notes)),
+    );
+    let mut done: HashMap<ModelKind, Fitted> = HashMap::new();
+    for (k, r) in [
+        (ModelKind::Ggx, ggx),
+        (ModelKind::Beckmann, beckmann),
+        (ModelKind::Std, std),
+        (ModelKind::Low, low),
+    ] {
+        if let Some(r) = r {
+            done.insert(k, r?);
         }
-        let Some((params, score)) = ctx.finish(&cand) else {
-            return Err(FitError::NotFittable(format!(
-                "model {kind}: the fitted parameters could not be evaluated"
-            )));
-        };
-        let fit = ModelFit {
-            warnings: warnings(&ctx, &params, &notes),
-            params,
-            eps: score.eps,
-            rmse: score.rmse,
-            n_pairs: score.n,
-            wall_s: t0.elapsed().as_secs_f64(),
-            evaluations: ctx.evals.load(Ordering::Relaxed) + extra_evals,
-            options: opts.clone(),
-        };
-        done.insert(kind, (fit, cand));
+    }
+    if cancel.load(Ordering::Relaxed) {
+        return Err(FitError::Cancelled);
+    }
+    // STD's count includes the GGX / Beckmann fits it needed when those were not asked for
+    let mut extra = 0;
+    for k in [ModelKind::Ggx, ModelKind::Beckmann] {
+        if !wants(k)
+            && let Some(f) = done.get(&k)
+        {
+            extra += f.0.evaluations;
+        }
+    }
+    if let Some(f) = done.get_mut(&ModelKind::Std) {
+        f.0.evaluations += extra;
     }
     Ok(opts
         .models
         .iter()
         .filter_map(|k| done.remove(k).map(|(f, _)| f))
         .collect())
+}
+
+/// A finished model: its report and the candidate it came from (STD's seeds).
+type Fitted = (ModelFit, Candidate);
+
+/// Fit one model in its own context; `deps` are the GGX and Beckmann fits STD starts from (fast
+/// preset). `wall_s` is this model's own time from its start to its end: models overlap, so the
+/// times do not add up to the material's wall time, and STD's excludes the fits it starts from.
+fn run_model(
+    ctx: &Ctx,
+    kind: ModelKind,
+    deps: &[&Fitted],
+    notes: &[String],
+) -> Result<Fitted, FitError> {
+    let t0 = Instant::now();
+    let cand = match ctx.opts.preset {
+        Preset::Paper => ctx.paper_fit(kind)?,
+        Preset::Fast => {
+            let mut seeds = Vec::new();
+            for (_, c) in deps {
+                let mut sh = c.shape;
+                sh.gamma = if c.kind == ModelKind::Ggx {
+                    Some(2.0)
+                } else {
+                    None
+                };
+                seeds.push(sh);
+            }
+            let own = fast_candidate(ctx, kind, &seeds)?;
+            // nesting: keep the best of STD's optimum and the GGX / Beckmann shapes
+            let mut best = (
+                own.clone(),
+                ctx.finish(&own).map_or(f64::INFINITY, |s| s.1.eps),
+            );
+            for sh in seeds {
+                if let Some((a, b, _)) = ctx.exact_factors(kind, &sh) {
+                    let c = Candidate {
+                        kind,
+                        shape: sh,
+                        a,
+                        b,
+                    };
+                    if let Some((_, sc)) = ctx.finish(&c)
+                        && sc.eps < best.1
+                    {
+                        best = (c, sc.eps);
+                    }
+                }
+            }
+            best.0
+        }
+    };
+    if ctx.cancelled() {
+        return Err(FitError::Cancelled);
+    }
+    let Some((params, score)) = ctx.finish(&cand) else {
+        return Err(FitError::NotFittable(format!(
+            "model {kind}: the fitted parameters could not be evaluated"
+        )));
+    };
+    let fit = ModelFit {
+        warnings: warnings(ctx, &params, notes),
+        params,
+        eps: score.eps,
+        rmse: score.rmse,
+        n_pairs: score.n,
+        wall_s: t0.elapsed().as_secs_f64(),
+        evaluations: ctx.evals.load(Ordering::Relaxed),
+        options: ctx.opts.clone(),
+    };
+    Ok((fit, cand))
 }
 
 /// The fast preset's fit of one model: the red shape search, then exact factors everywhere.
