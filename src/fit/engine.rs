@@ -165,6 +165,8 @@ pub(crate) struct Scratch {
     pub s: Vec<f64>,
     lam: Vec<f64>,
     items: Vec<Item>,
+    /// One selection buffer per channel, for the three channels' solves run side by side.
+    items3: [Vec<Item>; 3],
     resid: Vec<f64>,
     /// Warm start of the two-factor solver: the last pin and slope.
     pivot: Option<u32>,
@@ -417,6 +419,26 @@ impl Ctx<'_> {
         } else {
             1
         };
+        let rules: [FactorRule; 3] =
+            std::array::from_fn(|c| self.rule(kind, c, if c == 0 { b_fix } else { None }));
+        if channels == 3 && rules.iter().all(|r| r.a_fix.is_none() && r.b_fix.is_none()) {
+            // The three channels' exact factors are independent: solve them side by side (on an
+            // otherwise idle pool this halves the wall time of a sequential Nelder–Mead), and
+            // add the sums in channel order, so the result does not depend on the threads.
+            let s = &sc.s;
+            let [i0, i1, i2] = &mut sc.items3;
+            let [w0, w1, w2] = warm;
+            let one = |c: usize, w: &mut lad::Warm, items: &mut Vec<Item>| {
+                let r = &rules[c];
+                lad::lad_box_warm(&prep.m[c], s, r.a_max, r.b_max, w, items).sum_abs
+            };
+            let (e0, (e1, e2)) = rayon::join(
+                || one(0, w0, i0),
+                || rayon::join(|| one(1, w1, i1), || one(2, w2, i2)),
+            );
+            let eps = ((e0 + e1) + e2) / (3 * prep.geom.len().max(1)) as f64;
+            return self.note_eps(kind, e, eps);
+        }
         let mut total = 0.0;
         for (c, w) in warm.iter_mut().enumerate().take(channels) {
             let fix = if c == 0 { b_fix } else { None };
@@ -429,6 +451,11 @@ impl Ctx<'_> {
             };
         }
         let eps = total / (channels * prep.geom.len().max(1)) as f64;
+        self.note_eps(kind, e, eps)
+    }
+
+    /// Record ε of evaluation number `e` in the best so far, with a progress report every 32.
+    fn note_eps(&self, kind: ModelKind, e: u64, eps: f64) -> f64 {
         if eps.is_finite() {
             let prev = self.best_bits.fetch_min(eps.to_bits(), Ordering::Relaxed);
             if e.is_multiple_of(32) {
