@@ -469,32 +469,29 @@ pub(crate) fn ct_shape(
     }
     match dist {
         Distribution::Std(dd) => {
-            let s = dd.sigma_x();
+            let (inv_s2, inv_norm) = iso_consts(dd.sigma_x());
             let gamma = dd.gamma();
             let d = StdD {
                 gamma,
-                k: (1.0 / (s * s)) * (1.0 / (gamma - 1.0)),
-                inv_norm: 1.0 / (PI * s * s),
+                k: inv_s2 * (1.0 / (gamma - 1.0)),
+                inv_norm,
             };
             ct_fast(g, dd, &d, ni, smith, lam, out)
         }
         Distribution::Ggx(dd) => {
-            let s = dd.alpha_x();
-            let d = GgxD {
-                inv_s2: 1.0 / (s * s),
-                inv_norm: 1.0 / (PI * s * s),
-            };
-            ct_fast(g, dd, &d, ni, smith, lam, out)
+            let (inv_s2, inv_norm) = iso_consts(dd.alpha_x());
+            ct_fast(g, dd, &GgxD { inv_s2, inv_norm }, ni, smith, lam, out)
         }
         Distribution::Beckmann(dd) => {
-            let s = dd.alpha_x();
-            let d = BeckmannD {
-                inv_s2: 1.0 / (s * s),
-                inv_norm: 1.0 / (PI * s * s),
-            };
-            ct_fast(g, dd, &d, ni, smith, lam, out)
+            let (inv_s2, inv_norm) = iso_consts(dd.alpha_x());
+            ct_fast(g, dd, &BeckmannD { inv_s2, inv_norm }, ni, smith, lam, out)
         }
     }
+}
+
+/// 1/σ² and the normalisation 1/(πσ²) of an isotropic distribution, as the model core forms them.
+fn iso_consts(s: f64) -> (f64, f64) {
+    (1.0 / (s * s), 1.0 / (PI * s * s))
 }
 
 /// Löw shape s_k for every pair into `out`.
