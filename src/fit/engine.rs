@@ -554,7 +554,7 @@ impl Ctx<'_> {
         let mut order: Vec<usize> = (n_seeds..starts.len()).collect();
         order.sort_by(|&a, &b| vals[a].total_cmp(&vals[b]).then(a.cmp(&b)));
         let mut chosen: Vec<usize> = (0..n_seeds).collect();
-        // with seeds (STD from the GGX and Beckmann optima) one random start is enough
+        // with seeds (STD from the GGX and Beckmann optima) one random start is enough;
         // GGX and Beckmann (two shape parameters) use half of them, rounded up: with the default
         // patience a second start changed no ε on the 20 NBRDF materials
         let n_random = self.opts.polish_starts.unwrap_or(2);
@@ -596,10 +596,9 @@ impl Ctx<'_> {
                     tops.push(x.clone());
                 }
             }
-            // the seeds are optima of the full set already (STD: the GGX and Beckmann shapes)
-            // (STD: the GGX and Beckmann shapes); only the better of them on the coarse set is
-            // polished again (the other changed no ε on the 20 NBRDF materials), and both stay
-            // candidates for STD's result (nesting)
+            // the seeds (STD: the GGX and Beckmann shapes) are optima of the full set already;
+            // only the better of them on the coarse set is polished again (the other changed no
+            // ε on the 20 NBRDF materials), and both stay candidates for STD's result (nesting)
             let mut seed_order: Vec<usize> = (0..n_seeds).collect();
             seed_order.sort_by(|&a, &b| vals[a].total_cmp(&vals[b]).then(a.cmp(&b)));
             seed_order.truncate(FINE_SEEDS);
