@@ -136,17 +136,25 @@ pub(crate) fn offset_nonneg(r: &[f64], scratch: &mut Vec<Item>) -> f64 {
     weighted_median(scratch).map_or(0.0, |(a, _)| a.max(0.0))
 }
 
-/// Relative half-widths of the brackets around a slope hint, narrowest first: one pass over the
-/// data keeps only the items inside the widest, and the selection runs over the narrowest that
-/// holds the median (on the NBRDF materials ±5 % keeps ~40 % of the items, ±0.25 % a few %).
-const BRACKETS: [f64; 3] = [0.0025, 0.01, 0.05];
+thread_local! {
+    /// [`slope_median`]'s slope and weight buffers, one pair per thread.
+    static SLOPES: std::cell::RefCell<(Vec<f64>, Vec<f64>)> =
+        const { std::cell::RefCell::new((Vec::new(), Vec::new())) };
+}
+
+/// Relative half-width of the window around a slope hint that [`slope_median`] bins.
+const WINDOW: f64 = 0.05;
+/// Bins of that window (each 0.08 % of the hint wide; on the NBRDF materials ±5 % holds ~40 %
+/// of the items, so a bin holds a few hundred of 49,160).
+const BINS: usize = 128;
 
 /// The weighted median of the slopes (m_k − m_j)/(s_k − s_j) with weights |s_k − s_j| over
-/// k with s_k ≠ s_j. With a `hint` of where it lies, one pass sums the weight below and above
-/// the widest of [`BRACKETS`] around the hint and keeps only the items inside; a second pass over
-/// those finds the narrowest bracket holding the median and keeps only its items, and two
-/// sentinel items standing for the outside weight make the small selection exact. When the
-/// median is outside every bracket (or without a hint) all items are selected.
+/// k with s_k ≠ s_j. With a `hint` of where it lies, one pass sums the weights into [`BINS`]
+/// bins of the window hint·(1 ± [`WINDOW`]) (and below / above it) without storing anything,
+/// the cumulative weights name the bin that holds the median, and a second pass keeps only that
+/// bin's items; two sentinel items standing for the weight below and above the bin make that
+/// small selection exact (both passes compute each slope by the same expression, so they bin
+/// it alike). When the median is outside the window (or without a hint) all items are selected.
 fn slope_median(
     m: &[f64],
     s: &[f64],
@@ -155,73 +163,72 @@ fn slope_median(
     scratch: &mut Vec<Item>,
 ) -> Option<(f64, u32)> {
     let (mj, sj) = (m[j], s[j]);
+    let n = m.len().min(s.len());
+    let (m, s) = (&m[..n], &s[..n]);
     if let Some(h) = hint.filter(|h| h.is_finite()) {
-        let wide = BRACKETS[BRACKETS.len() - 1];
-        let d = wide * h.abs() + 1e-300;
-        let (lo, hi) = (h - d, h + d);
-        let (mut w_all, mut w_lo, mut w_hi) = (0.0, 0.0, 0.0);
-        scratch.clear();
-        for (k, (mk, sk)) in m.iter().zip(s).enumerate() {
-            if *sk == sj {
-                continue;
+        let d = WINDOW * h.abs() + 1e-300;
+        let lo = h - d;
+        let scale = BINS as f64 / (2.0 * d);
+        // bin of slope t: 0 below the window, 1..=BINS inside, BINS + 1 above (NaN → 0, but
+        // no slope is NaN: s_k ≠ s_j and both are finite)
+        let bin =
+            |t: f64| -> usize { ((t - lo) * scale + 1.0).clamp(0.0, BINS as f64 + 1.0) as usize };
+        let found = SLOPES.with_borrow_mut(|(tv, wv)| {
+            // the slopes and weights first, in a branch-free pass the compiler vectorises
+            // (s_k = s_j gives weight 0, and such items are never selected)
+            tv.clear();
+            wv.clear();
+            tv.extend(m.iter().zip(s).map(|(mk, sk)| (mk - mj) / (sk - sj)));
+            wv.extend(s.iter().map(|sk| (sk - sj).abs()));
+            let mut hist = [0.0f64; BINS + 2];
+            let mut w_all = 0.0;
+            for (t, w) in tv.iter().zip(wv.iter()) {
+                w_all += w;
+                hist[bin(*t).min(BINS + 1)] += w;
             }
-            let ds = sk - sj;
-            let w = ds.abs();
-            let t = (mk - mj) / ds;
-            w_all += w;
-            if t < lo {
-                w_lo += w;
-            } else if t > hi {
-                w_hi += w;
-            } else {
-                scratch.push(Item {
-                    v: t,
-                    w,
-                    k: k as u32,
-                });
+            let half = 0.5 * w_all;
+            if !(hist[0] < half && hist[BINS + 1] < half && scale.is_finite()) {
+                return None;
             }
-        }
-        let half = 0.5 * w_all;
-        if w_lo < half && w_hi < half && !scratch.is_empty() {
-            // weight below / above each narrower bracket
-            let nb = BRACKETS.len() - 1;
-            let mut lo_w = [w_lo; BRACKETS.len() - 1];
-            let mut hi_w = [w_hi; BRACKETS.len() - 1];
-            let bounds: [(f64, f64); BRACKETS.len() - 1] = std::array::from_fn(|l| {
-                let d = BRACKETS[l] * h.abs() + 1e-300;
-                (h - d, h + d)
+            let mut below = hist[0];
+            let mut b = 1;
+            while b <= BINS && below + hist[b] < half {
+                below += hist[b];
+                b += 1;
+            }
+            if b > BINS {
+                return None;
+            }
+            let above: f64 = hist[b + 1..].iter().sum();
+            scratch.clear();
+            for (k, (t, w)) in tv.iter().zip(wv.iter()).enumerate() {
+                if *w > 0.0 && bin(*t).min(BINS + 1) == b {
+                    scratch.push(Item {
+                        v: *t,
+                        w: *w,
+                        k: k as u32,
+                    });
+                }
+            }
+            Some((below, above))
+        });
+        if let Some((below, above)) = found
+            && !scratch.is_empty()
+        {
+            scratch.push(Item {
+                v: f64::NEG_INFINITY,
+                w: below,
+                k: u32::MAX,
             });
-            for it in scratch.iter() {
-                for l in 0..nb {
-                    if it.v < bounds[l].0 {
-                        lo_w[l] += it.w;
-                    } else if it.v > bounds[l].1 {
-                        hi_w[l] += it.w;
-                    }
-                }
-            }
-            let mut sent = (w_lo, w_hi);
-            if let Some(l) = (0..nb).find(|&l| lo_w[l] < half && hi_w[l] < half) {
-                let (blo, bhi) = bounds[l];
-                scratch.retain(|it| it.v >= blo && it.v <= bhi);
-                sent = (lo_w[l], hi_w[l]);
-            }
-            if !scratch.is_empty() {
-                scratch.push(Item {
-                    v: f64::NEG_INFINITY,
-                    w: sent.0,
-                    k: u32::MAX,
-                });
-                scratch.push(Item {
-                    v: f64::INFINITY,
-                    w: sent.1,
-                    k: u32::MAX,
-                });
-                if let Some(r) = weighted_median(scratch)
-                    && r.1 != u32::MAX
-                {
-                    return Some(r);
-                }
+            scratch.push(Item {
+                v: f64::INFINITY,
+                w: above,
+                k: u32::MAX,
+            });
+            if let Some(r) = weighted_median(scratch)
+                && r.1 != u32::MAX
+            {
+                return Some(r);
             }
         }
     }
