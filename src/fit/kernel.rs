@@ -15,14 +15,17 @@
 //! - The per-pair loop is branch-free straight-line arithmetic that the compiler vectorises: the
 //!   exponential and logarithm it needs are [`exp_v`] and [`ln1p_v`] below (classic Cody–Waite
 //!   reduction with a Taylor / fdlibm polynomial, no table, no call), and every guard of the
-//!   reference formulas is a select. No fused multiply-add is used anywhere, so the results are
-//!   the same bits on every x86-64 CPU.
+//!   reference formulas is a select. The passes are compiled twice, for baseline x86-64 (SSE2,
+//!   two lanes) and for AVX2 (four), and the AVX2 build runs where the CPU has it (detected at
+//!   run time; the crate's only `unsafe`, with its proof). No fused multiply-add is used
+//!   anywhere, so both builds give the same bits and a fit does not depend on the CPU.
 //!
 //! The reference is the straightforward per-pair evaluation through the model core's own
 //! `d`, `lambda` and [`fresnel_dielectric`] ([`ct_reference`], [`low_reference`]); the fast path
 //! is used when the set and the shape are in its domain (cos θh ≥ 1e-30, ni ≥ 1, B, C ≥ 0) and
 //! the reference otherwise. The tests below check the fast path against the reference (relative
-//! 1e-13) and the reference against `Model::eval` (relative 1e-12) over the parameter domain.
+//! 1e-13, plus the conditioning of e^y), the reference against `Model::eval` (relative 1e-12)
+//! over the parameter domain, and the two builds against each other (bit for bit).
 //!
 //! Owns: this evaluation. Must not touch: the formulas' definitions (they live in `brdf`).
 
