@@ -441,8 +441,7 @@ impl Ctx<'_> {
         }
         let mut total = 0.0;
         for (c, w) in warm.iter_mut().enumerate().take(channels) {
-            let fix = if c == 0 { b_fix } else { None };
-            let rule = self.rule(kind, c, fix);
+            let rule = rules[c];
             total += if rule.a_fix.is_none() && rule.b_fix.is_none() {
                 lad::lad_box_warm(&prep.m[c], &sc.s, rule.a_max, rule.b_max, w, &mut sc.items)
                     .sum_abs

@@ -149,12 +149,13 @@ const WINDOW: f64 = 0.05;
 const BINS: usize = 128;
 
 /// The weighted median of the slopes (m_k − m_j)/(s_k − s_j) with weights |s_k − s_j| over
-/// k with s_k ≠ s_j. With a `hint` of where it lies, one pass sums the weights into [`BINS`]
-/// bins of the window hint·(1 ± [`WINDOW`]) (and below / above it) without storing anything,
-/// the cumulative weights name the bin that holds the median, and a second pass keeps only that
-/// bin's items; two sentinel items standing for the weight below and above the bin make that
-/// small selection exact (both passes compute each slope by the same expression, so they bin
-/// it alike). When the median is outside the window (or without a hint) all items are selected.
+/// k with s_k ≠ s_j. With a `hint` of where it lies, one vectorised pass stores every slope and
+/// weight in per-thread buffers, a second sums the weights into [`BINS`] bins of the window
+/// hint·(1 ± [`WINDOW`]) (and below / above it), the cumulative weights name the bin that holds
+/// the median, and a third keeps only that bin's items; two sentinel items standing for the
+/// weight below and above the bin make that small selection exact. When the median is outside
+/// the window, all items are selected from the stored slopes; without a hint they are computed
+/// here.
 fn slope_median(
     m: &[f64],
     s: &[f64],
@@ -165,7 +166,9 @@ fn slope_median(
     let (mj, sj) = (m[j], s[j]);
     let n = m.len().min(s.len());
     let (m, s) = (&m[..n], &s[..n]);
-    if let Some(h) = hint.filter(|h| h.is_finite()) {
+    let hint = hint.filter(|h| h.is_finite());
+    let hinted = hint.is_some();
+    if let Some(h) = hint {
         let d = WINDOW * h.abs() + 1e-300;
         let lo = h - d;
         let scale = BINS as f64 / (2.0 * d);
@@ -233,17 +236,34 @@ fn slope_median(
         }
     }
     scratch.clear();
-    scratch.extend(
-        m.iter()
-            .zip(s)
-            .enumerate()
-            .filter(|(_, (_, sk))| **sk != sj)
-            .map(|(k, (mk, sk))| Item {
-                v: (mk - mj) / (sk - sj),
-                w: (sk - sj).abs(),
-                k: k as u32,
-            }),
-    );
+    if hinted {
+        // the hinted pass already holds every slope and weight (w > 0 exactly when s_k ≠ s_j)
+        SLOPES.with_borrow(|(tv, wv)| {
+            scratch.extend(
+                tv.iter()
+                    .zip(wv)
+                    .enumerate()
+                    .filter(|(_, (_, w))| **w > 0.0)
+                    .map(|(k, (t, w))| Item {
+                        v: *t,
+                        w: *w,
+                        k: k as u32,
+                    }),
+            )
+        });
+    } else {
+        scratch.extend(
+            m.iter()
+                .zip(s)
+                .enumerate()
+                .filter(|(_, (_, sk))| **sk != sj)
+                .map(|(k, (mk, sk))| Item {
+                    v: (mk - mj) / (sk - sj),
+                    w: (sk - sj).abs(),
+                    k: k as u32,
+                }),
+        );
+    }
     weighted_median(scratch)
 }
 
