@@ -12,6 +12,13 @@
 //! - with a, b ≥ 0: if the unconstrained optimum is infeasible, the constrained one lies on the
 //!   boundary (convexity), where each side is a one-factor problem with a clamped median.
 //!
+//! - a sequence of nearby problems (the shapes a local search visits) is solved on a band: the
+//!   points near a reference line (the last optimum's) within a trust box of the factors keep
+//!   their residual's sign in the box, so their part of the sum is linear there and a lower bound
+//!   everywhere; the reduced problem on the band's few points has the same optimum whenever its
+//!   own lies in the box ([`lad_box_warm`]; one pass over the data instead of a few per descent
+//!   step; the full descent runs when the box cannot be placed).
+//!
 //! Weighted medians use a three-way quickselect: O(N) expected, no sort.
 //!
 //! Owns: these solvers. Must not touch: models, files.
@@ -309,18 +316,26 @@ fn l1_and_optimal(m: &[f64], s: &[f64], a: f64, b: f64, j: usize, k: usize) -> (
 }
 
 /// Warm start of the two-factor solver for a sequence of nearby problems (the shapes a local
-/// search visits): the two data points the last optimal line passed through, and its slope.
+/// search visits): the last optimal line, the trust box around it that [`lad_band`] tries first,
+/// and the two data points the line passed through.
 #[derive(Debug, Clone, Copy, Default)]
 pub(crate) struct Warm {
     /// The last line's two pins (j, k).
     pub pins: Option<(u32, u32)>,
     /// The last slope.
     pub hint: Option<f64>,
+    /// The last optimum (a, b).
+    pub line: Option<(f64, f64)>,
+    /// Half-widths (in a and in b) of the trust box of the next solve.
+    pub radius: (f64, f64),
 }
 
-/// [`lad_box`] warm-started from `warm`, which it updates. The line through the last pins is
-/// tried first: when the subgradient condition holds there (the optimal vertex did not move,
-/// common late in a local search), one pass over the data is the whole solve.
+/// [`lad_box`] warm-started from `warm`, which it updates. With a previous optimum, the problem
+/// is first solved exactly on the points near that line ([`lad_band`]): one pass over the data
+/// instead of a few per descent step. When the optimum leaves the trust box the box grows
+/// eightfold, twice at most; then (and for the first problem of a sequence) Wesolowsky's descent
+/// runs on all the data, first trying the line through the last pins: when the subgradient
+/// condition holds there, one pass is the whole solve.
 pub(crate) fn lad_box_warm(
     m: &[f64],
     s: &[f64],
@@ -330,6 +345,62 @@ pub(crate) fn lad_box_warm(
     scratch: &mut Vec<Item>,
 ) -> Lad {
     let n = m.len();
+    if let Some(last) = warm.line {
+        let face = Face::of(last, a_max, b_max);
+        // the reference line: on a face, the last optimum (it lies on the face); else the line
+        // through the last optimum's two pins on the new data when they are distinct (it follows
+        // a change of the shape's scale), else the last optimum
+        let reference = match warm.pins {
+            Some((j, k))
+                if face.is_none()
+                    && (j as usize) < n
+                    && (k as usize) < n
+                    && s[j as usize] != s[k as usize] =>
+            {
+                let (j, k) = (j as usize, k as usize);
+                let b = (m[k] - m[j]) / (s[k] - s[j]);
+                (m[j] - b * s[j], b)
+            }
+            _ => last,
+        };
+        let walk = |from: (f64, f64), shrink: bool, scratch: &mut Vec<Item>| {
+            band_walk(m, s, a_max, b_max, face, from, warm.radius, shrink, scratch)
+        };
+        let found = walk(reference, true, scratch).or_else(|| {
+            // a second reference: the exact solution on every 8th point
+            (n >= SUB_MIN).then(|| {
+                let sub = SUB.with_borrow_mut(|(ms, ss)| {
+                    ms.clear();
+                    ss.clear();
+                    ms.extend(m.iter().step_by(8));
+                    ss.extend(s.iter().step_by(8));
+                    lad_line(ms, ss, None, Some(reference.1), scratch)
+                });
+                walk((sub.a, sub.b), false, scratch)
+            })?
+        });
+        if let Some((lad, pins)) = found {
+            // the next box: twice this solve's move from the reference, shrinking by half at
+            // most per solve
+            let floor = radius_floor(lad.a, lad.b);
+            warm.radius = (
+                (2.0 * (lad.a - reference.0).abs())
+                    .max(0.5 * warm.radius.0)
+                    .max(floor.0),
+                (2.0 * (lad.b - reference.1).abs())
+                    .max(0.5 * warm.radius.1)
+                    .max(floor.1),
+            );
+            warm.line = Some((lad.a, lad.b));
+            if let Some(p) = pins {
+                warm.pins = Some(p);
+            }
+            warm.hint = Some(lad.b);
+            #[cfg(test)]
+            BAND_SOLVES.with(|c| c.set(c.get() + 1));
+            return lad;
+        }
+    }
     let mut free = None;
     if let Some((j, k)) = warm.pins
         && (j as usize) < n
@@ -360,7 +431,508 @@ pub(crate) fn lad_box_warm(
     };
     warm.pins = Some((from, free.pivot));
     warm.hint = Some(free.b);
-    lad_box_from_free(m, s, a_max, b_max, free, scratch)
+    let lad = lad_box_from_free(m, s, a_max, b_max, free, scratch);
+    let floor = radius_floor(lad.a, lad.b);
+    warm.line = Some((lad.a, lad.b));
+    // the first box: 2 % of the mean residual in a, and in b·mean(s) (about 5 % of the points)
+    let ma = lad.sum_abs / n.max(1) as f64;
+    let sm = s.iter().sum::<f64>() / n.max(1) as f64;
+    warm.radius = (
+        (0.02 * ma).max(floor.0),
+        (0.02 * ma / sm.max(1e-300)).max(floor.1),
+    );
+    lad
+}
+
+/// Fewest points for which [`lad_box_warm`] tries a reference from every 8th point.
+const SUB_MIN: usize = 2048;
+
+thread_local! {
+    /// [`lad_box_warm`]'s every-8th-point buffers, one pair per thread.
+    static SUB: std::cell::RefCell<(Vec<f64>, Vec<f64>)> =
+        const { std::cell::RefCell::new((Vec::new(), Vec::new())) };
+}
+
+#[cfg(test)]
+thread_local! {
+    /// Solves [`lad_box_warm`] finished on a band (tests check the path is taken).
+    static BAND_SOLVES: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
+}
+
+/// Up to four [`lad_band`] solves from `from`: after each miss the box is re-centred on the
+/// reduced optimum, grown eightfold when the reduced problem has none, and (with `shrink`)
+/// narrowed fourfold when it held too many points. `None` when none succeeded.
+#[allow(clippy::too_many_arguments)]
+fn band_walk(
+    m: &[f64],
+    s: &[f64],
+    a_max: f64,
+    b_max: f64,
+    face: Option<Face>,
+    from: (f64, f64),
+    radius: (f64, f64),
+    shrink: bool,
+    scratch: &mut Vec<Item>,
+) -> Option<(Lad, Option<(u32, u32)>)> {
+    let ((mut a0, mut b0), (mut ra, mut rb)) = (from, radius);
+    for _ in 0..4 {
+        match lad_band(m, s, a0, b0, ra, rb, a_max, b_max, face, scratch) {
+            BandOutcome::Solved(lad, pins) => return Some((lad, pins)),
+            BandOutcome::Outside(Some((x, y))) => {
+                // the true optimum is most likely near the reduced one
+                a0 += x;
+                b0 += y;
+            }
+            BandOutcome::Outside(None) => {
+                ra *= 8.0;
+                rb *= 8.0;
+            }
+            BandOutcome::Wide if shrink => {
+                ra *= 0.25;
+                rb *= 0.25;
+            }
+            BandOutcome::Wide => return None,
+        }
+    }
+    None
+}
+
+/// Smallest trust box: a relative 1e-6 of the line's size (a box of zero width holds nothing).
+fn radius_floor(a: f64, b: f64) -> (f64, f64) {
+    let scale = a.abs() + b.abs();
+    let f = if scale > 0.0 { 1e-6 * scale } else { 1e-12 };
+    (f, f)
+}
+
+/// The points of a two-factor problem near a reference line (a0, b0), and what the others add.
+/// A point whose residual r = m − a0 − b0·s satisfies |r| ≥ A + B·s keeps the sign of r for
+/// every line (a0 + x, b0 + y) with |x| ≤ A and |y| ≤ B, so its term |r − x − y·s| equals
+/// sign(r)·(r − x − y·s) in that box, and is at least that everywhere (|z| ≥ sign(r)·z).
+#[derive(Debug, Default)]
+struct Band {
+    /// Residuals of the points kept.
+    r: Vec<f64>,
+    /// Their shapes.
+    s: Vec<f64>,
+    /// Their indices in the data.
+    k: Vec<u32>,
+    /// Σ |r| over the points left out.
+    out_abs: f64,
+    /// Σ sign(r) over the points left out.
+    g0: f64,
+    /// Σ sign(r)·s over the points left out.
+    g1: f64,
+}
+
+thread_local! {
+    /// [`lad_band`]'s buffers, one per thread.
+    static BAND: std::cell::RefCell<Band> = std::cell::RefCell::new(Band::default());
+}
+
+/// What [`lad_band`] found.
+enum BandOutcome {
+    /// The exact optimum, with its two pins (data indices) when it is a vertex of the free
+    /// problem.
+    Solved(Lad, Option<(u32, u32)>),
+    /// The optimum of the reduced problem (x, y from the reference line) is outside the trust
+    /// box, or it has none.
+    Outside(Option<(f64, f64)>),
+    /// Too many points are near the line for the reduced problem to pay.
+    Wide,
+}
+
+/// Two-factor LAD in the box a ∈ [0, a_max], b ∈ [0, b_max], solved exactly on the points near
+/// the line (a0, b0) (a [`Band`] of half-widths `ra`, `rb`). The reduced objective
+/// F(x, y) = Σ_band |r − x − y·s| + Σ_out sign(r)·(r − x − y·s) is convex, equal to the full one
+/// in the trust box and below it everywhere; so a minimiser of F over the feasible set that lies
+/// in the trust box minimises the full objective there too: f(z) ≥ F(z) ≥ F(x*) = f(x*). F is
+/// minimised by the same descent and face rules as the full problem (Wesolowsky's pinned weighted
+/// medians; the linear part is one more item at ±∞), on the band's points only.
+#[allow(clippy::too_many_arguments)]
+fn lad_band(
+    m: &[f64],
+    s: &[f64],
+    a0: f64,
+    b0: f64,
+    ra: f64,
+    rb: f64,
+    a_max: f64,
+    b_max: f64,
+    face: Option<Face>,
+    items: &mut Vec<Item>,
+) -> BandOutcome {
+    BAND.with_borrow_mut(|band| {
+        let n = m.len().min(s.len());
+        if !band_pass(&m[..n], &s[..n], a0, b0, ra, rb, band) {
+            return BandOutcome::Wide;
+        }
+        if let Some(face) = face
+            && let Some(out) = band_on_face(band, face, a0, b0, ra, rb, a_max, b_max, items)
+        {
+            return out;
+        }
+        let (mut x, mut y, mut pins) = match band_line(band, ra, rb, items) {
+            None => return BandOutcome::Outside(None),
+            Some(BandLine::Escape { x, y }) => return BandOutcome::Outside(Some((x, y))),
+            Some(BandLine::Vertex { x, y, j, k }) => (x, y, Some((band.k[j], band.k[k]))),
+        };
+        let (mut a, mut b) = (a0 + x, b0 + y);
+        if !(a >= 0.0 && b >= 0.0 && a <= a_max && b <= b_max) {
+            // only the faces the free optimum violates can hold the constrained one (convexity);
+            // on a face the fixed factor is exactly the bound
+            pins = None;
+            let mut best = (f64::INFINITY, x, y, a, b);
+            for (violated, af) in [(a < 0.0, 0.0), (a > a_max, a_max)] {
+                if violated {
+                    let xf = af - a0;
+                    let bf = (b0 + band_face_slope(band, xf, items)).clamp(0.0, b_max);
+                    let f = band_value(band, xf, bf - b0);
+                    if f < best.0 {
+                        best = (f, xf, bf - b0, af, bf);
+                    }
+                }
+            }
+            for (violated, bf) in [(b < 0.0, 0.0), (b > b_max, b_max)] {
+                if violated {
+                    let yf = bf - b0;
+                    let af = (a0 + band_face_offset(band, yf, items)).clamp(0.0, a_max);
+                    let f = band_value(band, af - a0, yf);
+                    if f < best.0 {
+                        best = (f, af - a0, yf, af, bf);
+                    }
+                }
+            }
+            if !best.0.is_finite() {
+                return BandOutcome::Outside(None);
+            }
+            (_, x, y, a, b) = best;
+        }
+        if !(x.abs() <= ra && y.abs() <= rb) {
+            return BandOutcome::Outside(Some((x, y)));
+        }
+        let sum_abs = band.out_abs + band_value(band, x, y);
+        BandOutcome::Solved(
+            Lad {
+                a,
+                b,
+                sum_abs,
+                pivot: pins.map_or(0, |p| p.1),
+            },
+            pins,
+        )
+    })
+}
+
+/// Fill `band` with the points near the line (a0, b0); false when more than half of the data
+/// is.
+fn band_pass(m: &[f64], s: &[f64], a0: f64, b0: f64, ra: f64, rb: f64, band: &mut Band) -> bool {
+    band.r.clear();
+    band.s.clear();
+    band.k.clear();
+    let (mut out_abs, mut g0, mut g1) = (0.0, 0.0, 0.0);
+    let cap = m.len() / 4;
+    for (i, (mi, si)) in m.iter().zip(s).enumerate() {
+        let r = mi - a0 - b0 * si;
+        if r.abs() >= ra + rb * si {
+            // |r| > 0 here (ra > 0), so the sign is that of a nonzero number
+            let sg = if r > 0.0 { 1.0 } else { -1.0 };
+            out_abs += r.abs();
+            g0 += sg;
+            g1 += sg * si;
+        } else {
+            if band.r.len() >= cap {
+                return false;
+            }
+            band.r.push(r);
+            band.s.push(*si);
+            band.k.push(i as u32);
+        }
+    }
+    band.out_abs = out_abs;
+    band.g0 = g0;
+    band.g1 = g1;
+    true
+}
+
+/// F(x, y) without the constant Σ_out |r|.
+fn band_value(band: &Band, x: f64, y: f64) -> f64 {
+    let near: f64 = band
+        .r
+        .iter()
+        .zip(&band.s)
+        .map(|(r, s)| (r - x - y * s).abs())
+        .sum();
+    near - band.g0 * x - band.g1 * y
+}
+
+/// The item at ±∞ standing for a linear term c·t of a weighted-median objective in t:
+/// c·t = c·|t − (−∞)| + const for c > 0, and −c·|t − ∞| + const for c < 0.
+fn linear_item(c: f64) -> Option<Item> {
+    (c != 0.0).then(|| Item {
+        v: if c > 0.0 {
+            f64::NEG_INFINITY
+        } else {
+            f64::INFINITY
+        },
+        w: c.abs(),
+        k: u32::MAX,
+    })
+}
+
+/// Where [`band_line`]'s descent ended.
+enum BandLine {
+    /// The minimiser (x, y) of F, a vertex through the band points `j` and `k`.
+    Vertex { x: f64, y: f64, j: usize, k: usize },
+    /// F decreases without bound along a line; (x, y) is just outside the trust box that way.
+    Escape { x: f64, y: f64 },
+}
+
+/// The unconstrained minimiser of F by pinned descent on the band's points; `None` when the
+/// slope is undetermined (every weight zero).
+fn band_line(band: &Band, ra: f64, rb: f64, items: &mut Vec<Item>) -> Option<BandLine> {
+    let (r, s) = (&band.r, &band.s);
+    let nb = r.len();
+    // pin first through the point nearest the reference line
+    let mut j = (0..nb).min_by(|&p, &q| r[p].abs().total_cmp(&r[q].abs()))?;
+    let mut best: Option<(f64, f64, f64, usize, usize)> = None;
+    for _ in 0..100 {
+        let (rj, sj) = (r[j], s[j]);
+        items.clear();
+        items.extend((0..nb).filter(|&i| s[i] != sj).map(|i| Item {
+            v: (r[i] - rj) / (s[i] - sj),
+            w: (s[i] - sj).abs(),
+            k: i as u32,
+        }));
+        // along the line through point j, x = r_j − y·s_j: the left-out points add
+        // −g0·x − g1·y = (g0·s_j − g1)·y + const
+        items.extend(linear_item(band.g0 * sj - band.g1));
+        let (y, k) = weighted_median(items)?;
+        if k == u32::MAX {
+            // F decreases without bound along this line: a point just outside the trust box that
+            // way, from which the caller looks again
+            let ye = if y > 0.0 { 2.0 * rb } else { -2.0 * rb };
+            let xe = (rj - ye * sj).clamp(-2.0 * ra, 2.0 * ra);
+            return Some(BandLine::Escape { x: xe, y: ye });
+        }
+        let k = k as usize;
+        let x = rj - y * sj;
+        // F and the subgradient condition at the vertex (j, k), as in [`l1_and_optimal`], with
+        // the left-out points counted by their fixed signs
+        let (mut f, mut q0, mut q1, mut ties) = (0.0, band.g0, band.g1, false);
+        for i in 0..nb {
+            let e = r[i] - x - y * s[i];
+            f += e.abs();
+            if i == j || i == k {
+                continue;
+            }
+            if e > 0.0 {
+                q0 += 1.0;
+                q1 += s[i];
+            } else if e < 0.0 {
+                q0 -= 1.0;
+                q1 -= s[i];
+            } else {
+                ties = true;
+            }
+        }
+        f -= band.g0 * x + band.g1 * y;
+        if best.is_some_and(|b| f >= b.0) {
+            break;
+        }
+        best = Some((f, x, y, j, k));
+        if !ties && s[k] != s[j] {
+            let lk = (q1 - q0 * s[j]) / (s[k] - s[j]);
+            let lj = q0 - lk;
+            let tol = 1.0 + 1e-12;
+            if lj.abs() <= tol && lk.abs() <= tol {
+                break;
+            }
+        }
+        j = k;
+    }
+    best.map(|(_, x, y, j, k)| BandLine::Vertex { x, y, j, k })
+}
+
+/// The y minimising F(xf, y): a weighted median of (r − xf)/s (weights s, over s > 0) with the
+/// left-out points' −g1·y; ±∞ when F decreases without bound that way.
+fn band_face_slope(band: &Band, xf: f64, items: &mut Vec<Item>) -> f64 {
+    band_face_slope_at(band, xf, items).map_or(0.0, |(y, _)| y)
+}
+
+/// [`band_face_slope`] with the band index of the item it lands on (`u32::MAX` for ±∞).
+fn band_face_slope_at(band: &Band, xf: f64, items: &mut Vec<Item>) -> Option<(f64, u32)> {
+    items.clear();
+    items.extend(
+        band.r
+            .iter()
+            .zip(&band.s)
+            .enumerate()
+            .filter(|(_, (_, s))| **s > 0.0)
+            .map(|(i, (r, s))| Item {
+                v: (r - xf) / s,
+                w: *s,
+                k: i as u32,
+            }),
+    );
+    items.extend(linear_item(-band.g1));
+    weighted_median(items)
+}
+
+/// The x minimising F(x, yf): the median of r − yf·s with the left-out points' −g0·x.
+fn band_face_offset(band: &Band, yf: f64, items: &mut Vec<Item>) -> f64 {
+    band_face_offset_at(band, yf, items).map_or(0.0, |(x, _)| x)
+}
+
+/// [`band_face_offset`] with the band index of the item it lands on (`u32::MAX` for ±∞).
+fn band_face_offset_at(band: &Band, yf: f64, items: &mut Vec<Item>) -> Option<(f64, u32)> {
+    items.clear();
+    items.extend(
+        band.r
+            .iter()
+            .zip(&band.s)
+            .enumerate()
+            .map(|(i, (r, s))| Item {
+                v: r - yf * s,
+                w: 1.0,
+                k: i as u32,
+            }),
+    );
+    items.extend(linear_item(-band.g0));
+    weighted_median(items)
+}
+
+/// A face of the box a ∈ [0, a_max], b ∈ [0, b_max] that an optimum lies on (not a corner).
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Face {
+    /// a = 0.
+    ALo,
+    /// a = a_max.
+    AHi,
+    /// b = 0.
+    BLo,
+    /// b = b_max.
+    BHi,
+}
+
+impl Face {
+    /// The face a line (a, b) lies on, if exactly one of its factors is at a bound.
+    fn of((a, b): (f64, f64), a_max: f64, b_max: f64) -> Option<Face> {
+        let fa = if a == 0.0 {
+            Some(Face::ALo)
+        } else if a == a_max {
+            Some(Face::AHi)
+        } else {
+            None
+        };
+        let fb = if b == 0.0 {
+            Some(Face::BLo)
+        } else if b == b_max {
+            Some(Face::BHi)
+        } else {
+            None
+        };
+        match (fa, fb) {
+            (Some(f), None) | (None, Some(f)) => Some(f),
+            _ => None,
+        }
+    }
+}
+
+/// The optimum on `face` of the reduced problem, when it is also the constrained optimum (the
+/// optimality condition of the box problem holds there: a subgradient of F whose component along
+/// the face is 0 and whose other component points into the box) and lies in the trust box;
+/// `None` when that cannot be shown, so the caller solves the free problem first.
+#[allow(clippy::too_many_arguments)]
+fn band_on_face(
+    band: &Band,
+    face: Face,
+    a0: f64,
+    b0: f64,
+    ra: f64,
+    rb: f64,
+    a_max: f64,
+    b_max: f64,
+    items: &mut Vec<Item>,
+) -> Option<BandOutcome> {
+    let (r, s) = (&band.r, &band.s);
+    let a_face = matches!(face, Face::ALo | Face::AHi);
+    // the face point and the band index of the zero residual the 1-D median put there
+    let (a, b, k) = if a_face {
+        let a = if face == Face::ALo { 0.0 } else { a_max };
+        let (y, k) = band_face_slope_at(band, a - a0, items)?;
+        let b = b0 + y;
+        if k == u32::MAX || !(b > 0.0 && b < b_max) {
+            return None;
+        }
+        (a, b, k as usize)
+    } else {
+        let b = if face == Face::BLo { 0.0 } else { b_max };
+        let (x, k) = band_face_offset_at(band, b - b0, items)?;
+        let a = a0 + x;
+        if k == u32::MAX || !(a > 0.0 && a < a_max) {
+            return None;
+        }
+        (a, b, k as usize)
+    };
+    let (x, y) = (a - a0, b - b0);
+    if !(x.abs() <= ra && y.abs() <= rb) {
+        return Some(BandOutcome::Outside(Some((x, y))));
+    }
+    // Σ sign(e)·(1, s) over nonzero residuals, the left-out points by their fixed signs
+    let (mut near, mut q0, mut q1) = (0.0, band.g0, band.g1);
+    for i in 0..r.len() {
+        let e = r[i] - x - y * s[i];
+        near += e.abs();
+        if i == k {
+            continue;
+        }
+        if e > 0.0 {
+            q0 += 1.0;
+            q1 += s[i];
+        } else if e < 0.0 {
+            q0 -= 1.0;
+            q1 -= s[i];
+        } else {
+            return None;
+        }
+    }
+    // subgradients: g = −(q0, q1) − λ·(1, s_k), λ ∈ [−1, 1]; the component along the face must
+    // vanish, and the other must not point out of the box (g_a ≥ 0 at a = 0, ≤ 0 at a_max, …)
+    let tol = 1.0 + 1e-12;
+    let ok = if a_face {
+        let sk = s[k];
+        if sk <= 0.0 {
+            return None;
+        }
+        let lambda = -q1 / sk;
+        let ga = -q0 - lambda;
+        lambda.abs() <= tol
+            && if face == Face::ALo {
+                ga >= 0.0
+            } else {
+                ga <= 0.0
+            }
+    } else {
+        let lambda = -q0;
+        let gb = -q1 - lambda * s[k];
+        lambda.abs() <= tol
+            && if face == Face::BLo {
+                gb >= 0.0
+            } else {
+                gb <= 0.0
+            }
+    };
+    ok.then(|| {
+        BandOutcome::Solved(
+            Lad {
+                a,
+                b,
+                sum_abs: band.out_abs + near - band.g0 * x - band.g1 * y,
+                pivot: band.k[k],
+            },
+            None,
+        )
+    })
 }
 
 /// Unconstrained two-factor LAD by Wesolowsky's descent, pinned first through `start`; `hint`
@@ -769,6 +1341,49 @@ mod tests {
                 fit.sum_abs
             );
         }
+    }
+
+    #[test]
+    fn warm_band_solves_match_the_full_solver_along_a_search() {
+        // a local search's sequence of nearby problems: the shape's scale and spread drift, as
+        // a Nelder–Mead polish moves σ; free optima, optima on the a = 0 face (neg) and on the
+        // upper faces of a small box, on sets large enough for the every-8th-point reference
+        let before = BAND_SOLVES.with(|c| c.get());
+        let mut solves = 0;
+        for (seed, neg, a_max, b_max) in [
+            (1, false, f64::INFINITY, f64::INFINITY),
+            (2, true, f64::INFINITY, f64::INFINITY),
+            (3, false, 0.03, 0.69),
+            (4, true, f64::INFINITY, 0.5),
+        ] {
+            let (m, s0) = data(4000 + seed as usize, 500 + seed, neg);
+            let mut warm = Warm::default();
+            let mut sc = Vec::new();
+            for t in 0..40 {
+                // steps of varying size, back and forth, like reflections and contractions
+                let u = 0.02 * ((t as f64 * 0.7).sin() + 0.3 * (t as f64 * 2.3).cos());
+                let s: Vec<f64> = s0.iter().map(|x| x * (1.0 + u) + u * x * x * 0.1).collect();
+                let got = lad_box_warm(&m, &s, a_max, b_max, &mut warm, &mut sc);
+                let want = lad_box(&m, &s, a_max, b_max, None, None, &mut sc);
+                let tol = 1e-12 * want.sum_abs;
+                assert!(
+                    (got.sum_abs - want.sum_abs).abs() <= tol,
+                    "seed {seed} step {t}: {} vs {}",
+                    got.sum_abs,
+                    want.sum_abs
+                );
+                // the reported sum is that of the reported factors, which are feasible
+                assert!((l1(&m, &s, got.a, got.b) - got.sum_abs).abs() <= tol);
+                assert!((0.0..=a_max).contains(&got.a) && (0.0..=b_max).contains(&got.b));
+                solves += 1;
+            }
+        }
+        let banded = BAND_SOLVES.with(|c| c.get()) - before;
+        // (74 of 160 when written: the exact fallback must not be the only path tested)
+        assert!(
+            4 * banded >= solves,
+            "{banded} of {solves} solves on a band"
+        );
     }
 
     #[test]
