@@ -508,7 +508,7 @@ impl Ctx<'_> {
 
     /// The fast preset's red-channel shape search: random points and the seeds on the coarse
     /// set, Nelder–Mead from the best few on the coarse set, then Nelder–Mead on the full set
-    /// from the best coarse optimum and from the seeds.
+    /// from the best coarse optimum.
     fn fast_red(&self, kind: ModelKind, seeds: &[Shape]) -> Result<Shape, FitError> {
         let d = fast_dim(kind);
         let bd = self.opts.bounds;
@@ -588,21 +588,14 @@ impl Ctx<'_> {
             .cloned()
             .unwrap_or((starts[0].clone(), f64::INFINITY));
         if self.coarse.is_some() {
-            // the full set, from the best two distinct coarse optima
+            // the full set, from the best distinct coarse optima. The seeds (STD: the GGX and
+            // Beckmann shapes) are optima of the full set already and stay candidates for STD's
+            // result (nesting); polishing the better of them again on the full set as well
+            // improved STD's ε by at most 0.56 % on the 20 NBRDF materials (specular-red-phenolic;
+            // chrome 0.16 %, the others ≤ 0.014 %), for 13 % of the median material's wall time
             let mut tops: Vec<Vec<f64>> = Vec::new();
             for (x, _) in &phase_a {
                 if tops.len() < FINE_STARTS && !tops.iter().any(|t| t == x) {
-                    tops.push(x.clone());
-                }
-            }
-            // the seeds (STD: the GGX and Beckmann shapes) are optima of the full set already;
-            // only the better of them on the coarse set is polished again (the other changed no
-            // ε on the 20 NBRDF materials), and both stay candidates for STD's result (nesting)
-            let mut seed_order: Vec<usize> = (0..n_seeds).collect();
-            seed_order.sort_by(|&a, &b| vals[a].total_cmp(&vals[b]).then(a.cmp(&b)));
-            seed_order.truncate(FINE_SEEDS);
-            for x in seed_order.iter().map(|&i| &starts[i]) {
-                if !tops.iter().any(|t| t == x) {
                     tops.push(x.clone());
                 }
             }
@@ -942,10 +935,8 @@ const COARSE_STEP: usize = 4;
 /// … when the full set has at least this many pairs.
 const COARSE_MIN_PAIRS: usize = 8000;
 
-/// Full-set polishes started from the best coarse optima …
+/// Full-set polishes, started from the best coarse optima.
 const FINE_STARTS: usize = 1;
-/// … and from the best of the seeds (STD: the GGX or Beckmann optimum).
-const FINE_SEEDS: usize = 1;
 
 /// Coarse-set Nelder–Mead stops after this many iterations per dimension without a relative
 /// improvement of 1e-6. STD keeps 4 (3 cost aluminium 0.33 % of ε); for the others 3 saves

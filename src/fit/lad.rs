@@ -460,8 +460,9 @@ thread_local! {
 }
 
 /// Up to four [`lad_band`] solves from `from`: after each miss the box is re-centred on the
-/// reduced optimum, grown eightfold when the reduced problem has none, and (with `shrink`)
-/// narrowed fourfold when it held too many points. `None` when none succeeded.
+/// reduced optimum (or, when the reduced problem is unbounded along a line, moved that way and
+/// doubled; grown eightfold when it has no optimum at all), and with `shrink` narrowed tenfold,
+/// up to six times, when it held too many points. `None` when none succeeded.
 #[allow(clippy::too_many_arguments)]
 fn band_walk(
     m: &[f64],
@@ -475,7 +476,8 @@ fn band_walk(
     scratch: &mut Vec<Item>,
 ) -> Option<(Lad, Option<(u32, u32)>)> {
     let ((mut a0, mut b0), (mut ra, mut rb)) = (from, radius);
-    for _ in 0..4 {
+    let (mut tries, mut shrinks) = (0, 0);
+    while tries < 4 {
         match lad_band(m, s, a0, b0, ra, rb, a_max, b_max, face, scratch) {
             BandOutcome::Solved(lad, pins) => return Some((lad, pins)),
             BandOutcome::Outside(Some((x, y))) => {
@@ -483,16 +485,27 @@ fn band_walk(
                 a0 += x;
                 b0 += y;
             }
+            BandOutcome::Escape(x, y) => {
+                // further that way, in a larger box
+                a0 += x;
+                b0 += y;
+                ra *= 2.0;
+                rb *= 2.0;
+            }
             BandOutcome::Outside(None) => {
                 ra *= 8.0;
                 rb *= 8.0;
             }
-            BandOutcome::Wide if shrink => {
-                ra *= 0.25;
-                rb *= 0.25;
+            // a pass that stops at a quarter of the points is cheap: narrow the box tenfold
+            BandOutcome::Wide if shrink && shrinks < 6 => {
+                ra *= 0.1;
+                rb *= 0.1;
+                shrinks += 1;
+                continue;
             }
             BandOutcome::Wide => return None,
         }
+        tries += 1;
     }
     None
 }
@@ -537,6 +550,9 @@ enum BandOutcome {
     /// The optimum of the reduced problem (x, y from the reference line) is outside the trust
     /// box, or it has none.
     Outside(Option<(f64, f64)>),
+    /// The reduced problem decreases without bound along a line; (x, y) is a point just outside
+    /// the trust box that way.
+    Escape(f64, f64),
     /// Too many points are near the line for the reduced problem to pay.
     Wide,
 }
@@ -573,7 +589,7 @@ fn lad_band(
         }
         let (mut x, mut y, mut pins) = match band_line(band, ra, rb, items) {
             None => return BandOutcome::Outside(None),
-            Some(BandLine::Escape { x, y }) => return BandOutcome::Outside(Some((x, y))),
+            Some(BandLine::Escape { x, y }) => return BandOutcome::Escape(x, y),
             Some(BandLine::Vertex { x, y, j, k }) => (x, y, Some((band.k[j], band.k[k]))),
         };
         let (mut a, mut b) = (a0 + x, b0 + y);
@@ -860,16 +876,23 @@ fn band_on_face(
     let (a, b, k) = if a_face {
         let a = if face == Face::ALo { 0.0 } else { a_max };
         let (y, k) = band_face_slope_at(band, a - a0, items)?;
+        if k == u32::MAX {
+            // unbounded along the face within the band: look again further that way
+            return Some(BandOutcome::Escape(a - a0, 2.0 * rb.copysign(y)));
+        }
         let b = b0 + y;
-        if k == u32::MAX || !(b > 0.0 && b < b_max) {
+        if !(b > 0.0 && b < b_max) {
             return None;
         }
         (a, b, k as usize)
     } else {
         let b = if face == Face::BLo { 0.0 } else { b_max };
         let (x, k) = band_face_offset_at(band, b - b0, items)?;
+        if k == u32::MAX {
+            return Some(BandOutcome::Escape(2.0 * ra.copysign(x), b - b0));
+        }
         let a = a0 + x;
-        if k == u32::MAX || !(a > 0.0 && a < a_max) {
+        if !(a > 0.0 && a < a_max) {
             return None;
         }
         (a, b, k as usize)
