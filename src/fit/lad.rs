@@ -461,8 +461,9 @@ thread_local! {
 
 /// Up to four [`lad_band`] solves from `from`: after each miss the box is re-centred on the
 /// reduced optimum (or, when the reduced problem is unbounded along a line, moved that way and
-/// doubled; grown eightfold when it has no optimum at all), and with `shrink` narrowed tenfold,
-/// up to six times, when it held too many points. `None` when none succeeded.
+/// doubled along it; grown eightfold when it has no optimum at all), and with `shrink` narrowed
+/// tenfold along the crowding factor, up to six times, when it held too many points. `None` when
+/// none succeeded.
 #[allow(clippy::too_many_arguments)]
 fn band_walk(
     m: &[f64],
@@ -485,25 +486,30 @@ fn band_walk(
                 a0 += x;
                 b0 += y;
             }
-            BandOutcome::Escape(x, y) => {
-                // further that way, in a larger box
+            BandOutcome::Escape(x, y, along) => {
+                // further that way, in a box larger that way
                 a0 += x;
                 b0 += y;
-                ra *= 2.0;
-                rb *= 2.0;
+                match along {
+                    Crowd::A => ra *= 2.0,
+                    Crowd::B => rb *= 2.0,
+                }
             }
             BandOutcome::Outside(None) => {
                 ra *= 8.0;
                 rb *= 8.0;
             }
             // a pass that stops at a quarter of the points is cheap: narrow the box tenfold
-            BandOutcome::Wide if shrink && shrinks < 6 => {
-                ra *= 0.1;
-                rb *= 0.1;
+            // along the factor that let most of them in
+            BandOutcome::Wide(crowd) if shrink && shrinks < 6 => {
+                match crowd {
+                    Crowd::A => ra *= 0.1,
+                    Crowd::B => rb *= 0.1,
+                }
                 shrinks += 1;
                 continue;
             }
-            BandOutcome::Wide => return None,
+            BandOutcome::Wide(_) => return None,
         }
         tries += 1;
     }
@@ -551,10 +557,20 @@ enum BandOutcome {
     /// box, or it has none.
     Outside(Option<(f64, f64)>),
     /// The reduced problem decreases without bound along a line; (x, y) is a point just outside
-    /// the trust box that way.
-    Escape(f64, f64),
-    /// Too many points are near the line for the reduced problem to pay.
-    Wide,
+    /// the trust box that way, which is mostly along `Crowd`'s factor.
+    Escape(f64, f64, Crowd),
+    /// Too many points are near the line for the reduced problem to pay, most of them let in by
+    /// the half-width of this factor.
+    Wide(Crowd),
+}
+
+/// One of the two factors of the trust box.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Crowd {
+    /// a (the offset, ρ/π).
+    A,
+    /// b (the slope, the specular factor).
+    B,
 }
 
 /// Two-factor LAD in the box a ∈ [0, a_max], b ∈ [0, b_max], solved exactly on the points near
@@ -579,8 +595,8 @@ fn lad_band(
 ) -> BandOutcome {
     BAND.with_borrow_mut(|band| {
         let n = m.len().min(s.len());
-        if !band_pass(&m[..n], &s[..n], a0, b0, ra, rb, band) {
-            return BandOutcome::Wide;
+        if let Err(crowd) = band_pass(&m[..n], &s[..n], a0, b0, ra, rb, band) {
+            return BandOutcome::Wide(crowd);
         }
         if let Some(face) = face
             && let Some(out) = band_on_face(band, face, a0, b0, ra, rb, a_max, b_max, items)
@@ -589,7 +605,7 @@ fn lad_band(
         }
         let (mut x, mut y, mut pins) = match band_line(band, ra, rb, items) {
             None => return BandOutcome::Outside(None),
-            Some(BandLine::Escape { x, y }) => return BandOutcome::Escape(x, y),
+            Some(BandLine::Escape { x, y }) => return BandOutcome::Escape(x, y, Crowd::B),
             Some(BandLine::Vertex { x, y, j, k }) => (x, y, Some((band.k[j], band.k[k]))),
         };
         let (mut a, mut b) = (a0 + x, b0 + y);
@@ -639,9 +655,17 @@ fn lad_band(
     })
 }
 
-/// Fill `band` with the points near the line (a0, b0); false when more than half of the data
-/// is.
-fn band_pass(m: &[f64], s: &[f64], a0: f64, b0: f64, ra: f64, rb: f64, band: &mut Band) -> bool {
+/// Fill `band` with the points near the line (a0, b0); `Err` when more than a quarter of the
+/// data is, naming the half-width that let most of them in.
+fn band_pass(
+    m: &[f64],
+    s: &[f64],
+    a0: f64,
+    b0: f64,
+    ra: f64,
+    rb: f64,
+    band: &mut Band,
+) -> Result<(), Crowd> {
     band.r.clear();
     band.s.clear();
     band.k.clear();
@@ -657,7 +681,13 @@ fn band_pass(m: &[f64], s: &[f64], a0: f64, b0: f64, ra: f64, rb: f64, band: &mu
             g1 += sg * si;
         } else {
             if band.r.len() >= cap {
-                return false;
+                // which half-width let most of them in
+                let by_a = band.r.iter().filter(|r| r.abs() < ra).count();
+                return Err(if 2 * by_a >= band.r.len() {
+                    Crowd::A
+                } else {
+                    Crowd::B
+                });
             }
             band.r.push(r);
             band.s.push(*si);
@@ -667,7 +697,7 @@ fn band_pass(m: &[f64], s: &[f64], a0: f64, b0: f64, ra: f64, rb: f64, band: &mu
     band.out_abs = out_abs;
     band.g0 = g0;
     band.g1 = g1;
-    true
+    Ok(())
 }
 
 /// F(x, y) without the constant Σ_out |r|.
@@ -878,7 +908,7 @@ fn band_on_face(
         let (y, k) = band_face_slope_at(band, a - a0, items)?;
         if k == u32::MAX {
             // unbounded along the face within the band: look again further that way
-            return Some(BandOutcome::Escape(a - a0, 2.0 * rb.copysign(y)));
+            return Some(BandOutcome::Escape(a - a0, 2.0 * rb.copysign(y), Crowd::B));
         }
         let b = b0 + y;
         if !(b > 0.0 && b < b_max) {
@@ -889,7 +919,7 @@ fn band_on_face(
         let b = if face == Face::BLo { 0.0 } else { b_max };
         let (x, k) = band_face_offset_at(band, b - b0, items)?;
         if k == u32::MAX {
-            return Some(BandOutcome::Escape(2.0 * ra.copysign(x), b - b0));
+            return Some(BandOutcome::Escape(2.0 * ra.copysign(x), b - b0, Crowd::A));
         }
         let a = a0 + x;
         if !(a > 0.0 && a < a_max) {
