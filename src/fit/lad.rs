@@ -290,29 +290,43 @@ fn l1_and_optimal(m: &[f64], s: &[f64], a: f64, b: f64, j: usize, k: usize) -> (
         for i in c..(c + CHUNK).min(n) {
             let r = m[i] - a - b * s[i];
             acc += r.abs();
-            if i == j || i == k {
-                continue;
-            }
-            if r > 0.0 {
-                g0 += 1.0;
-                g1 += s[i];
-            } else if r < 0.0 {
-                g0 -= 1.0;
-                g1 -= s[i];
-            } else {
-                ties = true;
+            if i != j && i != k {
+                ties |= add_sign(r, s[i], &mut g0, &mut g1);
             }
         }
         total += acc;
         c += CHUNK;
     }
-    if ties || j == k || j >= n || k >= n || s[j] == s[k] {
+    if ties || j == k || j >= n || k >= n {
         return (total, false);
     }
-    let lk = (g1 - g0 * s[j]) / (s[k] - s[j]);
+    (total, pins_optimal(g0, g1, s[j], s[k]))
+}
+
+/// Add sign(r)·(1, s) to (g0, g1); true when r is exactly 0 (a tie: its sign is free).
+#[inline]
+fn add_sign(r: f64, s: f64, g0: &mut f64, g1: &mut f64) -> bool {
+    if r > 0.0 {
+        *g0 += 1.0;
+        *g1 += s;
+    } else if r < 0.0 {
+        *g0 -= 1.0;
+        *g1 -= s;
+    }
+    r == 0.0
+}
+
+/// The subgradient condition at a vertex pinned through two points with shapes sj ≠ sk, given
+/// (g0, g1) = Σ sign(r)·(1, s) over every other point: the multipliers (λj, λk) solving
+/// λj + λk = g0, λj·sj + λk·sk = g1 lie in [−1, 1] (up to round-off).
+fn pins_optimal(g0: f64, g1: f64, sj: f64, sk: f64) -> bool {
+    if sj == sk {
+        return false;
+    }
+    let lk = (g1 - g0 * sj) / (sk - sj);
     let lj = g0 - lk;
     let tol = 1.0 + 1e-12;
-    (total, lj.abs() <= tol && lk.abs() <= tol)
+    lj.abs() <= tol && lk.abs() <= tol
 }
 
 /// Warm start of the two-factor solver for a sequence of nearby problems (the shapes a local
@@ -479,7 +493,8 @@ fn band_walk(
     let ((mut a0, mut b0), (mut ra, mut rb)) = (from, radius);
     let (mut tries, mut shrinks) = (0, 0);
     while tries < 4 {
-        match lad_band(m, s, a0, b0, ra, rb, a_max, b_max, face, scratch) {
+        let tb = TrustBox { a0, b0, ra, rb };
+        match lad_band(m, s, tb, a_max, b_max, face, scratch) {
             BandOutcome::Solved(lad, pins) => return Some((lad, pins)),
             BandOutcome::Outside(Some((x, y))) => {
                 // the true optimum is most likely near the reduced one
@@ -548,6 +563,16 @@ thread_local! {
     static BAND: std::cell::RefCell<Band> = std::cell::RefCell::new(Band::default());
 }
 
+/// A trust box of the two factors: the reference line (a0, b0) and the half-widths `ra`, `rb`
+/// around it.
+#[derive(Debug, Clone, Copy)]
+struct TrustBox {
+    a0: f64,
+    b0: f64,
+    ra: f64,
+    rb: f64,
+}
+
 /// What [`lad_band`] found.
 enum BandOutcome {
     /// The exact optimum, with its two pins (data indices) when it is a vertex of the free
@@ -574,32 +599,29 @@ enum Crowd {
 }
 
 /// Two-factor LAD in the box a ∈ [0, a_max], b ∈ [0, b_max], solved exactly on the points near
-/// the line (a0, b0) (a [`Band`] of half-widths `ra`, `rb`). The reduced objective
+/// the line (a0, b0) (a [`Band`] for the [`TrustBox`] `tb`). The reduced objective
 /// F(x, y) = Σ_band |r − x − y·s| + Σ_out sign(r)·(r − x − y·s) is convex, equal to the full one
 /// in the trust box and below it everywhere; so a minimiser of F over the feasible set that lies
 /// in the trust box minimises the full objective there too: f(z) ≥ F(z) ≥ F(x*) = f(x*). F is
 /// minimised by the same descent and face rules as the full problem (Wesolowsky's pinned weighted
 /// medians; the linear part is one more item at ±∞), on the band's points only.
-#[allow(clippy::too_many_arguments)]
 fn lad_band(
     m: &[f64],
     s: &[f64],
-    a0: f64,
-    b0: f64,
-    ra: f64,
-    rb: f64,
+    tb: TrustBox,
     a_max: f64,
     b_max: f64,
     face: Option<Face>,
     items: &mut Vec<Item>,
 ) -> BandOutcome {
+    let TrustBox { a0, b0, ra, rb } = tb;
     BAND.with_borrow_mut(|band| {
         let n = m.len().min(s.len());
-        if let Err(crowd) = band_pass(&m[..n], &s[..n], a0, b0, ra, rb, band) {
+        if let Err(crowd) = band_pass(&m[..n], &s[..n], tb, band) {
             return BandOutcome::Wide(crowd);
         }
         if let Some(face) = face
-            && let Some(out) = band_on_face(band, face, a0, b0, ra, rb, a_max, b_max, items)
+            && let Some(out) = band_on_face(band, face, tb, a_max, b_max, items)
         {
             return out;
         }
@@ -657,15 +679,8 @@ fn lad_band(
 
 /// Fill `band` with the points near the line (a0, b0); `Err` when more than a quarter of the
 /// data is, naming the half-width that let most of them in.
-fn band_pass(
-    m: &[f64],
-    s: &[f64],
-    a0: f64,
-    b0: f64,
-    ra: f64,
-    rb: f64,
-    band: &mut Band,
-) -> Result<(), Crowd> {
+fn band_pass(m: &[f64], s: &[f64], tb: TrustBox, band: &mut Band) -> Result<(), Crowd> {
+    let TrustBox { a0, b0, ra, rb } = tb;
     band.r.clear();
     band.s.clear();
     band.k.clear();
@@ -768,17 +783,8 @@ fn band_line(band: &Band, ra: f64, rb: f64, items: &mut Vec<Item>) -> Option<Ban
         for i in 0..nb {
             let e = r[i] - x - y * s[i];
             f += e.abs();
-            if i == j || i == k {
-                continue;
-            }
-            if e > 0.0 {
-                q0 += 1.0;
-                q1 += s[i];
-            } else if e < 0.0 {
-                q0 -= 1.0;
-                q1 -= s[i];
-            } else {
-                ties = true;
+            if i != j && i != k {
+                ties |= add_sign(e, s[i], &mut q0, &mut q1);
             }
         }
         f -= band.g0 * x + band.g1 * y;
@@ -786,13 +792,8 @@ fn band_line(band: &Band, ra: f64, rb: f64, items: &mut Vec<Item>) -> Option<Ban
             break;
         }
         best = Some((f, x, y, j, k));
-        if !ties && s[k] != s[j] {
-            let lk = (q1 - q0 * s[j]) / (s[k] - s[j]);
-            let lj = q0 - lk;
-            let tol = 1.0 + 1e-12;
-            if lj.abs() <= tol && lk.abs() <= tol {
-                break;
-            }
+        if !ties && pins_optimal(q0, q1, s[j], s[k]) {
+            break;
         }
         j = k;
     }
@@ -807,20 +808,31 @@ fn band_face_slope(band: &Band, xf: f64, items: &mut Vec<Item>) -> f64 {
 
 /// [`band_face_slope`] with the band index of the item it lands on (`u32::MAX` for ±∞).
 fn band_face_slope_at(band: &Band, xf: f64, items: &mut Vec<Item>) -> Option<(f64, u32)> {
+    band_face_median(
+        band,
+        -band.g1,
+        |r, s| (s > 0.0).then(|| ((r - xf) / s, s)),
+        items,
+    )
+}
+
+/// The weighted median of one item per band point (`item` maps (r, s) to a value and weight, or
+/// skips the point) with the linear term c·t, and the band index of the item it lands on.
+fn band_face_median(
+    band: &Band,
+    c: f64,
+    item: impl Fn(f64, f64) -> Option<(f64, f64)>,
+    items: &mut Vec<Item>,
+) -> Option<(f64, u32)> {
     items.clear();
     items.extend(
         band.r
             .iter()
             .zip(&band.s)
             .enumerate()
-            .filter(|(_, (_, s))| **s > 0.0)
-            .map(|(i, (r, s))| Item {
-                v: (r - xf) / s,
-                w: *s,
-                k: i as u32,
-            }),
+            .filter_map(|(i, (r, s))| item(*r, *s).map(|(v, w)| Item { v, w, k: i as u32 })),
     );
-    items.extend(linear_item(-band.g1));
+    items.extend(linear_item(c));
     weighted_median(items)
 }
 
@@ -831,20 +843,7 @@ fn band_face_offset(band: &Band, yf: f64, items: &mut Vec<Item>) -> f64 {
 
 /// [`band_face_offset`] with the band index of the item it lands on (`u32::MAX` for ±∞).
 fn band_face_offset_at(band: &Band, yf: f64, items: &mut Vec<Item>) -> Option<(f64, u32)> {
-    items.clear();
-    items.extend(
-        band.r
-            .iter()
-            .zip(&band.s)
-            .enumerate()
-            .map(|(i, (r, s))| Item {
-                v: r - yf * s,
-                w: 1.0,
-                k: i as u32,
-            }),
-    );
-    items.extend(linear_item(-band.g0));
-    weighted_median(items)
+    band_face_median(band, -band.g0, |r, s| Some((r - yf * s, 1.0)), items)
 }
 
 /// A face of the box a ∈ [0, a_max], b ∈ [0, b_max] that an optimum lies on (not a corner).
@@ -888,18 +887,15 @@ impl Face {
 /// optimality condition of the box problem holds there: a subgradient of F whose component along
 /// the face is 0 and whose other component points into the box) and lies in the trust box;
 /// `None` when that cannot be shown, so the caller solves the free problem first.
-#[allow(clippy::too_many_arguments)]
 fn band_on_face(
     band: &Band,
     face: Face,
-    a0: f64,
-    b0: f64,
-    ra: f64,
-    rb: f64,
+    tb: TrustBox,
     a_max: f64,
     b_max: f64,
     items: &mut Vec<Item>,
 ) -> Option<BandOutcome> {
+    let TrustBox { a0, b0, ra, rb } = tb;
     let (r, s) = (&band.r, &band.s);
     let a_face = matches!(face, Face::ALo | Face::AHi);
     // the face point and the band index of the zero residual the 1-D median put there
@@ -936,16 +932,7 @@ fn band_on_face(
     for i in 0..r.len() {
         let e = r[i] - x - y * s[i];
         near += e.abs();
-        if i == k {
-            continue;
-        }
-        if e > 0.0 {
-            q0 += 1.0;
-            q1 += s[i];
-        } else if e < 0.0 {
-            q0 -= 1.0;
-            q1 -= s[i];
-        } else {
+        if i != k && add_sign(e, s[i], &mut q0, &mut q1) {
             return None;
         }
     }
