@@ -346,10 +346,11 @@ pub(crate) struct Warm {
 
 /// [`lad_box`] warm-started from `warm`, which it updates. With a previous optimum, the problem
 /// is first solved exactly on the points near that line ([`lad_band`]): one pass over the data
-/// instead of a few per descent step. When the optimum leaves the trust box the box grows
-/// eightfold, twice at most; then (and for the first problem of a sequence) Wesolowsky's descent
-/// runs on all the data, first trying the line through the last pins: when the subgradient
-/// condition holds there, one pass is the whole solve.
+/// instead of a few per descent step. When the reduced optimum misses the trust box, the box is
+/// re-centred, moved or narrowed ([`band_walk`]), then tried around the solution on every 8th
+/// point; when that fails too (and for the first problem of a sequence) Wesolowsky's descent runs
+/// on all the data, first trying the line through the last pins: when the subgradient condition
+/// holds there, one pass is the whole solve.
 pub(crate) fn lad_box_warm(
     m: &[f64],
     s: &[f64],
