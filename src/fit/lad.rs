@@ -361,10 +361,25 @@ pub(crate) fn lad_box_warm(
 ) -> Lad {
     let n = m.len();
     if let Some(last) = warm.line {
-        let face = Face::of(last, a_max, b_max);
-        // the reference line: on a face, the last optimum (it lies on the face); else the line
-        // through the last optimum's two pins on the new data when they are distinct (it follows
-        // a change of the shape's scale), else the last optimum
+        let mut face = Face::of(last, a_max, b_max);
+        // at a corner one pass decides whether the optimum stayed there, and names the face it
+        // left along, which is looked on first
+        let mut from_corner = None;
+        match corner_optimal(m, s, last, a_max, b_max) {
+            Ok(lad) => {
+                #[cfg(test)]
+                BOUNDARY_SOLVES.with(|c| c.set(c.get() + 1));
+                return lad;
+            }
+            Err(Some(f)) => {
+                face = Some(f);
+                from_corner = Some(face_full(m, s, f, a_max, b_max, scratch));
+            }
+            Err(None) => {}
+        }
+        // the reference line: on a face or a corner, the last optimum (it lies on the face);
+        // else the line through the last optimum's two pins on the new data when they are
+        // distinct (it follows a change of the shape's scale), else the last optimum
         let reference = match warm.pins {
             Some((j, k))
                 if face.is_none()
@@ -381,19 +396,29 @@ pub(crate) fn lad_box_warm(
         let walk = |from: (f64, f64), shrink: bool, scratch: &mut Vec<Item>| {
             band_walk(m, s, a_max, b_max, face, from, warm.radius, shrink, scratch)
         };
-        let found = walk(reference, true, scratch).or_else(|| {
-            // a second reference: the exact solution on every 8th point
-            (n >= SUB_MIN).then(|| {
-                let sub = SUB.with_borrow_mut(|(ms, ss)| {
-                    ms.clear();
-                    ss.clear();
-                    ms.extend(m.iter().step_by(8));
-                    ss.extend(s.iter().step_by(8));
-                    lad_line(ms, ss, None, Some(reference.1), scratch)
-                });
-                walk((sub.a, sub.b), false, scratch)
-            })?
-        });
+        let found = from_corner
+            .flatten()
+            .map(|lad| (lad, None))
+            .or_else(|| walk(reference, true, scratch))
+            .or_else(|| {
+                // still on the face, or at one of its ends, but beyond the box
+                face.filter(|_| from_corner.is_none())
+                    .and_then(|f| face_full(m, s, f, a_max, b_max, scratch))
+                    .map(|lad| (lad, None))
+            })
+            .or_else(|| {
+                // a second reference: the exact solution on every 8th point
+                (n >= SUB_MIN).then(|| {
+                    let sub = SUB.with_borrow_mut(|(ms, ss)| {
+                        ms.clear();
+                        ss.clear();
+                        ms.extend(m.iter().step_by(8));
+                        ss.extend(s.iter().step_by(8));
+                        lad_line(ms, ss, None, Some(reference.1), scratch)
+                    });
+                    walk((sub.a, sub.b), false, scratch)
+                })?
+            });
         if let Some((lad, pins)) = found {
             // the next box: twice this solve's move from the reference, shrinking by half at
             // most per solve
@@ -459,6 +484,161 @@ pub(crate) fn lad_box_warm(
     lad
 }
 
+/// Which bound a factor of the box [0, max] is at: −1 at 0, +1 at the upper end, `None` inside.
+fn bound_side(x: f64, max: f64) -> Option<f64> {
+    if x == 0.0 {
+        Some(-1.0)
+    } else if x == max {
+        Some(1.0)
+    } else {
+        None
+    }
+}
+
+/// At a corner `(a, b)` of the box a ∈ [0, a_max], b ∈ [0, b_max], one pass: `Ok` with the L1
+/// sum when the corner is the box problem's optimum, else `Err` with the face to look on next
+/// (the one whose fixed factor's condition held), if any. With no residual exactly 0 the
+/// gradient there is −Σ sign(r)·(1, s) = −(g0, g1), and a corner minimises the convex sum over
+/// the box iff that gradient points into the box along both factors: g0 ≤ 0 at a = 0, g0 ≥ 0 at
+/// a = a_max, and likewise g1 for b. A zero residual (a kink through the corner) is left to the
+/// other solvers (`Err(None)`). `(a, b)` must be a corner.
+fn corner_optimal(
+    m: &[f64],
+    s: &[f64],
+    (a, b): (f64, f64),
+    a_max: f64,
+    b_max: f64,
+) -> Result<Lad, Option<Face>> {
+    let (Some(a_side), Some(b_side)) = (bound_side(a, a_max), bound_side(b, b_max)) else {
+        return Err(None);
+    };
+    let (mut sum_abs, mut g0, mut g1) = (0.0, 0.0, 0.0);
+    for (mi, si) in m.iter().zip(s) {
+        let r = mi - a - b * si;
+        sum_abs += r.abs();
+        if add_sign(r, *si, &mut g0, &mut g1) {
+            return Err(None);
+        }
+    }
+    match (a_side * g0 >= 0.0, b_side * g1 >= 0.0) {
+        (true, true) => Ok(Lad {
+            a,
+            b,
+            sum_abs,
+            pivot: 0,
+        }),
+        (true, false) => Err(Some(if a == 0.0 { Face::ALo } else { Face::AHi })),
+        (false, true) => Err(Some(if b == 0.0 { Face::BLo } else { Face::BHi })),
+        (false, false) => Err(None),
+    }
+}
+
+/// The optimality condition of the box problem at a point of `face` (not a corner) whose one
+/// zero residual has shape `sk`, given (q0, q1) = Σ sign(e)·(1, s) over the other points:
+/// a subgradient g = −(q0, q1) − λ·(1, sk), λ ∈ [−1, 1], whose component along the face is 0 and
+/// whose other component does not point out of the box (g_a ≥ 0 at a = 0, ≤ 0 at a_max, …).
+fn face_optimal(face: Face, q0: f64, q1: f64, sk: f64) -> bool {
+    let tol = 1.0 + 1e-12;
+    match face {
+        Face::ALo | Face::AHi => {
+            if sk <= 0.0 {
+                return false;
+            }
+            let lambda = -q1 / sk;
+            let ga = -q0 - lambda;
+            lambda.abs() <= tol
+                && if face == Face::ALo {
+                    ga >= 0.0
+                } else {
+                    ga <= 0.0
+                }
+        }
+        Face::BLo | Face::BHi => {
+            let lambda = -q0;
+            let gb = -q1 - lambda * sk;
+            lambda.abs() <= tol
+                && if face == Face::BLo {
+                    gb >= 0.0
+                } else {
+                    gb <= 0.0
+                }
+        }
+    }
+}
+
+/// The box optimum when it lies on `face` or at one of its ends, over all the points: one
+/// weighted median and one pass, where the descent takes a few of each and the face solve after
+/// it one more. `None` when the optimality condition fails there (the optimum left the face).
+/// Metals and black materials keep a = 0 while the slope moves beyond any trust box, and a
+/// specular factor at its upper bound (nickel's) turns faces into corners and back.
+fn face_full(
+    m: &[f64],
+    s: &[f64],
+    face: Face,
+    a_max: f64,
+    b_max: f64,
+    items: &mut Vec<Item>,
+) -> Option<Lad> {
+    let a_face = matches!(face, Face::ALo | Face::AHi);
+    items.clear();
+    // the free factor on the face: a weighted median of the residuals of the fixed one
+    let (a, b, k) = if a_face {
+        let a = if face == Face::ALo { 0.0 } else { a_max };
+        items.extend(
+            m.iter()
+                .zip(s)
+                .enumerate()
+                .filter(|(_, (_, si))| **si > 0.0)
+                .map(|(k, (mi, si))| Item {
+                    v: (mi - a) / si,
+                    w: *si,
+                    k: k as u32,
+                }),
+        );
+        let (b, k) = weighted_median(items)?;
+        (a, b, k as usize)
+    } else {
+        let b = if face == Face::BLo { 0.0 } else { b_max };
+        items.extend(m.iter().zip(s).enumerate().map(|(k, (mi, si))| Item {
+            v: mi - b * si,
+            w: 1.0,
+            k: k as u32,
+        }));
+        let (a, k) = weighted_median(items)?;
+        (a, b, k as usize)
+    };
+    // past an end of the face the 1-D optimum is that end (convexity): a corner
+    let (free, max) = if a_face { (b, b_max) } else { (a, a_max) };
+    if free <= 0.0 || free >= max {
+        let end = free.clamp(0.0, max);
+        let corner = if a_face { (a, end) } else { (end, b) };
+        let lad = corner_optimal(m, s, corner, a_max, b_max).ok();
+        #[cfg(test)]
+        if lad.is_some() {
+            BOUNDARY_SOLVES.with(|c| c.set(c.get() + 1));
+        }
+        return lad;
+    }
+    // the point k the median landed on has residual 0 (up to round-off): its sign is free, the
+    // others' are summed
+    let (mut sum_abs, mut q0, mut q1) = (0.0, 0.0, 0.0);
+    for (i, (mi, si)) in m.iter().zip(s).enumerate() {
+        let e = mi - a - b * si;
+        sum_abs += e.abs();
+        if i != k && add_sign(e, *si, &mut q0, &mut q1) {
+            return None;
+        }
+    }
+    #[cfg(test)]
+    BOUNDARY_SOLVES.with(|c| c.set(c.get() + 1));
+    face_optimal(face, q0, q1, s[k]).then_some(Lad {
+        a,
+        b,
+        sum_abs,
+        pivot: k as u32,
+    })
+}
+
 /// Fewest points for which [`lad_box_warm`] tries a reference from every 8th point.
 const SUB_MIN: usize = 2048;
 
@@ -472,6 +652,8 @@ thread_local! {
 thread_local! {
     /// Solves [`lad_box_warm`] finished on a band (tests check the path is taken).
     static BAND_SOLVES: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
+    /// Corners confirmed and full-data face solves tried ([`corner_optimal`], [`face_full`]).
+    static BOUNDARY_SOLVES: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
 }
 
 /// Up to four [`lad_band`] solves from `from`: after each miss the box is re-centred on the
@@ -937,32 +1119,7 @@ fn band_on_face(
             return None;
         }
     }
-    // subgradients: g = −(q0, q1) − λ·(1, s_k), λ ∈ [−1, 1]; the component along the face must
-    // vanish, and the other must not point out of the box (g_a ≥ 0 at a = 0, ≤ 0 at a_max, …)
-    let tol = 1.0 + 1e-12;
-    let ok = if a_face {
-        let sk = s[k];
-        if sk <= 0.0 {
-            return None;
-        }
-        let lambda = -q1 / sk;
-        let ga = -q0 - lambda;
-        lambda.abs() <= tol
-            && if face == Face::ALo {
-                ga >= 0.0
-            } else {
-                ga <= 0.0
-            }
-    } else {
-        let lambda = -q0;
-        let gb = -q1 - lambda * s[k];
-        lambda.abs() <= tol
-            && if face == Face::BLo {
-                gb >= 0.0
-            } else {
-                gb <= 0.0
-            }
-    };
+    let ok = face_optimal(face, q0, q1, s[k]);
     ok.then(|| {
         BandOutcome::Solved(
             Lad {
@@ -1384,6 +1541,30 @@ mod tests {
         }
     }
 
+    /// One warm solve of a sequence, checked against the full solver (sums to 1e-12 relative);
+    /// the reported sum must be that of the reported factors, which must be feasible.
+    fn warm_step(
+        m: &[f64],
+        s: &[f64],
+        (a_max, b_max): (f64, f64),
+        warm: &mut Warm,
+        sc: &mut Vec<Item>,
+        (seed, t): (u64, i32),
+    ) -> Lad {
+        let got = lad_box_warm(m, s, a_max, b_max, warm, sc);
+        let want = lad_box(m, s, a_max, b_max, None, None, sc);
+        let tol = 1e-12 * want.sum_abs;
+        assert!(
+            (got.sum_abs - want.sum_abs).abs() <= tol,
+            "seed {seed} step {t}: {} vs {}",
+            got.sum_abs,
+            want.sum_abs
+        );
+        assert!((l1(m, s, got.a, got.b) - got.sum_abs).abs() <= tol);
+        assert!((0.0..=a_max).contains(&got.a) && (0.0..=b_max).contains(&got.b));
+        got
+    }
+
     #[test]
     fn warm_band_solves_match_the_full_solver_along_a_search() {
         // a local search's sequence of nearby problems: the shape's scale and spread drift, as
@@ -1404,18 +1585,7 @@ mod tests {
                 // steps of varying size, back and forth, like reflections and contractions
                 let u = 0.02 * ((t as f64 * 0.7).sin() + 0.3 * (t as f64 * 2.3).cos());
                 let s: Vec<f64> = s0.iter().map(|x| x * (1.0 + u) + u * x * x * 0.1).collect();
-                let got = lad_box_warm(&m, &s, a_max, b_max, &mut warm, &mut sc);
-                let want = lad_box(&m, &s, a_max, b_max, None, None, &mut sc);
-                let tol = 1e-12 * want.sum_abs;
-                assert!(
-                    (got.sum_abs - want.sum_abs).abs() <= tol,
-                    "seed {seed} step {t}: {} vs {}",
-                    got.sum_abs,
-                    want.sum_abs
-                );
-                // the reported sum is that of the reported factors, which are feasible
-                assert!((l1(&m, &s, got.a, got.b) - got.sum_abs).abs() <= tol);
-                assert!((0.0..=a_max).contains(&got.a) && (0.0..=b_max).contains(&got.b));
+                warm_step(&m, &s, (a_max, b_max), &mut warm, &mut sc, (seed, t));
                 solves += 1;
             }
         }
@@ -1424,6 +1594,56 @@ mod tests {
         assert!(
             4 * banded >= solves,
             "{banded} of {solves} solves on a band"
+        );
+    }
+
+    #[test]
+    fn warm_solves_follow_an_optimum_between_a_face_and_a_corner() {
+        // a = 0 binds (the data's offset is negative) and b_max is set at the face optimum of the
+        // undrifted data, so as the shape's scale drifts the optimum moves from the face a = 0
+        // to the corner (0, b_max) and back, as nickel's does; and likewise on the upper face
+        // of a, where a_max cuts the free offset
+        let before = BOUNDARY_SOLVES.with(|c| c.get());
+        let mut solves = 0;
+        for (seed, neg) in [(6, true), (7, false)] {
+            let (m, s0) = data(5000, 600 + seed, neg);
+            let mut sc = Vec::new();
+            let (a_max, b_max) = if neg {
+                (
+                    f64::INFINITY,
+                    lad_box(&m, &s0, f64::INFINITY, f64::INFINITY, None, None, &mut sc).b,
+                )
+            } else {
+                let free = lad_box(&m, &s0, f64::INFINITY, f64::INFINITY, None, None, &mut sc);
+                let a_max = 0.5 * free.a;
+                (
+                    a_max,
+                    lad_box(&m, &s0, a_max, f64::INFINITY, None, None, &mut sc).b,
+                )
+            };
+            let mut warm = Warm::default();
+            let (mut corners, mut faces) = (0, 0);
+            for t in 0..40 {
+                let u = 0.03 * (t as f64 * 0.9).sin();
+                let s: Vec<f64> = s0.iter().map(|x| x * (1.0 + u)).collect();
+                let got = warm_step(&m, &s, (a_max, b_max), &mut warm, &mut sc, (seed, t));
+                if got.b == b_max {
+                    corners += 1;
+                } else {
+                    faces += 1;
+                }
+                solves += 1;
+            }
+            // the sequence does cross between the corner and the face
+            assert!(
+                corners >= 5 && faces >= 5,
+                "seed {seed}: {corners} corners, {faces} on the face"
+            );
+        }
+        let boundary = BOUNDARY_SOLVES.with(|c| c.get()) - before;
+        assert!(
+            4 * boundary >= solves,
+            "{boundary} of {solves} solves by the corner check or the face solve"
         );
     }
 
