@@ -17,7 +17,9 @@
 //!   their residual's sign in the box, so their part of the sum is linear there and a lower bound
 //!   everywhere; the reduced problem on the band's few points has the same optimum whenever its
 //!   own lies in the box ([`lad_box_warm`]; one pass over the data instead of a few per descent
-//!   step; the full descent runs when the box cannot be placed).
+//!   step; the full descent runs when the box cannot be placed);
+//! - an optimum at a corner of the box (a = 0 with the specular factor at its bound) is confirmed
+//!   by the signs of the residuals alone, and one on a face by one weighted median and one pass.
 //!
 //! Weighted medians use a three-way quickselect: O(N) expected, no sort.
 //!
@@ -344,13 +346,16 @@ pub(crate) struct Warm {
     pub radius: (f64, f64),
 }
 
-/// [`lad_box`] warm-started from `warm`, which it updates. With a previous optimum, the problem
-/// is first solved exactly on the points near that line ([`lad_band`]): one pass over the data
+/// [`lad_box`] warm-started from `warm`, which it updates. When the previous optimum was a
+/// corner of the box, one pass checks whether it still is ([`corner_optimal`]), and the face it
+/// left along is solved on all the points ([`face_full`]). With a previous optimum, the problem
+/// is then solved exactly on the points near that line ([`lad_band`]): one pass over the data
 /// instead of a few per descent step. When the reduced optimum misses the trust box, the box is
-/// re-centred, moved or narrowed ([`band_walk`]), then tried around the solution on every 8th
-/// point; when that fails too (and for the first problem of a sequence) Wesolowsky's descent runs
-/// on all the data, first trying the line through the last pins: when the subgradient condition
-/// holds there, one pass is the whole solve.
+/// re-centred, moved or narrowed ([`band_walk`]); an optimum on a face is looked for on that
+/// face over all the points, then the box is tried around the solution on every 8th point; when
+/// that fails too Wesolowsky's descent runs on all the data, first trying the line through the
+/// last pins: when the subgradient condition holds there, one pass is the whole solve. The first
+/// problem of a sequence starts that descent from the pins of the every-8th-point solution.
 pub(crate) fn lad_box_warm(
     m: &[f64],
     s: &[f64],
@@ -409,13 +414,7 @@ pub(crate) fn lad_box_warm(
             .or_else(|| {
                 // a second reference: the exact solution on every 8th point
                 (n >= SUB_MIN).then(|| {
-                    let sub = SUB.with_borrow_mut(|(ms, ss)| {
-                        ms.clear();
-                        ss.clear();
-                        ms.extend(m.iter().step_by(8));
-                        ss.extend(s.iter().step_by(8));
-                        lad_line(ms, ss, None, Some(reference.1), scratch)
-                    });
+                    let sub = sub_line(m, s, Some(reference.1), scratch).0;
                     walk((sub.a, sub.b), false, scratch)
                 })?
             });
@@ -440,6 +439,15 @@ pub(crate) fn lad_box_warm(
             BAND_SOLVES.with(|c| c.set(c.get() + 1));
             return lad;
         }
+    }
+    if warm.line.is_none() && warm.pins.is_none() && n >= SUB_MIN {
+        // a cold start: the descent on every 8th point first (an eighth of the cost a step),
+        // whose pins lie near the full data's optimal line and whose slope brackets the full
+        // descent's weighted medians
+        let (sub, j) = sub_line(m, s, None, scratch);
+        let full = |i: u32| i.saturating_mul(SUB_STEP as u32);
+        warm.pins = Some((full(j), full(sub.pivot)));
+        warm.hint = Some(sub.b);
     }
     let mut free = None;
     if let Some((j, k)) = warm.pins
@@ -641,6 +649,21 @@ fn face_full(
 
 /// Fewest points for which [`lad_box_warm`] tries a reference from every 8th point.
 const SUB_MIN: usize = 2048;
+
+/// [`lad_box_warm`]'s every-8th-point reference and cold start.
+const SUB_STEP: usize = 8;
+
+/// The unconstrained optimum on every [`SUB_STEP`]-th point, with its other pin (indices into
+/// the subsample: ×[`SUB_STEP`] in the data).
+fn sub_line(m: &[f64], s: &[f64], hint: Option<f64>, scratch: &mut Vec<Item>) -> (Lad, u32) {
+    SUB.with_borrow_mut(|(ms, ss)| {
+        ms.clear();
+        ss.clear();
+        ms.extend(m.iter().step_by(SUB_STEP));
+        ss.extend(s.iter().step_by(SUB_STEP));
+        lad_line_from(ms, ss, None, hint, scratch)
+    })
+}
 
 thread_local! {
     /// [`lad_box_warm`]'s every-8th-point buffers, one pair per thread.
