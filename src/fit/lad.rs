@@ -750,18 +750,37 @@ fn radius_floor(a: f64, b: f64) -> (f64, f64) {
 /// sign(r)·(r − x − y·s) in that box, and is at least that everywhere (|z| ≥ sign(r)·z).
 #[derive(Debug, Default)]
 struct Band {
-    /// Residuals of the points kept.
+    /// Residuals of the points kept (the first `len`; the buffer is as long as the data).
     r: Vec<f64>,
     /// Their shapes.
     s: Vec<f64>,
     /// Their indices in the data.
     k: Vec<u32>,
+    /// Points kept.
+    len: usize,
     /// Σ |r| over the points left out.
     out_abs: f64,
     /// Σ sign(r) over the points left out.
     g0: f64,
     /// Σ sign(r)·s over the points left out.
     g1: f64,
+}
+
+impl Band {
+    /// Residuals of the points kept.
+    fn r(&self) -> &[f64] {
+        &self.r[..self.len]
+    }
+
+    /// Their shapes.
+    fn s(&self) -> &[f64] {
+        &self.s[..self.len]
+    }
+
+    /// Their indices in the data.
+    fn k(&self) -> &[u32] {
+        &self.k[..self.len]
+    }
 }
 
 thread_local! {
@@ -834,7 +853,7 @@ fn lad_band(
         let (mut x, mut y, mut pins) = match band_line(band, ra, rb, items) {
             None => return BandOutcome::Outside(None),
             Some(BandLine::Escape { x, y }) => return BandOutcome::Escape(x, y, Crowd::B),
-            Some(BandLine::Vertex { x, y, j, k }) => (x, y, Some((band.k[j], band.k[k]))),
+            Some(BandLine::Vertex { x, y, j, k }) => (x, y, Some((band.k()[j], band.k()[k]))),
         };
         let (mut a, mut b) = (a0 + x, b0 + y);
         if !(a >= 0.0 && b >= 0.0 && a <= a_max && b <= b_max) {
@@ -885,36 +904,56 @@ fn lad_band(
 
 /// Fill `band` with the points near the line (a0, b0); `Err` when more than a quarter of the
 /// data is, naming the half-width that let most of them in.
+///
+/// Branch-free: a band point is a few percent of the data in no predictable order, so every
+/// point is written at the band's end and the end moves on only for band points, and the left-out
+/// sums add 0 for band points (exact: x + 0 = x for the nonnegative start and these sums). The
+/// quarter is checked once a block, then the band cut back to its first quarter, so the result,
+/// the crowd included, is what a point-by-point pass gives.
 fn band_pass(m: &[f64], s: &[f64], tb: TrustBox, band: &mut Band) -> Result<(), Crowd> {
+    const BLOCK: usize = 256;
     let TrustBox { a0, b0, ra, rb } = tb;
-    band.r.clear();
-    band.s.clear();
-    band.k.clear();
+    let n = m.len().min(s.len());
+    let cap = n / 4;
+    // buffers as long as the data (grown once: they are never shortened)
+    if band.r.len() < n {
+        band.r.resize(n, 0.0);
+        band.s.resize(n, 0.0);
+        band.k.resize(n, 0);
+    }
     let (mut out_abs, mut g0, mut g1) = (0.0, 0.0, 0.0);
-    let cap = m.len() / 4;
-    for (i, (mi, si)) in m.iter().zip(s).enumerate() {
-        let r = mi - a0 - b0 * si;
-        if r.abs() >= ra + rb * si {
-            // |r| > 0 here (ra > 0), so the sign is that of a nonzero number
-            let sg = if r > 0.0 { 1.0 } else { -1.0 };
-            out_abs += r.abs();
+    let mut len = 0usize;
+    let mut start = 0;
+    while start < n {
+        let end = (start + BLOCK).min(n);
+        for i in start..end {
+            let (mi, si) = (m[i], s[i]);
+            let r = mi - a0 - b0 * si;
+            let out = r.abs() >= ra + rb * si;
+            // |r| > 0 when out (ra > 0), so the sign is that of a nonzero number
+            let sg = match (out, r > 0.0) {
+                (false, _) => 0.0,
+                (true, true) => 1.0,
+                (true, false) => -1.0,
+            };
+            out_abs += if out { r.abs() } else { 0.0 };
             g0 += sg;
             g1 += sg * si;
-        } else {
-            if band.r.len() >= cap {
-                // which half-width let most of them in
-                let by_a = band.r.iter().filter(|r| r.abs() < ra).count();
-                return Err(if 2 * by_a >= band.r.len() {
-                    Crowd::A
-                } else {
-                    Crowd::B
-                });
-            }
-            band.r.push(r);
-            band.s.push(*si);
-            band.k.push(i as u32);
+            // len ≤ i < n: in bounds
+            band.r[len] = r;
+            band.s[len] = si;
+            band.k[len] = i as u32;
+            len += usize::from(!out);
         }
+        if len > cap {
+            // which half-width let most of the first quarter in
+            let by_a = band.r[..cap].iter().filter(|r| r.abs() < ra).count();
+            band.len = 0;
+            return Err(if 2 * by_a >= cap { Crowd::A } else { Crowd::B });
+        }
+        start = end;
     }
+    band.len = len;
     band.out_abs = out_abs;
     band.g0 = g0;
     band.g1 = g1;
@@ -924,9 +963,9 @@ fn band_pass(m: &[f64], s: &[f64], tb: TrustBox, band: &mut Band) -> Result<(), 
 /// F(x, y) without the constant Σ_out |r|.
 fn band_value(band: &Band, x: f64, y: f64) -> f64 {
     let near: f64 = band
-        .r
+        .r()
         .iter()
-        .zip(&band.s)
+        .zip(band.s())
         .map(|(r, s)| (r - x - y * s).abs())
         .sum();
     near - band.g0 * x - band.g1 * y
@@ -957,7 +996,7 @@ enum BandLine {
 /// The unconstrained minimiser of F by pinned descent on the band's points; `None` when the
 /// slope is undetermined (every weight zero).
 fn band_line(band: &Band, ra: f64, rb: f64, items: &mut Vec<Item>) -> Option<BandLine> {
-    let (r, s) = (&band.r, &band.s);
+    let (r, s) = (band.r(), band.s());
     let nb = r.len();
     // pin first through the point nearest the reference line
     let mut j = (0..nb).min_by(|&p, &q| r[p].abs().total_cmp(&r[q].abs()))?;
@@ -1032,9 +1071,9 @@ fn band_face_median(
 ) -> Option<(f64, u32)> {
     items.clear();
     items.extend(
-        band.r
+        band.r()
             .iter()
-            .zip(&band.s)
+            .zip(band.s())
             .enumerate()
             .filter_map(|(i, (r, s))| item(*r, *s).map(|(v, w)| Item { v, w, k: i as u32 })),
     );
@@ -1102,7 +1141,7 @@ fn band_on_face(
     items: &mut Vec<Item>,
 ) -> Option<BandOutcome> {
     let TrustBox { a0, b0, ra, rb } = tb;
-    let (r, s) = (&band.r, &band.s);
+    let (r, s) = (band.r(), band.s());
     let a_face = matches!(face, Face::ALo | Face::AHi);
     // the face point and the band index of the zero residual the 1-D median put there
     let (a, b, k) = if a_face {
@@ -1149,7 +1188,7 @@ fn band_on_face(
                 a,
                 b,
                 sum_abs: band.out_abs + near - band.g0 * x - band.g1 * y,
-                pivot: band.k[k],
+                pivot: band.k()[k],
             },
             None,
         )
