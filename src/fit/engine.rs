@@ -939,9 +939,10 @@ const COARSE_MIN_PAIRS: usize = 8000;
 const FINE_STARTS: usize = 1;
 
 /// Coarse-set Nelder–Mead stops after this many iterations per dimension without a relative
-/// improvement of [`COARSE_FTOL`]. STD keeps 4 (3 cost aluminium 0.33 % of ε); for the others 3 saves
-/// ~10 % of their evaluations and, with GGX and Beckmann's single start, cost at most 0.22 % of
-/// ε on the 20 NBRDF materials (nickel GGX; all other ratios ≤ 1.0008).
+/// improvement of [`COARSE_FTOL`]. STD keeps 4 (3 cost aluminium 0.33 % of ε); for the others
+/// 3 saves ~10 % of their evaluations and, with GGX and Beckmann's single start, cost at most
+/// 0.22 % of ε on the 20 NBRDF materials (nickel GGX; all other ratios ≤ 1.0008; both measured
+/// with the tolerance at 1e-6).
 fn coarse_patience(kind: ModelKind) -> u32 {
     if kind == ModelKind::Std { 4 } else { 3 }
 }

@@ -637,9 +637,12 @@ fn face_full(
             return None;
         }
     }
+    let optimal = face_optimal(face, q0, q1, s[k]);
     #[cfg(test)]
-    BOUNDARY_SOLVES.with(|c| c.set(c.get() + 1));
-    face_optimal(face, q0, q1, s[k]).then_some(Lad {
+    if optimal {
+        BOUNDARY_SOLVES.with(|c| c.set(c.get() + 1));
+    }
+    optimal.then_some(Lad {
         a,
         b,
         sum_abs,
@@ -675,7 +678,8 @@ thread_local! {
 thread_local! {
     /// Solves [`lad_box_warm`] finished on a band (tests check the path is taken).
     static BAND_SOLVES: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
-    /// Corners confirmed and full-data face solves tried ([`corner_optimal`], [`face_full`]).
+    /// Solves finished by a corner check or a full-data face solve ([`corner_optimal`],
+    /// [`face_full`]).
     static BOUNDARY_SOLVES: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
 }
 
