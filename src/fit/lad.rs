@@ -119,19 +119,25 @@ pub(crate) fn l1(m: &[f64], s: &[f64], a: f64, b: f64) -> f64 {
 
 /// b ≥ 0 minimising Σ|r − b s| (s ≥ 0): the clamped weighted median of r/s with weights s.
 pub(crate) fn factor_nonneg(r: &[f64], s: &[f64], scratch: &mut Vec<Item>) -> f64 {
+    factor_median(r, s, 0.0, scratch).map_or(0.0, |(b, _)| b.max(0.0))
+}
+
+/// The b minimising Σ|m − a − b s| for a fixed a (s ≥ 0): the weighted median of (m − a)/s with
+/// weights s over s > 0, and the index of the point it lands on. `None` when every s is 0.
+fn factor_median(m: &[f64], s: &[f64], a: f64, scratch: &mut Vec<Item>) -> Option<(f64, u32)> {
     scratch.clear();
     scratch.extend(
-        r.iter()
+        m.iter()
             .zip(s)
             .enumerate()
             .filter(|(_, (_, s))| **s > 0.0)
-            .map(|(k, (r, s))| Item {
-                v: r / s,
+            .map(|(k, (m, s))| Item {
+                v: (m - a) / s,
                 w: *s,
                 k: k as u32,
             }),
     );
-    weighted_median(scratch).map_or(0.0, |(b, _)| b.max(0.0))
+    weighted_median(scratch)
 }
 
 /// a ≥ 0 minimising Σ|r − a|: the clamped median.
@@ -588,25 +594,14 @@ fn face_full(
     items: &mut Vec<Item>,
 ) -> Option<Lad> {
     let a_face = matches!(face, Face::ALo | Face::AHi);
-    items.clear();
     // the free factor on the face: a weighted median of the residuals of the fixed one
     let (a, b, k) = if a_face {
         let a = if face == Face::ALo { 0.0 } else { a_max };
-        items.extend(
-            m.iter()
-                .zip(s)
-                .enumerate()
-                .filter(|(_, (_, si))| **si > 0.0)
-                .map(|(k, (mi, si))| Item {
-                    v: (mi - a) / si,
-                    w: *si,
-                    k: k as u32,
-                }),
-        );
-        let (b, k) = weighted_median(items)?;
+        let (b, k) = factor_median(m, s, a, items)?;
         (a, b, k as usize)
     } else {
         let b = if face == Face::BLo { 0.0 } else { b_max };
+        items.clear();
         items.extend(m.iter().zip(s).enumerate().map(|(k, (mi, si))| Item {
             v: mi - b * si,
             w: 1.0,
