@@ -541,8 +541,8 @@ fn corner_optimal(
             sum_abs,
             pivot: 0,
         }),
-        (true, false) => Err(Some(if a == 0.0 { Face::ALo } else { Face::AHi })),
-        (false, true) => Err(Some(if b == 0.0 { Face::BLo } else { Face::BHi })),
+        (true, false) => Err(Some(Face::of_a(a_side))),
+        (false, true) => Err(Some(Face::of_b(b_side))),
         (false, false) => Err(None),
     }
 }
@@ -1104,22 +1104,20 @@ enum Face {
 }
 
 impl Face {
+    /// The face a = 0 (`side` −1) or a = a_max (+1), as [`bound_side`] names the side.
+    fn of_a(side: f64) -> Face {
+        if side < 0.0 { Face::ALo } else { Face::AHi }
+    }
+
+    /// The face b = 0 (`side` −1) or b = b_max (+1).
+    fn of_b(side: f64) -> Face {
+        if side < 0.0 { Face::BLo } else { Face::BHi }
+    }
+
     /// The face a line (a, b) lies on, if exactly one of its factors is at a bound.
     fn of((a, b): (f64, f64), a_max: f64, b_max: f64) -> Option<Face> {
-        let fa = if a == 0.0 {
-            Some(Face::ALo)
-        } else if a == a_max {
-            Some(Face::AHi)
-        } else {
-            None
-        };
-        let fb = if b == 0.0 {
-            Some(Face::BLo)
-        } else if b == b_max {
-            Some(Face::BHi)
-        } else {
-            None
-        };
+        let fa = bound_side(a, a_max).map(Face::of_a);
+        let fb = bound_side(b, b_max).map(Face::of_b);
         match (fa, fb) {
             (Some(f), None) | (None, Some(f)) => Some(f),
             _ => None,
