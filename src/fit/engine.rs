@@ -15,7 +15,8 @@
 //!   and fails green and blue — ε 1.53e-2 against 1.40e-2 for the paper GA): a small population of random points in the unit cube of a search space
 //!   (ni linear, σ logarithmic, t = 1/γ ∈ [0, 1/γmin) linear with t = 0 exactly Beckmann — so STD
 //!   contains GGX (t = ½) and Beckmann; Löw's B on a log1p scale), then Nelder–Mead from the best
-//!   few, stopped when the best ε stops improving. STD's search is also started from the GGX and
+//!   few, side by side, a run stopping when its best point meets a better run's ([`MERGE_DIST`]),
+//!   each stopped when the best ε stops improving. STD's search is also started from the GGX and
 //!   Beckmann optima, and STD's result is the best of its own optimum and those two shapes by the
 //!   total ε, which guarantees ε(STD) ≤ ε(GGX), ε(Beckmann) (up to round-off between the STD code
 //!   path at γ = 2 and the GGX one). t below 1e-7 (γ above 1e7) is snapped to 0 (Beckmann): the
@@ -471,39 +472,45 @@ impl Ctx<'_> {
 
     // ---------------------------------------------------------------- fast preset
 
-    /// Nelder–Mead in the unit cube of the fast search space on `prep`, from `x0`.
-    fn polish(
+    /// Nelder–Mead in the unit cube of the fast search space on `prep`, from each of `starts`
+    /// (a point and its initial simplex step), side by side; a run whose best point comes
+    /// within [`MERGE_DIST`] of a better run's stops there ([`nm::minimize_merged`]). Returns
+    /// each run's best point (clamped into the cube) and value, in the order of `starts`.
+    fn polish_all(
         &self,
         kind: ModelKind,
         prep: &Prepared,
-        x0: &[f64],
-        step: f64,
+        starts: &[(&[f64], f64)],
         cfg: NmConfig,
-    ) -> (Vec<f64>, f64) {
+    ) -> Vec<(Vec<f64>, f64)> {
         let bd = self.opts.bounds;
         let b_fix = self.red_b_fix(kind);
-        let mut sc = Scratch::default();
-        let mut warm = [lad::Warm::default(); 3];
-        let mut f = |u: &[f64]| {
+        type State = (Scratch, [lad::Warm; 3]);
+        let f = |st: &mut State, u: &[f64]| {
             let outside: f64 = u.iter().map(|x| (x - x.clamp(0.0, 1.0)).abs()).sum();
-            let e = self.red_eps(
-                kind,
-                prep,
-                &decode_fast(kind, u, &bd),
-                b_fix,
-                &mut sc,
-                &mut warm,
-            );
+            let (sc, warm) = st;
+            let e = self.red_eps(kind, prep, &decode_fast(kind, u, &bd), b_fix, sc, warm);
             e * (1.0 + outside)
         };
-        let x0: Vec<f64> = x0.iter().map(|x| x.clamp(0.0, 1.0)).collect();
-        // step inwards from faces so the simplex is not flattened by the clamp
-        let steps: Vec<f64> = x0
+        let runs: Vec<(Vec<f64>, Vec<f64>)> = starts
             .iter()
-            .map(|x| if *x + step > 1.0 { -step } else { step })
+            .map(|(x0, step)| {
+                let x0: Vec<f64> = x0.iter().map(|x| x.clamp(0.0, 1.0)).collect();
+                // step inwards from faces so the simplex is not flattened by the clamp
+                let steps = x0
+                    .iter()
+                    .map(|x| if *x + step > 1.0 { -step } else { *step })
+                    .collect();
+                (x0, steps)
+            })
             .collect();
-        let out = nm::minimize(&mut f, &x0, &steps, cfg);
-        (out.x.iter().map(|x| x.clamp(0.0, 1.0)).collect(), out.f)
+        let mut states: Vec<State> = runs.iter().map(|_| Default::default()).collect();
+        nm::minimize_merged(&mut states, &f, &runs, cfg, MERGE_DIST, &|| {
+            self.cancelled()
+        })
+        .into_iter()
+        .map(|o| (o.x.iter().map(|x| x.clamp(0.0, 1.0)).collect(), o.f))
+        .collect()
     }
 
     /// The fast preset's red-channel shape search: random points and the seeds on the coarse
@@ -572,13 +579,11 @@ impl Ctx<'_> {
             patience: coarse_patience(kind) * d as u32,
             ftol: COARSE_FTOL,
         };
-        let mut phase_a: Vec<(Vec<f64>, f64)> = chosen
-            .par_iter()
-            .map(|&i| {
-                let step = if i < n_seeds { 0.03 } else { 0.08 };
-                self.polish(kind, coarse, &starts[i], step, coarse_cfg)
-            })
+        let coarse_starts: Vec<(&[f64], f64)> = chosen
+            .iter()
+            .map(|&i| (starts[i].as_slice(), if i < n_seeds { 0.03 } else { 0.08 }))
             .collect();
+        let mut phase_a = self.polish_all(kind, coarse, &coarse_starts, coarse_cfg);
         if self.cancelled() {
             return Err(FitError::Cancelled);
         }
@@ -604,10 +609,9 @@ impl Ctx<'_> {
                 patience: 2 * d as u32,
                 ftol: 1e-8,
             };
-            let fine: Vec<(Vec<f64>, f64)> = tops
-                .par_iter()
-                .map(|x| self.polish(kind, self.prep, x, 0.01, fine_cfg))
-                .collect();
+            let fine_starts: Vec<(&[f64], f64)> =
+                tops.iter().map(|x| (x.as_slice(), 0.01)).collect();
+            let fine = self.polish_all(kind, self.prep, &fine_starts, fine_cfg);
             best = (best.0, f64::INFINITY);
             for (x, f) in fine {
                 if f < best.1 {
@@ -952,6 +956,10 @@ fn coarse_patience(kind: ModelKind) -> u32 {
 /// 1e-6 took 3–6 % off the median material's wall time in same-sitting A/B runs on the 20 NBRDF
 /// materials, for at most +0.14 % of ε (aluminium Beckmann; every other fit within +0.04 %).
 const COARSE_FTOL: f64 = 1e-5;
+
+/// Side-by-side polishes stop a run whose best point is this close (max norm in the unit cube
+/// of the search space) to a better run's best: both are descending into one basin.
+const MERGE_DIST: f64 = 0.02;
 
 /// Fewest valid pairs a fit needs.
 const MIN_PAIRS: usize = 16;
