@@ -88,6 +88,23 @@ fn decode_into(src: &[[u8; 8]], dst: &mut Vec<f64>, base: usize, nf: &mut NonFin
     }
 }
 
+/// Decode a whole body (the bytes after the header, exactly 3 · 1,458,000 values: the caller
+/// checked the length) into a new table.
+pub(super) fn decode_body(body: &[u8]) -> Result<Vec<f64>, MerlError> {
+    let (values, _) = body.as_chunks::<8>();
+    let mut data = Vec::with_capacity(3 * CELLS);
+    let mut nf = NonFinite::default();
+    // in 64 KiB blocks, so that the non-finite check reads cache-hot values
+    for (k, block) in values[..values.len().min(3 * CELLS)]
+        .chunks(8192)
+        .enumerate()
+    {
+        decode_into(block, &mut data, k * 8192, &mut nf);
+    }
+    nf.check()?;
+    Ok(data)
+}
+
 /// An incremental parser for a MERL file arriving in chunks (an upload stream): push each
 /// chunk as it comes, then [`MerlDecoder::finish`]. It decodes into the table as bytes arrive
 /// (no buffer of the whole file), hashes them, and fails at the first chunk once the header is

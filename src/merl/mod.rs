@@ -274,17 +274,26 @@ impl Merl {
     /// Parse and validate a whole file held in memory. This is the upload contract: every
     /// [`MerlError`] says in its Display what is wrong and what a valid file looks like.
     ///
-    /// One pass over the bytes, in 64 KiB blocks: each block is hashed (sha256) and decoded
-    /// straight into the table while it is in cache; no copy of the bytes is made. It stays on
-    /// the calling thread on purpose: hashing on a rayon thread saved ~15 ms on an idle machine
-    /// but made an upload wait behind any fit occupying the pool.
+    /// The bytes are decoded straight into the table in one pass (no copy of them is made) while
+    /// a scoped thread of its own hashes them (sha256): the two take ~30 and ~20 ms on a 35 MB
+    /// file. It is a plain thread, not rayon's pool (hashing on the pool made an upload wait
+    /// behind any fit occupying it); when no thread can be started, the hash runs here after
+    /// the decode.
     pub fn from_bytes(bytes: &[u8]) -> Result<Merl, MerlError> {
         decode::check_header_and_len(bytes)?;
-        let mut dec = MerlDecoder::new();
-        for block in bytes.chunks(64 * 1024) {
-            dec.push(block)?;
-        }
-        dec.finish()
+        let digest = || -> [u8; 32] { Sha256::digest(bytes).into() };
+        let (data, sha) = std::thread::scope(|s| {
+            let hasher = std::thread::Builder::new()
+                .name("merl-sha256".into())
+                .spawn_scoped(s, digest);
+            let data = decode::decode_body(&bytes[HEADER_BYTES..]);
+            let sha = match hasher {
+                Ok(h) => h.join().unwrap_or_else(|_| digest()),
+                Err(_) => digest(),
+            };
+            (data, sha)
+        });
+        Merl::validated(data?, sha)
     }
 
     /// Parse and validate from a reader (a file, a socket), decoding in 64 KiB chunks with no
