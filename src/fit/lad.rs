@@ -361,7 +361,8 @@ pub(crate) struct Warm {
 /// face over all the points, then the box is tried around the solution on every 8th point; when
 /// that fails too Wesolowsky's descent runs on all the data, first trying the line through the
 /// last pins: when the subgradient condition holds there, one pass is the whole solve. The first
-/// problem of a sequence starts that descent from the pins of the every-8th-point solution.
+/// problem of a sequence is solved from the every-8th-point solution: on its face when that
+/// solution lies beyond a bound, else on the band around it, else by the descent from its pins.
 pub(crate) fn lad_box_warm(
     m: &[f64],
     s: &[f64],
@@ -425,22 +426,7 @@ pub(crate) fn lad_box_warm(
                 })?
             });
         if let Some((lad, pins)) = found {
-            // the next box: twice this solve's move from the reference, shrinking by half at
-            // most per solve
-            let floor = radius_floor(lad.a, lad.b);
-            warm.radius = (
-                (2.0 * (lad.a - reference.0).abs())
-                    .max(0.5 * warm.radius.0)
-                    .max(floor.0),
-                (2.0 * (lad.b - reference.1).abs())
-                    .max(0.5 * warm.radius.1)
-                    .max(floor.1),
-            );
-            warm.line = Some((lad.a, lad.b));
-            if let Some(p) = pins {
-                warm.pins = Some(p);
-            }
-            warm.hint = Some(lad.b);
+            settle(warm, lad, pins, reference, warm.radius);
             #[cfg(test)]
             BAND_SOLVES.with(|c| c.set(c.get() + 1));
             return lad;
@@ -454,6 +440,31 @@ pub(crate) fn lad_box_warm(
         let full = |i: u32| i.saturating_mul(SUB_STEP as u32);
         warm.pins = Some((full(j), full(sub.pivot)));
         warm.hint = Some(sub.b);
+        // the full data's optimum is near the subsample's: solve on the band around it, in a
+        // box of a tenth of the subsample's mean residual (in a, and in b·mean(s)). The band
+        // solve is exact when it succeeds; else the descent runs from the pins
+        let n_sub = n.div_ceil(SUB_STEP).max(1) as f64;
+        let ma = sub.sum_abs / n_sub;
+        let sm = s.iter().step_by(SUB_STEP).sum::<f64>() / n_sub;
+        let floor = radius_floor(sub.a, sub.b);
+        let box0 = (
+            (COLD_BOX * ma).max(floor.0),
+            (COLD_BOX * ma / sm.max(1e-300)).max(floor.1),
+        );
+        let from = (sub.a.clamp(0.0, a_max), sub.b.clamp(0.0, b_max));
+        // a subsample's optimum beyond a bound: the full data's is most likely on that face
+        let face = Face::of(from, a_max, b_max);
+        if let Some(lad) = face.and_then(|f| face_full(m, s, f, a_max, b_max, scratch)) {
+            // (face_full counts its own successes in the tests)
+            settle(warm, lad, None, from, box0);
+            return lad;
+        }
+        if let Some((lad, pins)) = band_walk(m, s, a_max, b_max, face, from, box0, true, scratch) {
+            settle(warm, lad, pins, from, box0);
+            #[cfg(test)]
+            BAND_SOLVES.with(|c| c.set(c.get() + 1));
+            return lad;
+        }
     }
     let mut free = None;
     if let Some((j, k)) = warm.pins
@@ -644,6 +655,36 @@ fn face_full(
         pivot: k as u32,
     })
 }
+
+/// A band solve's result becomes the warm start of the next: the next box is twice this
+/// solve's move from `reference`, shrinking by half at most per solve from `radius`.
+fn settle(
+    warm: &mut Warm,
+    lad: Lad,
+    pins: Option<(u32, u32)>,
+    reference: (f64, f64),
+    radius: (f64, f64),
+) {
+    let floor = radius_floor(lad.a, lad.b);
+    warm.radius = (
+        (2.0 * (lad.a - reference.0).abs())
+            .max(0.5 * radius.0)
+            .max(floor.0),
+        (2.0 * (lad.b - reference.1).abs())
+            .max(0.5 * radius.1)
+            .max(floor.1),
+    );
+    warm.line = Some((lad.a, lad.b));
+    if let Some(p) = pins {
+        warm.pins = Some(p);
+    }
+    warm.hint = Some(lad.b);
+}
+
+/// A cold start's first box around the every-8th-point solution, as a fraction of that
+/// solution's mean absolute residual: with 0.05 and with 0.3 the band solve succeeded on 83 %
+/// and 84 % of the cold starts of the 20 NBRDF materials; 0.1 lies between.
+const COLD_BOX: f64 = 0.1;
 
 /// Fewest points for which [`lad_box_warm`] tries a reference from every 8th point.
 const SUB_MIN: usize = 2048;
@@ -1653,6 +1694,35 @@ mod tests {
         assert!(
             4 * banded >= solves,
             "{banded} of {solves} solves on a band"
+        );
+    }
+
+    #[test]
+    fn cold_starts_solve_on_the_band_around_the_every_8th_point_solution() {
+        // the first solve of a sequence: free optima, optima on the a = 0 face (neg) and in a
+        // small box, each checked against the full solver; most must be finished by the band
+        // or face solve around the subsample's line (the descent is only the fallback)
+        let count = || BAND_SOLVES.with(|c| c.get()) + BOUNDARY_SOLVES.with(|c| c.get());
+        let before = count();
+        let mut solves = 0;
+        for seed in 0..24u64 {
+            let neg = seed % 2 == 1;
+            let (a_max, b_max) = match seed % 3 {
+                0 => (f64::INFINITY, f64::INFINITY),
+                1 => (f64::INFINITY, 0.69),
+                _ => (0.03, f64::INFINITY),
+            };
+            let (m, s) = data(SUB_MIN + 500 * seed as usize, 900 + seed, neg);
+            let mut warm = Warm::default();
+            let mut sc = Vec::new();
+            warm_step(&m, &s, (a_max, b_max), &mut warm, &mut sc, (seed, 0));
+            solves += 1;
+        }
+        // (21 of 24 when written; without the face solve, 12: those on the face a = 0 fell back)
+        let banded = count() - before;
+        assert!(
+            4 * banded >= 3 * solves,
+            "{banded} of {solves} cold starts on a band or face"
         );
     }
 
