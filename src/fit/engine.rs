@@ -957,7 +957,11 @@ const COARSE_PATIENCE: u32 = 3;
 const COARSE_FTOL: f64 = 1e-5;
 
 /// Side-by-side polishes stop a run whose best point is this close (max norm in the unit cube
-/// of the search space) to a better run's best: both are descending into one basin.
+/// of the search space) to a better run's best: both are descending into one basin. On the 20
+/// NBRDF materials all three of STD's coarse polishes ended at one point on 14 (a replay of the
+/// recorded paths gave 24 %, 32 % and 40 % fewer of their evaluations at 0.005, 0.02 and
+/// 0.05); at 0.02 STD's evaluations fell 9,352 → 6,473 and Löw's 5,695 → 4,322, for ε within
+/// +0.24 % (blue-acrylic Löw; every other fit within +0.09 %).
 const MERGE_DIST: f64 = 0.02;
 
 /// Fewest valid pairs a fit needs.

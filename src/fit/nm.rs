@@ -230,7 +230,8 @@ pub(crate) fn minimize(
 /// already converged there. Each run has its
 /// own state `S` (the objective's scratch and warm starts), so a run's path does not depend on
 /// the others'; which runs stop depends only on values, never on timing. `stop_all` is polled
-/// between rounds (cancellation). Returns each run's outcome in the order of `starts`.
+/// between rounds (cancellation). `states` holds one state per start. Returns each run's
+/// outcome in the order of `starts`.
 pub(crate) fn minimize_merged<S: Send>(
     states: &mut [S],
     f: &(dyn Fn(&mut S, &[f64]) -> f64 + Sync),
