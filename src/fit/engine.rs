@@ -576,7 +576,7 @@ impl Ctx<'_> {
         let budget = self.opts.polish_evals.unwrap_or(300);
         let coarse_cfg = NmConfig {
             max_evals: budget,
-            patience: COARSE_PATIENCE * d as u32,
+            patience: coarse_patience(kind) * d as u32,
             ftol: COARSE_FTOL,
         };
         let coarse_starts: Vec<(&[f64], f64)> = chosen
@@ -943,12 +943,13 @@ const COARSE_MIN_PAIRS: usize = 8000;
 const FINE_STARTS: usize = 1;
 
 /// Coarse-set Nelder–Mead stops after this many iterations per dimension without a relative
-/// improvement of [`COARSE_FTOL`]. 3 instead of 4 saves ~10 % of the coarse evaluations; with
-/// GGX and Beckmann's single start it cost at most 0.22 % of ε on the 20 NBRDF materials (nickel
-/// GGX, measured with the tolerance at 1e-6), and since STD's polishes merge
-/// ([`MERGE_DIST`]) 3 for STD too changed its ε by −0.6 % (aluminium) to +0.03 %
-/// (gold-metallic-paint).
-const COARSE_PATIENCE: u32 = 3;
+/// improvement of [`COARSE_FTOL`]. STD keeps 4 (3 cost aluminium 0.33 % of ε); for the others
+/// 3 saves ~10 % of their evaluations and, with GGX and Beckmann's single start, cost at most
+/// 0.22 % of ε on the 20 NBRDF materials (nickel GGX; all other ratios ≤ 1.0008; both measured
+/// with the tolerance at 1e-6).
+fn coarse_patience(kind: ModelKind) -> u32 {
+    if kind == ModelKind::Std { 4 } else { 3 }
+}
 
 /// Coarse-set Nelder–Mead counts an iteration as an improvement when the best ε fell by more
 /// than this fraction. The full-set polish after it refines the optimum anyway: 1e-5 instead of
