@@ -943,7 +943,9 @@ const COARSE_MIN_PAIRS: usize = 8000;
 const FINE_STARTS: usize = 1;
 
 /// Coarse-set Nelder–Mead stops after this many iterations per dimension without a relative
-/// improvement of [`COARSE_FTOL`]. STD keeps 4 (3 cost aluminium 0.33 % of ε); for the others
+/// improvement of [`COARSE_FTOL`]. STD keeps 4 (3 cost aluminium 0.33 % of ε; with merged
+/// polishes 3 stops short on the γ = 40 cell-centre recovery of `tests/fit_recovery.rs`, ε
+/// 2.3e-4 where 1e-6 is required); for the others
 /// 3 saves ~10 % of their evaluations and, with GGX and Beckmann's single start, cost at most
 /// 0.22 % of ε on the 20 NBRDF materials (nickel GGX; all other ratios ≤ 1.0008; both measured
 /// with the tolerance at 1e-6).
