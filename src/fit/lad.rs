@@ -685,7 +685,8 @@ fn settle(
 
 /// A cold start's first box around the every-8th-point solution, as a fraction of that
 /// solution's mean absolute residual: with 0.05 and with 0.3 the band solve succeeded on 83 %
-/// and 84 % of the cold starts of the 20 NBRDF materials; 0.1 lies between.
+/// and 84 % of the cold starts of the 20 NBRDF materials (measured before the face solve came
+/// first, so those on a face counted as misses); 0.1 lies between.
 const COLD_BOX: f64 = 0.1;
 
 /// Fewest points for which [`lad_box_warm`] tries a reference from every 8th point.
