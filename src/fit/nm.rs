@@ -227,11 +227,10 @@ pub(crate) fn minimize(
 /// and stop a run as soon as its best point lies within `merge_dist` (max norm) of another
 /// run's best (running or finished) that is better (of equal values the later start stops):
 /// the two are descending into the same basin, and the better one carries on alone, or has
-/// already converged there. Each run has its
-/// own state `S` (the objective's scratch and warm starts), so a run's path does not depend on
-/// the others'; which runs stop depends only on values, never on timing. `stop_all` is polled
-/// between rounds (cancellation). `states` holds one state per start. Returns each run's
-/// outcome in the order of `starts`.
+/// already converged there. Each run has its own state `S` (the objective's scratch and warm
+/// starts), so a run's path does not depend on the others'; which runs stop depends only on
+/// values, never on timing. `stop_all` is polled between rounds (cancellation). `states` holds
+/// one state per start. Returns each run's outcome in the order of `starts`.
 pub(crate) fn minimize_merged<S: Send>(
     states: &mut [S],
     f: &(dyn Fn(&mut S, &[f64]) -> f64 + Sync),
@@ -241,14 +240,11 @@ pub(crate) fn minimize_merged<S: Send>(
     stop_all: &(dyn Fn() -> bool + Sync),
 ) -> Vec<NmOutcome> {
     use rayon::prelude::*;
-    let mut runs: Vec<(&mut S, Option<Simplex>)> = states.iter_mut().map(|s| (s, None)).collect();
-    runs.par_iter_mut()
+    let mut sx: Vec<Simplex> = states
+        .par_iter_mut()
         .zip(starts)
-        .for_each(|((st, sx), (x0, step))| {
-            *sx = Some(Simplex::new(&mut |x| f(st, x), x0, step, cfg));
-        });
-    let mut sx: Vec<Simplex> = runs.iter_mut().filter_map(|r| r.1.take()).collect();
-    let mut states: Vec<&mut S> = runs.into_iter().map(|r| r.0).collect();
+        .map(|(st, (x0, step))| Simplex::new(&mut |x| f(st, x), x0, step, cfg))
+        .collect();
     while sx.iter().any(|s| !s.done()) && !stop_all() {
         sx.par_iter_mut()
             .zip(states.par_iter_mut())
@@ -256,6 +252,9 @@ pub(crate) fn minimize_merged<S: Send>(
                 s.iterate(&mut |x| f(st, x));
             });
         for j in 0..sx.len() {
+            if sx[j].done() {
+                continue;
+            }
             let (xj, fj) = sx[j].best();
             let met = (0..sx.len()).any(|k| {
                 let (xk, fk) = sx[k].best();
@@ -263,7 +262,7 @@ pub(crate) fn minimize_merged<S: Send>(
                     && (fk < fj || (fk == fj && k < j))
                     && xj.iter().zip(xk).all(|(a, b)| (a - b).abs() < merge_dist)
             });
-            if met && !sx[j].done() {
+            if met {
                 sx[j].stop();
             }
         }
