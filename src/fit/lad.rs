@@ -445,13 +445,11 @@ pub(crate) fn lad_box_warm(
         // the full data's optimum is near the subsample's: solve on the band around it, in a
         // box of a tenth of the subsample's mean residual (in a, and in b·mean(s)). The band
         // solve is exact when it succeeds; else the descent runs from the pins
-        let n_sub = n.div_ceil(SUB_STEP).max(1) as f64;
-        let ma = sub.sum_abs / n_sub;
-        let sm = s.iter().step_by(SUB_STEP).sum::<f64>() / n_sub;
-        let floor = radius_floor(sub.a, sub.b);
-        let box0 = (
-            (COLD_BOX * ma).max(floor.0),
-            (COLD_BOX * ma / sm.max(1e-300)).max(floor.1),
+        let box0 = residual_box(
+            COLD_BOX,
+            &sub,
+            s.iter().step_by(SUB_STEP),
+            n.div_ceil(SUB_STEP),
         );
         let from = (sub.a.clamp(0.0, a_max), sub.b.clamp(0.0, b_max));
         // a subsample's optimum beyond a bound: the full data's is most likely on that face
@@ -499,16 +497,27 @@ pub(crate) fn lad_box_warm(
     warm.pins = Some((from, free.pivot));
     warm.hint = Some(free.b);
     let lad = lad_box_from_free(m, s, a_max, b_max, free, scratch);
-    let floor = radius_floor(lad.a, lad.b);
     warm.line = Some((lad.a, lad.b));
     // the first box: 2 % of the mean residual in a, and in b·mean(s) (about 5 % of the points)
-    let ma = lad.sum_abs / n.max(1) as f64;
-    let sm = s.iter().sum::<f64>() / n.max(1) as f64;
-    warm.radius = (
-        (0.02 * ma).max(floor.0),
-        (0.02 * ma / sm.max(1e-300)).max(floor.1),
-    );
+    warm.radius = residual_box(0.02, &lad, s.iter(), n);
     lad
+}
+
+/// A trust box around `lad` of `frac` × its mean absolute residual in a, and the same in
+/// b·mean(s), over the `n` points whose shapes are `s` (at least the radius floor).
+fn residual_box<'a>(
+    frac: f64,
+    lad: &Lad,
+    s: impl Iterator<Item = &'a f64>,
+    n: usize,
+) -> (f64, f64) {
+    let floor = radius_floor(lad.a, lad.b);
+    let ma = lad.sum_abs / n.max(1) as f64;
+    let sm = s.sum::<f64>() / n.max(1) as f64;
+    (
+        (frac * ma).max(floor.0),
+        (frac * ma / sm.max(1e-300)).max(floor.1),
+    )
 }
 
 /// Which bound a factor of the box [0, max] is at: −1 at 0, +1 at the upper end, `None` inside.
