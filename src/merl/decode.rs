@@ -95,11 +95,12 @@ pub(super) fn decode_body(body: &[u8]) -> Result<Vec<f64>, MerlError> {
     let mut data = Vec::with_capacity(3 * CELLS);
     let mut nf = NonFinite::default();
     // in 64 KiB blocks, so that the non-finite check reads cache-hot values
+    const BLOCK: usize = 64 * 1024 / 8;
     for (k, block) in values[..values.len().min(3 * CELLS)]
-        .chunks(8192)
+        .chunks(BLOCK)
         .enumerate()
     {
-        decode_into(block, &mut data, k * 8192, &mut nf);
+        decode_into(block, &mut data, k * BLOCK, &mut nf);
     }
     nf.check()?;
     Ok(data)
