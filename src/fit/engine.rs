@@ -40,6 +40,7 @@ use super::ga::{self, GaConfig, Range};
 use super::kernel;
 use super::lad::{self, Item, Lad, SortedL1};
 use super::metrics::{self, Score};
+use super::nearby::Nearby;
 use super::nm::{self, NmConfig};
 use super::rng::{Purpose, StreamKey};
 use super::samples::{Geometry, SampleSpec};
@@ -474,7 +475,8 @@ impl Ctx<'_> {
 
     /// Nelder–Mead in the unit cube of the fast search space on `prep`, from each of `starts`
     /// (a point and its initial simplex step), side by side; a run whose best point comes
-    /// within [`MERGE_DIST`] of a better run's stops there ([`nm::minimize_merged`]). Returns
+    /// within [`MERGE_DIST`] of a better run's stops there ([`nm::minimize_merged`]). A run's
+    /// factor solves start from those of the nearest shapes it has evaluated ([`Nearby`]). Returns
     /// each run's best point (clamped into the cube) and value, in the order of `starts`.
     fn polish_all(
         &self,
@@ -485,11 +487,16 @@ impl Ctx<'_> {
     ) -> Vec<(Vec<f64>, f64)> {
         let bd = self.opts.bounds;
         let b_fix = self.red_b_fix(kind);
-        type State = (Scratch, [lad::Warm; 3]);
+        // each run's solves start from those of the nearest shapes it has evaluated
+        type State = (Scratch, Nearby);
         let f = |st: &mut State, u: &[f64]| {
             let outside: f64 = u.iter().map(|x| (x - x.clamp(0.0, 1.0)).abs()).sum();
-            let (sc, warm) = st;
-            let e = self.red_eps(kind, prep, &decode_fast(kind, u, &bd), b_fix, sc, warm);
+            let (sc, nearby) = st;
+            let mut warm = nearby.start(u);
+            let e = self.red_eps(kind, prep, &decode_fast(kind, u, &bd), b_fix, sc, &mut warm);
+            if e.is_finite() {
+                nearby.record(u, &warm);
+            }
             e * (1.0 + outside)
         };
         let runs: Vec<(Vec<f64>, Vec<f64>)> = starts

@@ -350,6 +350,10 @@ pub(crate) struct Warm {
     pub line: Option<(f64, f64)>,
     /// Half-widths (in a and in b) of the trust box of the next solve.
     pub radius: (f64, f64),
+    /// A prediction of the next optimum (off the faces), used once as the band's reference in
+    /// place of the line through the last pins: [`super::nearby`] extrapolates it from the
+    /// optima of nearby problems. A solve consumes it.
+    pub guess: Option<(f64, f64)>,
 }
 
 /// [`lad_box`] warm-started from `warm`, which it updates. When the previous optimum was a
@@ -390,10 +394,13 @@ pub(crate) fn lad_box_warm(
             Err(None) => {}
         }
         // the reference line: on a face or a corner, the last optimum (it lies on the face);
-        // else the line through the last optimum's two pins on the new data when they are
-        // distinct (it follows a change of the shape's scale), else the last optimum
-        let reference = match warm.pins {
-            Some((j, k))
+        // else the guess when there is one; else the line through the last optimum's two pins
+        // on the new data when they are distinct (it follows a change of the shape's scale),
+        // else the last optimum
+        let guess = warm.guess.take().filter(|_| face.is_none());
+        let reference = match (guess, warm.pins) {
+            (Some(g), _) => g,
+            (None, Some((j, k)))
                 if face.is_none()
                     && (j as usize) < n
                     && (k as usize) < n
@@ -1706,6 +1713,37 @@ mod tests {
         assert!(
             4 * banded >= solves,
             "{banded} of {solves} solves on a band"
+        );
+    }
+
+    #[test]
+    fn a_guessed_reference_is_used_once_and_the_solve_stays_exact() {
+        // the solve after a jump of the shape's scale, from the state of the problem before it
+        // with a guess of the new optimum: near it (most such solves end on the band at the
+        // first box) and far off it (the result must be exact all the same)
+        let (mut solves, mut banded) = (0, 0);
+        for (seed, neg, off) in [(11, false, 1e-3), (12, true, 1e-3), (13, false, 0.5)] {
+            let (m, s0) = data(6000, 700 + seed, neg);
+            let mut sc = Vec::new();
+            let (a_max, b_max) = (f64::INFINITY, f64::INFINITY);
+            for t in 0..6 {
+                let mut warm = Warm::default();
+                warm_step(&m, &s0, (a_max, b_max), &mut warm, &mut sc, (seed, -1));
+                let u = 0.05 * (t as f64 + 1.0);
+                let s: Vec<f64> = s0.iter().map(|x| x * (1.0 + u) + u * x * x * 0.1).collect();
+                let want = lad_box(&m, &s, a_max, b_max, None, None, &mut sc);
+                warm.guess = Some((want.a * (1.0 + off), want.b * (1.0 - off)));
+                let before = BAND_SOLVES.with(|c| c.get());
+                warm_step(&m, &s, (a_max, b_max), &mut warm, &mut sc, (seed, t));
+                banded += BAND_SOLVES.with(|c| c.get()) - before;
+                assert!(warm.guess.is_none(), "a solve consumes its guess");
+                solves += 1;
+            }
+        }
+        // (18 of 18 when written)
+        assert!(
+            3 * banded >= 2 * solves,
+            "{banded} of {solves} guessed solves on a band"
         );
     }
 

@@ -10,6 +10,7 @@ pub(crate) mod ga;
 pub(crate) mod kernel;
 pub(crate) mod lad;
 pub mod metrics;
+pub(crate) mod nearby;
 pub(crate) mod nm;
 pub(crate) mod rng;
 pub mod samples;
