@@ -211,6 +211,36 @@ struct FactorRule {
     b_max: f64,
 }
 
+impl FactorRule {
+    /// Both factors free (the fast preset's default).
+    fn free(&self) -> bool {
+        self.a_fix.is_none() && self.b_fix.is_none()
+    }
+}
+
+/// The three channels' L1-optimal free factors for the shape in `sc.s`, each warm-started from
+/// and updating its `warm`. The solves are independent, so they run side by side: on an
+/// otherwise idle pool this halves the wall time of a sequential Nelder–Mead.
+fn solve3_warm(
+    prep: &Prepared,
+    rules: &[FactorRule; 3],
+    sc: &mut Scratch,
+    warm: &mut [lad::Warm; 3],
+) -> [Lad; 3] {
+    let s = &sc.s;
+    let [i0, i1, i2] = &mut sc.items3;
+    let [w0, w1, w2] = warm;
+    let one = |c: usize, w: &mut lad::Warm, items: &mut Vec<Item>| {
+        let r = &rules[c];
+        lad::lad_box_warm(&prep.m[c], s, r.a_max, r.b_max, w, items)
+    };
+    let (l0, (l1, l2)) = rayon::join(
+        || one(0, w0, i0),
+        || rayon::join(|| one(1, w1, i1), || one(2, w2, i2)),
+    );
+    [l0, l1, l2]
+}
+
 /// The L1-optimal factors of one channel for the shape in `sc.s`.
 fn solve(m: &[f64], rule: FactorRule, sc: &mut Scratch) -> Lad {
     let s = &sc.s;
@@ -253,7 +283,7 @@ fn solve(m: &[f64], rule: FactorRule, sc: &mut Scratch) -> Lad {
             pivot: 0,
         },
     };
-    if rule.a_fix.is_none() && rule.b_fix.is_none() {
+    if rule.free() {
         sc.pivot = Some(lad.pivot);
         sc.hint = Some(lad.b);
     }
@@ -342,6 +372,9 @@ struct Candidate {
     shape: Shape,
     a: [f64; 3],
     b: [f64; 3],
+    /// The factor solver's state at this shape (fast preset): STD solves again at the GGX and
+    /// Beckmann shapes, from theirs.
+    warm: [lad::Warm; 3],
 }
 
 struct Ctx<'a> {
@@ -423,28 +456,17 @@ impl Ctx<'_> {
         };
         let rules: [FactorRule; 3] =
             std::array::from_fn(|c| self.rule(kind, c, if c == 0 { b_fix } else { None }));
-        if channels == 3 && rules.iter().all(|r| r.a_fix.is_none() && r.b_fix.is_none()) {
-            // The three channels' exact factors are independent: solve them side by side (on an
-            // otherwise idle pool this halves the wall time of a sequential Nelder–Mead), and
-            // add the sums in channel order, so the result does not depend on the threads.
-            let s = &sc.s;
-            let [i0, i1, i2] = &mut sc.items3;
-            let [w0, w1, w2] = warm;
-            let one = |c: usize, w: &mut lad::Warm, items: &mut Vec<Item>| {
-                let r = &rules[c];
-                lad::lad_box_warm(&prep.m[c], s, r.a_max, r.b_max, w, items).sum_abs
-            };
-            let (e0, (e1, e2)) = rayon::join(
-                || one(0, w0, i0),
-                || rayon::join(|| one(1, w1, i1), || one(2, w2, i2)),
-            );
-            let eps = ((e0 + e1) + e2) / (3 * prep.geom.len().max(1)) as f64;
+        if channels == 3 && rules.iter().all(FactorRule::free) {
+            // add the sums in channel order, so the result does not depend on the threads
+            let [l0, l1, l2] = solve3_warm(prep, &rules, sc, warm);
+            let eps =
+                ((l0.sum_abs + l1.sum_abs) + l2.sum_abs) / (3 * prep.geom.len().max(1)) as f64;
             return self.note_eps(kind, e, eps);
         }
         let mut total = 0.0;
         for (c, w) in warm.iter_mut().enumerate().take(channels) {
             let rule = rules[c];
-            total += if rule.a_fix.is_none() && rule.b_fix.is_none() {
+            total += if rule.free() {
                 lad::lad_box_warm(&prep.m[c], &sc.s, rule.a_max, rule.b_max, w, &mut sc.items)
                     .sum_abs
             } else {
@@ -483,8 +505,9 @@ impl Ctx<'_> {
         kind: ModelKind,
         prep: &Prepared,
         starts: &[(&[f64], f64)],
+        histories: Vec<Nearby>,
         cfg: NmConfig,
-    ) -> Vec<(Vec<f64>, f64)> {
+    ) -> Vec<Polished> {
         let bd = self.opts.bounds;
         let b_fix = self.red_b_fix(kind);
         // each run's solves start from those of the nearest shapes it has evaluated
@@ -511,19 +534,31 @@ impl Ctx<'_> {
                 (x0, steps)
             })
             .collect();
-        let mut states: Vec<State> = runs.iter().map(|_| Default::default()).collect();
-        nm::minimize_merged(&mut states, &f, &runs, cfg, MERGE_DIST, &|| {
+        let mut states: Vec<State> = histories
+            .into_iter()
+            .map(|h| (Scratch::default(), h))
+            .collect();
+        let out = nm::minimize_merged(&mut states, &f, &runs, cfg, MERGE_DIST, &|| {
             self.cancelled()
-        })
-        .into_iter()
-        .map(|o| (o.x.iter().map(|x| x.clamp(0.0, 1.0)).collect(), o.f))
-        .collect()
+        });
+        out.into_iter()
+            .zip(states)
+            .map(|(o, (_, h))| Polished {
+                x: o.x.iter().map(|x| x.clamp(0.0, 1.0)).collect(),
+                f: o.f,
+                nearby: h,
+            })
+            .collect()
     }
 
     /// The fast preset's red-channel shape search: random points and the seeds on the coarse
     /// set, Nelder–Mead from the best few on the coarse set, then Nelder–Mead on the full set
-    /// from the best coarse optimum.
-    fn fast_red(&self, kind: ModelKind, seeds: &[Shape]) -> Result<Shape, FitError> {
+    /// from the best coarse optimum. Returns the shape with the factor solver's state there.
+    fn fast_red(
+        &self,
+        kind: ModelKind,
+        seeds: &[Shape],
+    ) -> Result<(Shape, [lad::Warm; 3]), FitError> {
         let d = fast_dim(kind);
         let bd = self.opts.bounds;
         let key = StreamKey {
@@ -540,21 +575,23 @@ impl Ctx<'_> {
             (0..d).map(|_| s.uniform()).collect::<Vec<f64>>()
         }));
         let b_fix = self.red_b_fix(kind);
-        let vals: Vec<f64> = starts
+        let screened: Vec<(f64, [lad::Warm; 3])> = starts
             .par_iter()
             .map(|u| {
                 let mut sc = Scratch::default();
                 let mut warm = [lad::Warm::default(); 3];
-                self.red_eps(
+                let e = self.red_eps(
                     kind,
                     coarse,
                     &decode_fast(kind, u, &bd),
                     b_fix,
                     &mut sc,
                     &mut warm,
-                )
+                );
+                (e, warm)
             })
             .collect();
+        let vals: Vec<f64> = screened.iter().map(|v| v.0).collect();
         if self.cancelled() {
             return Err(FitError::Cancelled);
         }
@@ -590,25 +627,37 @@ impl Ctx<'_> {
             .iter()
             .map(|&i| (starts[i].as_slice(), if i < n_seeds { 0.03 } else { 0.08 }))
             .collect();
-        let mut phase_a = self.polish_all(kind, coarse, &coarse_starts, coarse_cfg);
+        // a run's first solve is at its start, which was screened: from that solve's state
+        let histories = chosen
+            .iter()
+            .map(|&i| {
+                let mut h = Nearby::default();
+                if screened[i].0.is_finite() {
+                    h.record(&starts[i], &screened[i].1);
+                }
+                h
+            })
+            .collect();
+        let mut phase_a = self.polish_all(kind, coarse, &coarse_starts, histories, coarse_cfg);
         if self.cancelled() {
             return Err(FitError::Cancelled);
         }
-        phase_a.sort_by(|a, b| a.1.total_cmp(&b.1));
-        let mut best = phase_a
-            .first()
-            .cloned()
-            .unwrap_or((starts[0].clone(), f64::INFINITY));
+        phase_a.sort_by(|a, b| a.f.total_cmp(&b.f));
+        let mut best = phase_a.first().cloned().unwrap_or_else(|| Polished {
+            x: starts[0].clone(),
+            f: f64::INFINITY,
+            nearby: Nearby::default(),
+        });
         if self.coarse.is_some() {
             // the full set, from the best distinct coarse optima. The seeds (STD: the GGX and
             // Beckmann shapes) are optima of the full set already and stay candidates for STD's
             // result (nesting); polishing the better of them again on the full set as well
             // improved STD's ε by at most 0.56 % on the 20 NBRDF materials (specular-red-phenolic;
             // chrome 0.16 %, the others ≤ 0.014 %), for 13 % of the median material's wall time
-            let mut tops: Vec<Vec<f64>> = Vec::new();
-            for (x, _) in &phase_a {
-                if tops.len() < FINE_STARTS && !tops.iter().any(|t| t == x) {
-                    tops.push(x.clone());
+            let mut tops: Vec<&Polished> = Vec::new();
+            for p in &phase_a {
+                if tops.len() < FINE_STARTS && !tops.iter().any(|t| t.x == p.x) {
+                    tops.push(p);
                 }
             }
             let fine_cfg = NmConfig {
@@ -617,12 +666,17 @@ impl Ctx<'_> {
                 ftol: 1e-8,
             };
             let fine_starts: Vec<(&[f64], f64)> =
-                tops.iter().map(|x| (x.as_slice(), 0.01)).collect();
-            let fine = self.polish_all(kind, self.prep, &fine_starts, fine_cfg);
-            best = (best.0, f64::INFINITY);
-            for (x, f) in fine {
-                if f < best.1 {
-                    best = (x, f);
+                tops.iter().map(|t| (t.x.as_slice(), 0.01)).collect();
+            // a fine run starts cold: from the coarse run's states (the pins renumbered), the
+            // trust boxes, settled on the coarse set's optima, missed the full set's so often
+            // that the descents this added cost 5 times the cold starts saved (cherry-235,
+            // teflon)
+            let histories = tops.iter().map(|_| Nearby::default()).collect();
+            let fine = self.polish_all(kind, self.prep, &fine_starts, histories, fine_cfg);
+            best.f = f64::INFINITY;
+            for p in fine {
+                if p.f < best.f {
+                    best = p;
                 }
             }
             if self.cancelled() {
@@ -633,27 +687,43 @@ impl Ctx<'_> {
             kind,
             0,
             1 + (self.evals.load(Ordering::Relaxed) / 32).min(u32::MAX as u64 - 1) as u32,
-            best.1,
+            best.f,
         );
-        Ok(decode_fast(kind, &best.0, &bd))
+        Ok((decode_fast(kind, &best.x, &bd), best.nearby.start(&best.x)))
     }
 
-    /// Exact factors of every channel for a shape (fast preset, and scoring alternatives).
-    fn exact_factors(&self, kind: ModelKind, sh: &Shape) -> Option<([f64; 3], [f64; 3], [f64; 3])> {
+    /// Exact factors of every channel for a shape (fast preset, and scoring alternatives): a
+    /// candidate with each channel's ε. Free factors are solved side by side from `warm`, the
+    /// solver's state at a nearby shape.
+    fn exact_factors(
+        &self,
+        kind: ModelKind,
+        sh: &Shape,
+        warm: &[lad::Warm; 3],
+    ) -> Option<(Candidate, [f64; 3])> {
         let mut sc = Scratch::default();
         self.evals.fetch_add(1, Ordering::Relaxed);
         if !fill_shape(kind, sh, &self.prep.geom, self.smith, &mut sc) {
             return None;
         }
-        let (mut a, mut b, mut e) = ([0.0; 3], [0.0; 3], [0.0; 3]);
-        for c in 0..3 {
+        let rules: [FactorRule; 3] = std::array::from_fn(|c| {
             let fix = if c == 0 { self.red_b_fix(kind) } else { None };
-            let lad = solve(&self.prep.m[c], self.rule(kind, c, fix), &mut sc);
-            a[c] = lad.a;
-            b[c] = lad.b;
-            e[c] = lad.sum_abs / self.n();
-        }
-        Some((a, b, e))
+            self.rule(kind, c, fix)
+        });
+        let mut warm = *warm;
+        let lads: [Lad; 3] = if rules.iter().all(FactorRule::free) {
+            solve3_warm(self.prep, &rules, &mut sc, &mut warm)
+        } else {
+            std::array::from_fn(|c| solve(&self.prep.m[c], rules[c], &mut sc))
+        };
+        let cand = Candidate {
+            kind,
+            shape: *sh,
+            a: lads.map(|l| l.a),
+            b: lads.map(|l| l.b),
+            warm,
+        };
+        Some((cand, lads.map(|l| l.sum_abs / self.n())))
     }
 
     // ---------------------------------------------------------------- paper preset
@@ -828,7 +898,13 @@ impl Ctx<'_> {
             a[c] = lad.a;
             b[c] = lad.b;
         }
-        Ok(Candidate { kind, shape, a, b })
+        Ok(Candidate {
+            kind,
+            shape,
+            a,
+            b,
+            warm: Default::default(),
+        })
     }
 
     // ---------------------------------------------------------------- scoring
@@ -973,6 +1049,14 @@ const COARSE_FTOL: f64 = 1e-5;
 /// 0.05); at 0.02 STD's evaluations fell 9,352 → 6,473 and Löw's 5,695 → 4,322, for ε within
 /// +0.24 % (blue-acrylic Löw; every other fit within +0.09 %).
 const MERGE_DIST: f64 = 0.02;
+
+/// A polish's outcome: its best point in the unit cube, the value there, and the run's solves.
+#[derive(Clone)]
+struct Polished {
+    x: Vec<f64>,
+    f: f64,
+    nearby: Nearby,
+}
 
 /// Fewest valid pairs a fit needs.
 const MIN_PAIRS: usize = 16;
@@ -1139,27 +1223,27 @@ fn run_model(
                 } else {
                     None
                 };
-                seeds.push(sh);
+                seeds.push((sh, c.warm));
             }
-            let own = fast_candidate(ctx, kind, &seeds)?;
+            let shapes: Vec<Shape> = seeds.iter().map(|s| s.0).collect();
+            let own = fast_candidate(ctx, kind, &shapes)?;
             // nesting: keep the best of STD's optimum and the GGX / Beckmann shapes
             let mut best = (
                 own.clone(),
                 ctx.finish(&own).map_or(f64::INFINITY, |s| s.1.eps),
             );
-            for sh in seeds {
-                if let Some((a, b, _)) = ctx.exact_factors(kind, &sh) {
-                    let c = Candidate {
-                        kind,
-                        shape: sh,
-                        a,
-                        b,
-                    };
-                    if let Some((_, sc)) = ctx.finish(&c)
-                        && sc.eps < best.1
-                    {
-                        best = (c, sc.eps);
-                    }
+            // (solved side by side, compared in order)
+            let alternatives: Vec<Option<(Candidate, f64)>> = seeds
+                .par_iter()
+                .map(|(sh, warm)| {
+                    let (c, _) = ctx.exact_factors(kind, sh, warm)?;
+                    let eps = ctx.finish(&c)?.1.eps;
+                    Some((c, eps))
+                })
+                .collect();
+            for (c, eps) in alternatives.into_iter().flatten() {
+                if eps < best.1 {
+                    best = (c, eps);
                 }
             }
             best.0
@@ -1188,12 +1272,12 @@ fn run_model(
 
 /// The fast preset's fit of one model: the red shape search, then exact factors everywhere.
 fn fast_candidate(ctx: &Ctx, kind: ModelKind, seeds: &[Shape]) -> Result<Candidate, FitError> {
-    let shape = ctx.fast_red(kind, seeds)?;
-    let (a, b, e) = ctx
-        .exact_factors(kind, &shape)
+    let (shape, warm) = ctx.fast_red(kind, seeds)?;
+    let (cand, e) = ctx
+        .exact_factors(kind, &shape, &warm)
         .ok_or_else(|| FitError::NotFittable(format!("model {kind}: no evaluable shape found")))?;
     for c in 1..3u8 {
         ctx.report(kind, c, 0, e[c as usize]);
     }
-    Ok(Candidate { kind, shape, a, b })
+    Ok(cand)
 }
