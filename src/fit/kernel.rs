@@ -262,7 +262,7 @@ fn fresnel_v(c: f64, nn: f64) -> f64 {
 }
 
 /// D(θh) of an isotropic distribution from sin²θh, 1/cos²θh and cos θh.
-trait IsoD {
+trait IsoD: Sync {
     fn d(&self, sin2: f64, inv_cos2: f64, cos: f64) -> f64;
 }
 
@@ -318,18 +318,20 @@ fn ct_pass<D: IsoD, const SEPARABLE: bool>(
     d: &D,
     nn: f64,
     gdir: &[f64],
+    off: usize,
     out: &mut [f64],
 ) {
-    let n = out.len();
+    let r = off..off + out.len();
     let (cos_h, sin_h, ic2, idh, i4, li, lo) = (
-        &g.cos_h[..n],
-        &g.sin_h[..n],
-        &g.inv_cos2_h[..n],
-        &g.i_dot_h[..n],
-        &g.inv_4cc[..n],
-        &g.lam_i[..n],
-        &g.lam_o[..n],
+        &g.cos_h[r.clone()],
+        &g.sin_h[r.clone()],
+        &g.inv_cos2_h[r.clone()],
+        &g.i_dot_h[r.clone()],
+        &g.inv_4cc[r.clone()],
+        &g.lam_i[r.clone()],
+        &g.lam_o[r],
     );
+    let n = out.len();
     let Some(last) = gdir.len().checked_sub(1) else {
         return out.fill(0.0);
     };
@@ -351,16 +353,17 @@ fn ct_pass<D: IsoD, const SEPARABLE: bool>(
     }
 }
 
-/// The Löw per-pair pass into `out` (of the set's length).
+/// The Löw per-pair pass into `out`, for the pairs from `off` on.
 #[inline(always)]
-fn low_pass(g: &Geometry, nn: f64, b: f64, c: f64, out: &mut [f64]) {
-    let n = out.len();
+fn low_pass(g: &Geometry, nn: f64, b: f64, c: f64, off: usize, out: &mut [f64]) {
+    let r = off..off + out.len();
     let (cos_h, idh, gts, i4) = (
-        &g.cos_h[..n],
-        &g.i_dot_h[..n],
-        &g.g_ts[..n],
-        &g.inv_4cc[..n],
+        &g.cos_h[r.clone()],
+        &g.i_dot_h[r.clone()],
+        &g.g_ts[r.clone()],
+        &g.inv_4cc[r],
     );
+    let n = out.len();
     for k in 0..n {
         let s = exp_v(-c * ln1p_v(b * (1.0 - cos_h[k])));
         let v = fresnel_v(idh[k], nn) * s * gts[k] * 4.0 * i4[k] * FRAC_1_PI;
@@ -381,14 +384,15 @@ mod avx2 {
         d: &D,
         nn: f64,
         gdir: &[f64],
+        off: usize,
         out: &mut [f64],
     ) {
-        super::ct_pass::<D, SEPARABLE>(g, d, nn, gdir, out)
+        super::ct_pass::<D, SEPARABLE>(g, d, nn, gdir, off, out)
     }
 
     #[target_feature(enable = "avx2")]
-    pub(super) fn low_pass(g: &Geometry, nn: f64, b: f64, c: f64, out: &mut [f64]) {
-        super::low_pass(g, nn, b, c, out)
+    pub(super) fn low_pass(g: &Geometry, nn: f64, b: f64, c: f64, off: usize, out: &mut [f64]) {
+        super::low_pass(g, nn, b, c, off, out)
     }
 }
 
@@ -413,24 +417,45 @@ fn ct_pass_dispatch<D: IsoD, const SEPARABLE: bool>(
     out: &mut [f64],
     simd: bool,
 ) {
-    #[cfg(target_arch = "x86_64")]
-    if simd && use_avx2() {
-        // SAFETY: the function only requires the AVX2 instruction set, and
-        // `is_x86_feature_detected!("avx2")` has just confirmed that this CPU supports it.
-        return unsafe { avx2::ct_pass::<D, SEPARABLE>(g, d, nn, gdir, out) };
-    }
-    let _ = simd;
-    ct_pass::<D, SEPARABLE>(g, d, nn, gdir, out)
+    halves(out, &|off, out| {
+        #[cfg(target_arch = "x86_64")]
+        if simd && use_avx2() {
+            // SAFETY: the function only requires the AVX2 instruction set, and
+            // `is_x86_feature_detected!("avx2")` has just confirmed that this CPU supports it.
+            return unsafe { avx2::ct_pass::<D, SEPARABLE>(g, d, nn, gdir, off, out) };
+        }
+        let _ = simd;
+        ct_pass::<D, SEPARABLE>(g, d, nn, gdir, off, out)
+    })
 }
 
 fn low_pass_dispatch(g: &Geometry, nn: f64, b: f64, c: f64, out: &mut [f64], simd: bool) {
-    #[cfg(target_arch = "x86_64")]
-    if simd && use_avx2() {
-        // SAFETY: as in `ct_pass_dispatch`: AVX2 support was detected at run time just now.
-        return unsafe { avx2::low_pass(g, nn, b, c, out) };
+    halves(out, &|off, out| {
+        #[cfg(target_arch = "x86_64")]
+        if simd && use_avx2() {
+            // SAFETY: as in `ct_pass_dispatch`: AVX2 support was detected at run time just now.
+            return unsafe { avx2::low_pass(g, nn, b, c, off, out) };
+        }
+        let _ = simd;
+        low_pass(g, nn, b, c, off, out)
+    })
+}
+
+/// Sets of at least this many pairs have their per-pair pass run in two halves side by side:
+/// a lone search would otherwise fill its shape on one core while the other waits for the
+/// factor solves that follow. Below it the pass is too short to be worth a task.
+const HALVES_MIN: usize = 8192;
+
+/// Run `pass(offset, part)` over `out` in one piece, or in two halves side by side when it is
+/// long ([`HALVES_MIN`]). Each pair's value depends on that pair alone, so the bits are the
+/// same either way and whatever the threads.
+fn halves(out: &mut [f64], pass: &(dyn Fn(usize, &mut [f64]) + Sync)) {
+    if out.len() < HALVES_MIN {
+        return pass(0, out);
     }
-    let _ = simd;
-    low_pass(g, nn, b, c, out)
+    let h = out.len() / 2;
+    let (lo, hi) = out.split_at_mut(h);
+    rayon::join(|| pass(0, lo), || pass(h, hi));
 }
 
 fn ct_fast<L: Lobe, D: IsoD>(
@@ -779,6 +804,20 @@ mod tests {
                     .all(|(a, b)| a.to_bits() == b.to_bits());
                 assert!(same && wide.len() == base.len(), "{p:?} {smith:?}");
             }
+        }
+    }
+
+    #[test]
+    fn halves_cover_every_pair_once_at_its_offset() {
+        // (the default set, which the tests above compare with the reference, is split)
+        for n in [0, 5, HALVES_MIN - 1, HALVES_MIN, HALVES_MIN + 3] {
+            let mut out = vec![-1.0; n];
+            halves(&mut out, &|off, part| {
+                for (i, x) in part.iter_mut().enumerate() {
+                    *x += 1.0 + (off + i) as f64;
+                }
+            });
+            assert!(out.iter().enumerate().all(|(k, x)| *x == k as f64), "n {n}");
         }
     }
 
