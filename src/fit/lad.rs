@@ -13,7 +13,8 @@
 //!   boundary (convexity), where each side is a one-factor problem with a clamped median.
 //!
 //! - a sequence of nearby problems (the shapes a local search visits) is solved on a band: the
-//!   points near a reference line (the last optimum's) within a trust box of the factors keep
+//!   points near a reference line (the last optimum's, or a caller's guess of the next one)
+//!   within a trust box of the factors keep
 //!   their residual's sign in the box, so their part of the sum is linear there and a lower bound
 //!   everywhere; the reduced problem on the band's few points has the same optimum whenever its
 //!   own lies in the box ([`lad_box_warm`]; one pass over the data instead of a few per descent
@@ -359,7 +360,8 @@ pub(crate) struct Warm {
 /// [`lad_box`] warm-started from `warm`, which it updates. When the previous optimum was a
 /// corner of the box, one pass checks whether it still is ([`corner_optimal`]), and the face it
 /// left along is solved on all the points ([`face_full`]). With a previous optimum, the problem
-/// is then solved exactly on the points near that line ([`lad_band`]): one pass over the data
+/// is then solved exactly on the points near that line, or near the guess when `warm` holds one
+/// ([`lad_band`]): one pass over the data
 /// instead of a few per descent step. When the reduced optimum misses the trust box, the box is
 /// re-centred, moved or narrowed ([`band_walk`]); an optimum on a face is looked for on that
 /// face over all the points, then the box is tried around the solution on every 8th point; when
