@@ -16,7 +16,8 @@
 //!   (ni linear, σ logarithmic, t = 1/γ ∈ [0, 1/γmin) linear with t = 0 exactly Beckmann — so STD
 //!   contains GGX (t = ½) and Beckmann; Löw's B on a log1p scale), then Nelder–Mead from the best
 //!   few, side by side, a run stopping when its best point meets a better run's ([`MERGE_DIST`]),
-//!   each stopped when the best ε stops improving. STD's search is also started from the GGX and
+//!   each stopped when the best ε stops improving; a run's exact solves start from those of the
+//!   nearest shapes it has evaluated ([`super::nearby`]). STD's search is also started from the GGX and
 //!   Beckmann optima, and STD's result is the best of its own optimum and those two shapes by the
 //!   total ε, which guarantees ε(STD) ≤ ε(GGX), ε(Beckmann) (up to round-off between the STD code
 //!   path at γ = 2 and the GGX one). t below 1e-7 (γ above 1e7) is snapped to 0 (Beckmann): the
