@@ -23,8 +23,9 @@
 //!   path at γ = 2 and the GGX one). t below 1e-7 (γ above 1e7) is snapped to 0 (Beckmann): the
 //!   two differ there by |ΔG1| ≲ 1.5e-8 (std-math.md §4).
 //!
-//! Models run concurrently (`rayon::join`): GGX and Beckmann side by side, STD as soon as both
-//! are done (fast preset; with `paper` it needs nothing), Löw alongside all of them. Each model has
+//! Models run concurrently (`rayon::join`): with `fast`, GGX and Beckmann side by side, STD as
+//! soon as both are done, Löw alongside all of them; with `paper`, where no model needs
+//! another's result, all four side by side. Each model has
 //! its own context and evaluation count, and nothing a model computes depends on the others'
 //! timing, so results are bit-identical whatever the thread count. A model's `wall_s` is its own
 //! span from start to end; spans overlap, so they do not add up to the material's wall time, and
@@ -195,6 +196,32 @@ pub(crate) fn fill_shape(
         }
         None => false,
     }
+}
+
+/// Σ_k |m_k − a − b·s_k| of the shape of `sh` without storing it (the `paper` objective's
+/// case: both factors fixed), bit for bit [`kernel::l1_sum`] after [`fill_shape`]; `None` when the
+/// shape is not evaluable.
+pub(crate) fn shape_l1(
+    kind: ModelKind,
+    sh: &Shape,
+    g: &Geometry,
+    smith: Smith,
+    sc: &mut Scratch,
+    mab: (&[f64], f64, f64),
+) -> Option<f64> {
+    if kind == ModelKind::Low {
+        return Some(kernel::low_l1(g, sh.ni, sh.b, sh.c, &mut sc.s, mab));
+    }
+    let d = distribution(kind, sh)?;
+    Some(kernel::ct_l1(
+        g,
+        &d,
+        sh.ni,
+        smith,
+        &mut sc.lam,
+        &mut sc.s,
+        mab,
+    ))
 }
 
 thread_local! {
@@ -812,17 +839,18 @@ impl Ctx<'_> {
             let (sh, bx) = Self::decode_paper(kind, x, factor_param);
             // the GA's own evaluation counter is authoritative; do not double count here
             PAPER_SCRATCH.with_borrow_mut(|sc| {
-                if !fill_shape(kind, &sh, &self.prep.geom, self.smith, sc) {
+                let rule = self.rule(kind, 0, bx.or(red_fix));
+                let (m, g) = (&self.prep.m[0], &self.prep.geom);
+                if let (Some(a), Some(b)) = (rule.a_fix, rule.b_fix) {
+                    // the seed's case (ρ by its rule, the red factor fixed or a GA parameter):
+                    // the sum alone, the shape never stored
+                    return shape_l1(kind, &sh, g, self.smith, sc, (m, a, b))
+                        .map_or(f64::INFINITY, |sum| sum / self.n());
+                }
+                if !fill_shape(kind, &sh, g, self.smith, sc) {
                     return f64::INFINITY;
                 }
-                let rule = self.rule(kind, 0, bx.or(red_fix));
-                let m = &self.prep.m[0];
-                match (rule.a_fix, rule.b_fix) {
-                    // the seed's case (ρ by its rule, the red factor fixed or a GA parameter):
-                    // the sum alone
-                    (Some(a), Some(b)) => kernel::l1_sum(m, &sc.s, a, b) / self.n(),
-                    _ => solve(m, rule, sc).sum_abs / self.n(),
-                }
+                solve(m, rule, sc).sum_abs / self.n()
             })
         };
         let base = self.evals.load(Ordering::Relaxed);
@@ -1146,27 +1174,44 @@ pub(crate) fn fit_prepared(
     let fit_opt = |k: ModelKind| -> Option<Result<Fitted, FitError>> {
         need_ct(k).then(|| run_model(&ctx_for(), k, &[], &notes))
     };
-    let ((ggx, beckmann, std), low) = rayon::join(
-        || {
-            let (g, b) = rayon::join(|| fit_opt(ModelKind::Ggx), || fit_opt(ModelKind::Beckmann));
-            // a failed GGX or Beckmann fit is reported below (it is in the list whether asked
-            // for or not), so STD is skipped then
-            let failed = [&g, &b].iter().any(|d| matches!(d, Some(Err(_))));
-            let std = (wants(ModelKind::Std) && !failed).then(|| {
-                let deps: Vec<&Fitted> = if fast {
-                    [&g, &b]
+    let low_fit =
+        || wants(ModelKind::Low).then(|| run_model(&ctx_for(), ModelKind::Low, &[], &notes));
+    let ((ggx, beckmann, std), low) = if !fast {
+        // `paper`: no model needs another, so all four run side by side (one GA's sequential
+        // steps overlap the others' evaluations)
+        let ((g, b), (std, low)) = rayon::join(
+            || rayon::join(|| fit_opt(ModelKind::Ggx), || fit_opt(ModelKind::Beckmann)),
+            || {
+                rayon::join(
+                    || {
+                        wants(ModelKind::Std)
+                            .then(|| run_model(&ctx_for(), ModelKind::Std, &[], &notes))
+                    },
+                    low_fit,
+                )
+            },
+        );
+        ((g, b, std), low)
+    } else {
+        rayon::join(
+            || {
+                let (g, b) =
+                    rayon::join(|| fit_opt(ModelKind::Ggx), || fit_opt(ModelKind::Beckmann));
+                // a failed GGX or Beckmann fit is reported below (it is in the list whether asked
+                // for or not), so STD is skipped then
+                let failed = [&g, &b].iter().any(|d| matches!(d, Some(Err(_))));
+                let std = (wants(ModelKind::Std) && !failed).then(|| {
+                    let deps: Vec<&Fitted> = [&g, &b]
                         .into_iter()
                         .filter_map(|d| d.as_ref().and_then(|r| r.as_ref().ok()))
-                        .collect()
-                } else {
-                    Vec::new()
-                };
-                run_model(&ctx_for(), ModelKind::Std, &deps, &notes)
-            });
-            (g, b, std)
-        },
-        || wants(ModelKind::Low).then(|| run_model(&ctx_for(), ModelKind::Low, &[], &notes)),
-    );
+                        .collect();
+                    run_model(&ctx_for(), ModelKind::Std, &deps, &notes)
+                });
+                (g, b, std)
+            },
+            low_fit,
+        )
+    };
     let mut done: HashMap<ModelKind, Fitted> = HashMap::new();
     for (k, r) in [
         (ModelKind::Ggx, ggx),

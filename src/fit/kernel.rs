@@ -414,10 +414,10 @@ fn ct_pass_dispatch<D: IsoD, const SEPARABLE: bool>(
     d: &D,
     nn: f64,
     gdir: &[f64],
-    out: &mut [f64],
+    sink: Sink,
     simd: bool,
 ) {
-    halves(out, &|off, out| {
+    sink.run(g.len(), &|off, out| {
         #[cfg(target_arch = "x86_64")]
         if simd && use_avx2() {
             // SAFETY: the function only requires the AVX2 instruction set, and
@@ -429,8 +429,8 @@ fn ct_pass_dispatch<D: IsoD, const SEPARABLE: bool>(
     })
 }
 
-fn low_pass_dispatch(g: &Geometry, nn: f64, b: f64, c: f64, out: &mut [f64], simd: bool) {
-    halves(out, &|off, out| {
+fn low_pass_dispatch(g: &Geometry, nn: f64, b: f64, c: f64, sink: Sink, simd: bool) {
+    sink.run(g.len(), &|off, out| {
         #[cfg(target_arch = "x86_64")]
         if simd && use_avx2() {
             // SAFETY: as in `ct_pass_dispatch`: AVX2 support was detected at run time just now.
@@ -458,6 +458,50 @@ fn halves(out: &mut [f64], pass: &(dyn Fn(usize, &mut [f64]) + Sync)) {
     rayon::join(|| pass(0, lo), || pass(h, hi));
 }
 
+/// Where a per-pair pass goes.
+enum Sink<'a> {
+    /// s_k of every pair, into the vector.
+    Shape(&'a mut Vec<f64>),
+    /// Σ_k |m_k − a − b·s_k| into `sum`, as [`l1_sum`] adds it, pass by pass over chunks of
+    /// [`L1_CHUNK`] pairs in `buf`: the `paper` objective needs only the sum, and the shape then
+    /// never leaves the cache.
+    L1 {
+        m: &'a [f64],
+        a: f64,
+        b: f64,
+        buf: &'a mut Vec<f64>,
+        sum: &'a mut f64,
+    },
+}
+
+/// Pairs per chunk of a [`Sink::L1`] pass (a multiple of 8, so the chunks' partial sums are
+/// [`l1_sum`]'s; 32 KiB of shape).
+const L1_CHUNK: usize = 4096;
+
+impl Sink<'_> {
+    /// Run `pass(offset, part)` over the `n` pairs into this sink.
+    fn run(self, n: usize, pass: &(dyn Fn(usize, &mut [f64]) + Sync)) {
+        match self {
+            Sink::Shape(out) => {
+                // every value is written by the pass: no need to clear the old ones first
+                out.resize(n, 0.0);
+                halves(out, pass)
+            }
+            Sink::L1 { m, a, b, buf, sum } => {
+                let n = n.min(m.len());
+                let mut acc = [0.0f64; 8];
+                buf.resize(L1_CHUNK.min(n), 0.0);
+                for off in (0..n).step_by(L1_CHUNK) {
+                    let part = &mut buf[..L1_CHUNK.min(n - off)];
+                    pass(off, part);
+                    l1_add(&mut acc, &m[off..off + part.len()], part, a, b);
+                }
+                *sum = l1_total(&acc);
+            }
+        }
+    }
+}
+
 fn ct_fast<L: Lobe, D: IsoD>(
     g: &Geometry,
     lobe: &L,
@@ -465,11 +509,9 @@ fn ct_fast<L: Lobe, D: IsoD>(
     ni: f64,
     smith: Smith,
     lam: &mut Vec<f64>,
-    out: &mut Vec<f64>,
+    out: Sink,
 ) {
     lambdas(g, lobe, lam);
-    out.clear();
-    out.resize(g.len(), 0.0);
     let nn = (ni - 1.0) * (ni + 1.0);
     let simd = SIMD.with(|s| s.get());
     match smith {
@@ -492,8 +534,55 @@ pub(crate) fn ct_shape(
     lam: &mut Vec<f64>,
     out: &mut Vec<f64>,
 ) {
+    ct_into(g, dist, ni, smith, lam, Sink::Shape(out))
+}
+
+/// Σ_k |m_k − a − b·s_k| of the Cook–Torrance shape, bit for bit [`l1_sum`] of [`ct_shape`]'s,
+/// without storing the shape; `buf` is scratch.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn ct_l1(
+    g: &Geometry,
+    dist: &Distribution,
+    ni: f64,
+    smith: Smith,
+    lam: &mut Vec<f64>,
+    buf: &mut Vec<f64>,
+    (m, a, b): (&[f64], f64, f64),
+) -> f64 {
+    let mut sum = 0.0;
+    ct_into(
+        g,
+        dist,
+        ni,
+        smith,
+        lam,
+        Sink::L1 {
+            m,
+            a,
+            b,
+            buf,
+            sum: &mut sum,
+        },
+    );
+    sum
+}
+
+fn ct_into(
+    g: &Geometry,
+    dist: &Distribution,
+    ni: f64,
+    smith: Smith,
+    lam: &mut Vec<f64>,
+    out: Sink,
+) {
     if !(g.min_cos_h >= MIN_COS_H && ni >= 1.0) {
-        return ct_reference(g, dist, ni, smith, lam, out);
+        return match out {
+            Sink::Shape(out) => ct_reference(g, dist, ni, smith, lam, out),
+            Sink::L1 { m, a, b, buf, sum } => {
+                ct_reference(g, dist, ni, smith, lam, buf);
+                *sum = l1_sum(m, buf, a, b);
+            }
+        };
     }
     match dist {
         Distribution::Std(dd) => {
@@ -524,11 +613,47 @@ fn iso_consts(s: f64) -> (f64, f64) {
 
 /// Löw shape s_k for every pair into `out`.
 pub(crate) fn low_shape(g: &Geometry, ni: f64, b: f64, c: f64, out: &mut Vec<f64>) {
+    low_into(g, ni, b, c, Sink::Shape(out))
+}
+
+/// Σ_k |m_k − fa − fb·s_k| of the Löw shape, bit for bit [`l1_sum`] of [`low_shape`]'s, without
+/// storing the shape; `buf` is scratch.
+pub(crate) fn low_l1(
+    g: &Geometry,
+    ni: f64,
+    b: f64,
+    c: f64,
+    buf: &mut Vec<f64>,
+    (m, fa, fb): (&[f64], f64, f64),
+) -> f64 {
+    let mut sum = 0.0;
+    let sink = Sink::L1 {
+        m,
+        a: fa,
+        b: fb,
+        buf,
+        sum: &mut sum,
+    };
+    low_into(g, ni, b, c, sink);
+    sum
+}
+
+fn low_into(g: &Geometry, ni: f64, b: f64, c: f64, out: Sink) {
     if !(ni >= 1.0 && b >= 0.0 && c >= 0.0 && b.is_finite() && c.is_finite()) {
-        return low_reference(g, ni, b, c, out);
+        return match out {
+            Sink::Shape(out) => low_reference(g, ni, b, c, out),
+            Sink::L1 {
+                m,
+                a: fa,
+                b: fb,
+                buf,
+                sum,
+            } => {
+                low_reference(g, ni, b, c, buf);
+                *sum = l1_sum(m, buf, fa, fb);
+            }
+        };
     }
-    out.clear();
-    out.resize(g.len(), 0.0);
     let nn = (ni - 1.0) * (ni + 1.0);
     low_pass_dispatch(g, nn, b, c, out, SIMD.with(|s| s.get()));
 }
@@ -541,9 +666,17 @@ thread_local! {
 /// Σ_k |m_k − a − b·s_k| in a fixed order (eight interleaved partial sums, combined pairwise):
 /// the compiler may vectorise it at any width and the bits stay the same.
 pub(crate) fn l1_sum(m: &[f64], s: &[f64], a: f64, b: f64) -> f64 {
+    let mut acc = [0.0f64; 8];
+    l1_add(&mut acc, m, s, a, b);
+    l1_total(&acc)
+}
+
+/// Add |m_k − a − b·s_k| into eight interleaved partial sums, pair k into acc[k mod 8] counting
+/// from the slices' start: over slices that start at multiples of 8 the partial sums are those
+/// of the whole.
+fn l1_add(acc: &mut [f64; 8], m: &[f64], s: &[f64], a: f64, b: f64) {
     let n = m.len().min(s.len());
     let (m, s) = (&m[..n], &s[..n]);
-    let mut acc = [0.0f64; 8];
     let mc = m.chunks_exact(8);
     let sc = s.chunks_exact(8);
     let (mr, sr) = (mc.remainder(), sc.remainder());
@@ -555,6 +688,10 @@ pub(crate) fn l1_sum(m: &[f64], s: &[f64], a: f64, b: f64) -> f64 {
     for (l, (mm, ss)) in mr.iter().zip(sr).enumerate() {
         acc[l] += (mm - a - b * ss).abs();
     }
+}
+
+/// The eight partial sums of [`l1_add`], combined pairwise.
+fn l1_total(acc: &[f64; 8]) -> f64 {
     let q = [
         acc[0] + acc[4],
         acc[1] + acc[5],
@@ -689,6 +826,22 @@ mod tests {
         v
     }
 
+    /// The distribution of a Cook–Torrance case.
+    fn dist_of(p: &ModelParams) -> Distribution {
+        let sigma = p.sigma.unwrap_or(0.1);
+        match p.model {
+            ModelKind::Std => Std::isotropic(sigma, p.gamma.unwrap_or(2.0))
+                .map(Into::into)
+                .unwrap_or_else(|e| panic!("{e}")),
+            ModelKind::Ggx => Ggx::isotropic(sigma)
+                .map(Into::into)
+                .unwrap_or_else(|e| panic!("{e}")),
+            _ => Beckmann::isotropic(sigma)
+                .map(Into::into)
+                .unwrap_or_else(|e| panic!("{e}")),
+        }
+    }
+
     fn shapes(p: &ModelParams, g: &Geometry, smith: Smith, fast: bool) -> Vec<f64> {
         let (mut lam, mut out) = (Vec::new(), Vec::new());
         match p.model {
@@ -700,19 +853,8 @@ mod tests {
                     low_reference(g, p.ni, b, c, &mut out)
                 }
             }
-            kind => {
-                let sigma = p.sigma.unwrap_or(0.1);
-                let dist: Distribution = match kind {
-                    ModelKind::Std => Std::isotropic(sigma, p.gamma.unwrap_or(2.0))
-                        .map(Into::into)
-                        .unwrap_or_else(|e| panic!("{e}")),
-                    ModelKind::Ggx => Ggx::isotropic(sigma)
-                        .map(Into::into)
-                        .unwrap_or_else(|e| panic!("{e}")),
-                    _ => Beckmann::isotropic(sigma)
-                        .map(Into::into)
-                        .unwrap_or_else(|e| panic!("{e}")),
-                };
+            _ => {
+                let dist = dist_of(p);
                 if fast {
                     ct_shape(g, &dist, p.ni, smith, &mut lam, &mut out)
                 } else {
@@ -805,6 +947,57 @@ mod tests {
                 assert!(same && wide.len() == base.len(), "{p:?} {smith:?}");
             }
         }
+    }
+
+    #[test]
+    fn sums_without_the_shape_have_the_bits_of_the_sum_of_the_shape() {
+        // the paper objective's fused pass against l1_sum of the stored shape, on the fast
+        // passes (every case) and on the reference ones (ni < 1 leaves the fast domain)
+        let (g, _) = set();
+        let m: Vec<f64> = (0..g.len())
+            .map(|k| ((k * 37 % 101) as f64) * 0.013)
+            .collect();
+        let mut all = cases();
+        all.push(ct(ModelKind::Ggx, 0.9, 0.1, Some(2.0)));
+        let (mut lam, mut buf) = (Vec::new(), Vec::new());
+        for smith in [Smith::Separable, Smith::HeightCorrelated] {
+            for p in &all {
+                let s = shapes(p, &g, smith, true);
+                let want = l1_sum(&m, &s, 0.01, 0.7);
+                let got = match p.model {
+                    ModelKind::Low => low_l1(
+                        &g,
+                        p.ni,
+                        p.b.unwrap_or(0.0),
+                        p.c.unwrap_or(0.0),
+                        &mut buf,
+                        (&m, 0.01, 0.7),
+                    ),
+                    _ => ct_l1(
+                        &g,
+                        &dist_of(p),
+                        p.ni,
+                        smith,
+                        &mut lam,
+                        &mut buf,
+                        (&m, 0.01, 0.7),
+                    ),
+                };
+                assert_eq!(
+                    got.to_bits(),
+                    want.to_bits(),
+                    "{p:?} {smith:?}: {got} vs {want}"
+                );
+            }
+        }
+        // and the Löw reference pass (ni < 1)
+        let s = {
+            let mut out = Vec::new();
+            low_shape(&g, 0.9, 700.0, 1.9, &mut out);
+            out
+        };
+        let got = low_l1(&g, 0.9, 700.0, 1.9, &mut buf, (&m, 0.01, 0.7));
+        assert_eq!(got.to_bits(), l1_sum(&m, &s, 0.01, 0.7).to_bits());
     }
 
     #[test]
