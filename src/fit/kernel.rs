@@ -479,6 +479,17 @@ enum Sink<'a> {
 const L1_CHUNK: usize = 4096;
 
 impl Sink<'_> {
+    /// The reference path into this sink: `fill` stores the whole shape, which is then summed.
+    fn reference(self, fill: impl FnOnce(&mut Vec<f64>)) {
+        match self {
+            Sink::Shape(out) => fill(out),
+            Sink::L1 { m, a, b, buf, sum } => {
+                fill(buf);
+                *sum = l1_sum(m, buf, a, b);
+            }
+        }
+    }
+
     /// Run `pass(offset, part)` over the `n` pairs into this sink.
     fn run(self, n: usize, pass: &(dyn Fn(usize, &mut [f64]) + Sync)) {
         match self {
@@ -576,13 +587,7 @@ fn ct_into(
     out: Sink,
 ) {
     if !(g.min_cos_h >= MIN_COS_H && ni >= 1.0) {
-        return match out {
-            Sink::Shape(out) => ct_reference(g, dist, ni, smith, lam, out),
-            Sink::L1 { m, a, b, buf, sum } => {
-                ct_reference(g, dist, ni, smith, lam, buf);
-                *sum = l1_sum(m, buf, a, b);
-            }
-        };
+        return out.reference(|s| ct_reference(g, dist, ni, smith, lam, s));
     }
     match dist {
         Distribution::Std(dd) => {
@@ -640,19 +645,7 @@ pub(crate) fn low_l1(
 
 fn low_into(g: &Geometry, ni: f64, b: f64, c: f64, out: Sink) {
     if !(ni >= 1.0 && b >= 0.0 && c >= 0.0 && b.is_finite() && c.is_finite()) {
-        return match out {
-            Sink::Shape(out) => low_reference(g, ni, b, c, out),
-            Sink::L1 {
-                m,
-                a: fa,
-                b: fb,
-                buf,
-                sum,
-            } => {
-                low_reference(g, ni, b, c, buf);
-                *sum = l1_sum(m, buf, fa, fb);
-            }
-        };
+        return out.reference(|s| low_reference(g, ni, b, c, s));
     }
     let nn = (ni - 1.0) * (ni + 1.0);
     low_pass_dispatch(g, nn, b, c, out, SIMD.with(|s| s.get()));
