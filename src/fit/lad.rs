@@ -378,6 +378,8 @@ pub(crate) fn lad_box_warm(
     scratch: &mut Vec<Item>,
 ) -> Lad {
     let n = m.len();
+    // consumed by every solve, whichever path finishes it
+    let guess = warm.guess.take();
     if let Some(last) = warm.line {
         let mut face = Face::of(last, a_max, b_max);
         // at a corner one pass decides whether the optimum stayed there, and names the face it
@@ -399,8 +401,7 @@ pub(crate) fn lad_box_warm(
         // else the guess when there is one; else the line through the last optimum's two pins
         // on the new data when they are distinct (it follows a change of the shape's scale),
         // else the last optimum
-        let guess = warm.guess.take().filter(|_| face.is_none());
-        let reference = match (guess, warm.pins) {
+        let reference = match (guess.filter(|_| face.is_none()), warm.pins) {
             (Some(g), _) => g,
             (None, Some((j, k)))
                 if face.is_none()
