@@ -12,10 +12,14 @@
 //!   isotropic), not twice per pair: 1,269 calls instead of 98,320 on the default set.
 //! - The per-pair geometry is precomputed once per material ([`Geometry`], including 1/cos²θh),
 //!   and the distribution is matched once per call, not per pair.
-//! - The per-pair loop is branch-free straight-line arithmetic that the compiler vectorises: the
-//!   exponential and logarithm it needs are [`exp_v`] and [`ln1p_v`] below (classic Cody–Waite
+//! - The per-pair loops are branch-free straight-line arithmetic that the compiler vectorises: the
+//!   exponential and logarithm they need are [`exp_v`] and [`ln1p_v`] below (classic Cody–Waite
 //!   reduction with a Taylor / fdlibm polynomial, no table, no call), and every guard of the
-//!   reference formulas is a select. The passes are compiled twice, for baseline x86-64 (SSE2,
+//!   reference formulas is a select. A pass runs block by block ([`BLOCK`] pairs), one short loop
+//!   per stage of the formula (logarithm, exponential, Fresnel, the rest), so that the CPU
+//!   overlaps the long dependency chains of several vectors: the same operations in the same
+//!   order as one loop over the whole formula, 22–25 % less time (measured on the `paper`
+//!   preset). The passes are compiled twice, for baseline x86-64 (SSE2,
 //!   two lanes) and for AVX2 (four), and the AVX2 build runs where the CPU has it (detected at
 //!   run time; the crate's only `unsafe`, with its proof). No fused multiply-add is used
 //!   anywhere, so both builds give the same bits and a fit does not depend on the CPU.
@@ -261,9 +265,20 @@ fn fresnel_v(c: f64, nn: f64) -> f64 {
     0.5 * (nn * nn) * (q * q + p2 * (r * r)) / (p2 * p2 * (q * q))
 }
 
-/// D(θh) of an isotropic distribution from sin²θh, 1/cos²θh and cos θh.
+/// D(θh) of an isotropic distribution from sin²θh, 1/cos²θh and cos θh, in two steps so that a
+/// pass can run the exponential of a whole block in a loop of its own (see [`ct_pass`]):
+/// D = `d(exp_v(exponent(..)), ..)` when `EXP`, `d(1, ..)` otherwise.
 trait IsoD: Sync {
-    fn d(&self, sin2: f64, inv_cos2: f64, cos: f64) -> f64;
+    /// Whether D has an exponential factor.
+    const EXP: bool;
+    /// Whether the exponent is `exponent_of_ln(ln1p_v(exponent(..)))` rather than `exponent(..)`.
+    const LN: bool;
+    /// The argument of D's exponential (of its logarithm when `LN`).
+    fn exponent(&self, sin2: f64, inv_cos2: f64) -> f64;
+    /// The exponent from the logarithm (when `LN`).
+    fn exponent_of_ln(&self, l: f64) -> f64;
+    /// D from e = e^exponent (1 when not `EXP`).
+    fn d(&self, e: f64, sin2: f64, inv_cos2: f64, cos: f64) -> f64;
 }
 
 /// STD: D = (1 + tan²θh/(σ²(γ−1)))^(−γ) / (π σ² cos⁴θh).
@@ -275,10 +290,19 @@ struct StdD {
 }
 
 impl IsoD for StdD {
+    const EXP: bool = true;
+    const LN: bool = true;
     #[inline(always)]
-    fn d(&self, sin2: f64, inv_cos2: f64, _cos: f64) -> f64 {
-        let u = sin2 * inv_cos2 * self.k;
-        exp_v(-self.gamma * ln1p_v(u)) * self.inv_norm * (inv_cos2 * inv_cos2)
+    fn exponent(&self, sin2: f64, inv_cos2: f64) -> f64 {
+        sin2 * inv_cos2 * self.k
+    }
+    #[inline(always)]
+    fn exponent_of_ln(&self, l: f64) -> f64 {
+        -self.gamma * l
+    }
+    #[inline(always)]
+    fn d(&self, e: f64, _sin2: f64, inv_cos2: f64, _cos: f64) -> f64 {
+        e * self.inv_norm * (inv_cos2 * inv_cos2)
     }
 }
 
@@ -289,9 +313,19 @@ struct BeckmannD {
 }
 
 impl IsoD for BeckmannD {
+    const EXP: bool = true;
+    const LN: bool = false;
     #[inline(always)]
-    fn d(&self, sin2: f64, inv_cos2: f64, _cos: f64) -> f64 {
-        exp_v(-(sin2 * self.inv_s2 * inv_cos2)) * self.inv_norm * (inv_cos2 * inv_cos2)
+    fn exponent(&self, sin2: f64, inv_cos2: f64) -> f64 {
+        -(sin2 * self.inv_s2 * inv_cos2)
+    }
+    #[inline(always)]
+    fn exponent_of_ln(&self, l: f64) -> f64 {
+        l
+    }
+    #[inline(always)]
+    fn d(&self, e: f64, _sin2: f64, inv_cos2: f64, _cos: f64) -> f64 {
+        e * self.inv_norm * (inv_cos2 * inv_cos2)
     }
 }
 
@@ -302,10 +336,37 @@ struct GgxD {
 }
 
 impl IsoD for GgxD {
+    const EXP: bool = false;
+    const LN: bool = false;
     #[inline(always)]
-    fn d(&self, sin2: f64, _inv_cos2: f64, cos: f64) -> f64 {
+    fn exponent(&self, _sin2: f64, _inv_cos2: f64) -> f64 {
+        0.0
+    }
+    #[inline(always)]
+    fn exponent_of_ln(&self, l: f64) -> f64 {
+        l
+    }
+    #[inline(always)]
+    fn d(&self, _e: f64, sin2: f64, _inv_cos2: f64, cos: f64) -> f64 {
         let t = cos * cos + sin2 * self.inv_s2;
         self.inv_norm / (t * t)
+    }
+}
+
+/// Pairs per block of a pass. A pass runs each stage of its formula (the exponent, its
+/// logarithm, the exponential, Fresnel, the rest) over a whole block in a loop of its own: each
+/// loop is short enough for the CPU to have several iterations in flight, which hides the
+/// latency of the exponential's chain of 26 dependent multiplies and adds (one loop over the
+/// whole formula is ~120 instructions an iteration, and the reorder window then holds about
+/// two). Every pair goes through the same operations in the same order as in the one-loop form,
+/// so the bits are the same. 128 and 256 measured alike; a block of 128 is 1 KiB of stack.
+const BLOCK: usize = 128;
+
+/// e[k] = exp_v(e[k]) for every k.
+#[inline(always)]
+fn exp_block(e: &mut [f64]) {
+    for v in e.iter_mut() {
+        *v = exp_v(*v);
     }
 }
 
@@ -321,53 +382,84 @@ fn ct_pass<D: IsoD, const SEPARABLE: bool>(
     off: usize,
     out: &mut [f64],
 ) {
-    let r = off..off + out.len();
-    let (cos_h, sin_h, ic2, idh, i4, li, lo) = (
-        &g.cos_h[r.clone()],
-        &g.sin_h[r.clone()],
-        &g.inv_cos2_h[r.clone()],
-        &g.i_dot_h[r.clone()],
-        &g.inv_4cc[r.clone()],
-        &g.lam_i[r.clone()],
-        &g.lam_o[r],
-    );
-    let n = out.len();
     let Some(last) = gdir.len().checked_sub(1) else {
         return out.fill(0.0);
     };
-    for k in 0..n {
-        // The indices are < gdir.len() by construction; `min` lets the compiler see it, drop
-        // the bounds checks and gather.
-        let (gi, go) = (
-            gdir[(li[k] as usize).min(last)],
-            gdir[(lo[k] as usize).min(last)],
+    let mut e = [1.0f64; BLOCK];
+    for (bi, out) in out.chunks_mut(BLOCK).enumerate() {
+        let r = off + bi * BLOCK..off + bi * BLOCK + out.len();
+        let n = out.len();
+        let (cos_h, sin_h, ic2, idh, i4, li, lo) = (
+            &g.cos_h[r.clone()],
+            &g.sin_h[r.clone()],
+            &g.inv_cos2_h[r.clone()],
+            &g.i_dot_h[r.clone()],
+            &g.inv_4cc[r.clone()],
+            &g.lam_i[r.clone()],
+            &g.lam_o[r],
         );
-        let gg = if SEPARABLE {
-            gi * go * i4[k]
-        } else {
-            i4[k] / (1.0 + gi + go)
-        };
-        let dd = d.d(sin_h[k] * sin_h[k], ic2[k], cos_h[k]);
-        let v = fresnel_v(idh[k], nn) * dd * gg;
-        out[k] = if v.is_finite() { v } else { 0.0 };
+        let e = &mut e[..n];
+        if D::EXP {
+            for k in 0..n {
+                e[k] = d.exponent(sin_h[k] * sin_h[k], ic2[k]);
+            }
+            if D::LN {
+                for v in e.iter_mut() {
+                    *v = d.exponent_of_ln(ln1p_v(*v));
+                }
+            }
+            exp_block(e);
+        }
+        for k in 0..n {
+            out[k] = fresnel_v(idh[k], nn);
+        }
+        for k in 0..n {
+            // The indices are < gdir.len() by construction; `min` lets the compiler see it,
+            // drop the bounds checks and gather.
+            let (gi, go) = (
+                gdir[(li[k] as usize).min(last)],
+                gdir[(lo[k] as usize).min(last)],
+            );
+            let gg = if SEPARABLE {
+                gi * go * i4[k]
+            } else {
+                i4[k] / (1.0 + gi + go)
+            };
+            let dd = d.d(e[k], sin_h[k] * sin_h[k], ic2[k], cos_h[k]);
+            let v = out[k] * dd * gg;
+            out[k] = if v.is_finite() { v } else { 0.0 };
+        }
     }
 }
 
-/// The Löw per-pair pass into `out`, for the pairs from `off` on.
+/// The Löw per-pair pass into `out`, for the pairs from `off` on, in blocks as [`ct_pass`].
 #[inline(always)]
 fn low_pass(g: &Geometry, nn: f64, b: f64, c: f64, off: usize, out: &mut [f64]) {
-    let r = off..off + out.len();
-    let (cos_h, idh, gts, i4) = (
-        &g.cos_h[r.clone()],
-        &g.i_dot_h[r.clone()],
-        &g.g_ts[r.clone()],
-        &g.inv_4cc[r],
-    );
-    let n = out.len();
-    for k in 0..n {
-        let s = exp_v(-c * ln1p_v(b * (1.0 - cos_h[k])));
-        let v = fresnel_v(idh[k], nn) * s * gts[k] * 4.0 * i4[k] * FRAC_1_PI;
-        out[k] = if v.is_finite() { v } else { 0.0 };
+    let mut e = [0.0f64; BLOCK];
+    for (bi, out) in out.chunks_mut(BLOCK).enumerate() {
+        let r = off + bi * BLOCK..off + bi * BLOCK + out.len();
+        let n = out.len();
+        let (cos_h, idh, gts, i4) = (
+            &g.cos_h[r.clone()],
+            &g.i_dot_h[r.clone()],
+            &g.g_ts[r.clone()],
+            &g.inv_4cc[r],
+        );
+        let e = &mut e[..n];
+        for k in 0..n {
+            e[k] = b * (1.0 - cos_h[k]);
+        }
+        for v in e.iter_mut() {
+            *v = -c * ln1p_v(*v);
+        }
+        exp_block(e);
+        for k in 0..n {
+            out[k] = fresnel_v(idh[k], nn);
+        }
+        for k in 0..n {
+            let v = out[k] * e[k] * gts[k] * 4.0 * i4[k] * FRAC_1_PI;
+            out[k] = if v.is_finite() { v } else { 0.0 };
+        }
     }
 }
 
