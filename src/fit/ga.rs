@@ -17,7 +17,8 @@
 //! - **Crossover** (Algorithm 2) refills the population to exactly P: p1 is the best with
 //!   probability 0.7, else a random survivor; p2 is a random survivor; one ξ2 per child decides
 //!   for all its parameters: mean of p1 and p2 (ξ2 < 0.33), p1's (ξ2 < 0.66) or p2's. A child
-//!   that is an exact copy of a parent inherits the parent's ε (the objective is deterministic).
+//!   that is an exact copy of a parent inherits the parent's ε (the objective is deterministic),
+//!   and so does any individual equal bit for bit to another one of the population.
 //! - **Mutation**: every individual but the best (position 0 after selection, where the best
 //!   survivor stays) mutates with probability 0.5; one parameter, chosen uniformly, is then
 //!   regenerated uniformly in its range (probability 0.8) or "slightly changed" (0.2): moved by
@@ -32,6 +33,8 @@
 
 use super::rng::{Purpose, StreamKey};
 use rayon::prelude::*;
+use std::collections::HashMap;
+use std::collections::hash_map::Entry;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Individuals evaluated between two progress reports and cancellation checks: ~0.5 s of a
@@ -192,7 +195,25 @@ impl<'a> Ga<'a> {
         cancel: &AtomicBool,
     ) -> bool {
         let d = self.dim();
-        let todo: Vec<usize> = (0..self.len()).filter(|&i| self.eps[i].is_none()).collect();
+        // An individual equal bit for bit to another of the population takes its ε instead of
+        // being evaluated again: the objective is a pure function of the parameters, so the
+        // result is the same, ~5 % fewer evaluations in a `paper` run (the means of two copies
+        // of the best, mutations that redraw a copy's parameter into another copy's, ...).
+        let bits = |i: usize| -> Vec<u64> { self.get(i).iter().map(|v| v.to_bits()).collect() };
+        let mut first: HashMap<Vec<u64>, usize> = HashMap::with_capacity(self.len());
+        for i in (0..self.len()).filter(|&i| self.eps[i].is_some()) {
+            first.entry(bits(i)).or_insert(i);
+        }
+        let (mut todo, mut copies) = (Vec::new(), Vec::new());
+        for i in (0..self.len()).filter(|&i| self.eps[i].is_none()) {
+            match first.entry(bits(i)) {
+                Entry::Occupied(e) => copies.push((i, *e.get())),
+                Entry::Vacant(e) => {
+                    e.insert(i);
+                    todo.push(i);
+                }
+            }
+        }
         for chunk in todo.chunks(CHUNK) {
             if cancel.load(Ordering::Relaxed) {
                 return false;
@@ -209,6 +230,9 @@ impl<'a> Ga<'a> {
             if todo.len() > CHUNK {
                 on_chunk(self.evaluations, self.best().1);
             }
+        }
+        for (i, src) in copies {
+            self.eps[i] = self.eps[src];
         }
         true
     }
@@ -492,6 +516,45 @@ mod tests {
             (means as f64 / kids - 0.33).abs() < 0.1,
             "{means} of {kids}"
         );
+    }
+
+    #[test]
+    fn individuals_equal_bit_for_bit_are_evaluated_once() {
+        use std::sync::atomic::AtomicUsize;
+        let r = ranges();
+        let mut ga = Ga::new(&r, GaConfig::seed(10, 0), key());
+        // 3, 5 and 7 are copies of 1, and 8 of 2: six distinct individuals
+        for (dst, src) in [(3, 1), (5, 1), (7, 1), (8, 2)] {
+            let v = ga.get(src).to_vec();
+            ga.x[dst * 3..dst * 3 + 3].copy_from_slice(&v);
+        }
+        let calls = AtomicUsize::new(0);
+        let counted = |x: &[f64]| {
+            calls.fetch_add(1, Ordering::Relaxed);
+            bowl(x)
+        };
+        ga.evaluate(&counted);
+        assert_eq!(calls.load(Ordering::Relaxed), 6);
+        assert_eq!(ga.evaluations, 6);
+        for i in 0..10 {
+            assert_eq!(ga.eps[i], Some(bowl(ga.get(i))), "individual {i}");
+        }
+        // an unevaluated copy of an evaluated individual takes its ε without a call
+        let v = ga.get(0).to_vec();
+        ga.x[27..30].copy_from_slice(&v);
+        ga.eps[9] = None;
+        ga.evaluate(&counted);
+        assert_eq!(calls.load(Ordering::Relaxed), 6);
+        assert_eq!(ga.eps[9], ga.eps[0]);
+        // a value equal but not bit for bit (−0 and +0) is evaluated on its own
+        ga.x[27] = 0.0;
+        ga.x[24] = -0.0;
+        ga.x[25..27].copy_from_slice(&[0.5, 2.0]);
+        ga.x[28..30].copy_from_slice(&[0.5, 2.0]);
+        ga.eps[8] = None;
+        ga.eps[9] = None;
+        ga.evaluate(&counted);
+        assert_eq!(calls.load(Ordering::Relaxed), 8);
     }
 
     #[test]
