@@ -1135,7 +1135,6 @@ mod timing {
             }
         }
         let n = g.len() as f64;
-        let (mut lam, mut out) = (Vec::new(), Vec::new());
         let dists: Vec<(&str, Distribution)> = vec![
             (
                 "std",
@@ -1156,36 +1155,49 @@ mod timing {
                     .unwrap_or_else(|e| panic!("{e}")),
             ),
         ];
+        // the median of 51 calls, on one thread (a set this size would otherwise run its pass
+        // in two halves on both cores, and the figure would depend on what the other core does)
+        let one = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap_or_else(|e| panic!("{e}"));
+        one.install(|| measure(&g, &dists, n));
+    }
+
+    fn measure(g: &Geometry, dists: &[(&str, Distribution)], n: f64) {
+        let (mut lam, mut out) = (Vec::new(), Vec::new());
         let time = |f: &mut dyn FnMut()| {
-            let mut best = f64::MAX;
-            for _ in 0..30 {
-                let t = Instant::now();
-                f();
-                best = best.min(t.elapsed().as_secs_f64());
-            }
-            best / n * 1e9
+            let mut t: Vec<f64> = (0..51)
+                .map(|_| {
+                    let t0 = Instant::now();
+                    f();
+                    t0.elapsed().as_secs_f64()
+                })
+                .collect();
+            t.sort_by(f64::total_cmp);
+            t[25] / n * 1e9
         };
         let simd = |on: bool| SIMD.with(|s| s.set(on));
-        for (name, d) in &dists {
-            let fast = time(&mut || ct_shape(&g, d, 1.5, Smith::Separable, &mut lam, &mut out));
+        for (name, d) in dists {
+            let fast = time(&mut || ct_shape(g, d, 1.5, Smith::Separable, &mut lam, &mut out));
             simd(false);
-            let base = time(&mut || ct_shape(&g, d, 1.5, Smith::Separable, &mut lam, &mut out));
+            let base = time(&mut || ct_shape(g, d, 1.5, Smith::Separable, &mut lam, &mut out));
             simd(true);
-            let refr = time(&mut || ct_reference(&g, d, 1.5, Smith::Separable, &mut lam, &mut out));
+            let refr = time(&mut || ct_reference(g, d, 1.5, Smith::Separable, &mut lam, &mut out));
             let lam_only = time(&mut || match d {
-                Distribution::Std(x) => lambdas(&g, x, &mut lam),
-                Distribution::Ggx(x) => lambdas(&g, x, &mut lam),
-                Distribution::Beckmann(x) => lambdas(&g, x, &mut lam),
+                Distribution::Std(x) => lambdas(g, x, &mut lam),
+                Distribution::Ggx(x) => lambdas(g, x, &mut lam),
+                Distribution::Beckmann(x) => lambdas(g, x, &mut lam),
             });
             println!(
                 "{name:9} avx2 {fast:6.2}  baseline {base:6.2}  reference {refr:6.2} ns/pair  (of which Λ {lam_only:5.2})"
             );
         }
-        let fast = time(&mut || low_shape(&g, 1.5, 700.0, 1.9, &mut out));
+        let fast = time(&mut || low_shape(g, 1.5, 700.0, 1.9, &mut out));
         simd(false);
-        let base = time(&mut || low_shape(&g, 1.5, 700.0, 1.9, &mut out));
+        let base = time(&mut || low_shape(g, 1.5, 700.0, 1.9, &mut out));
         simd(true);
-        let refr = time(&mut || low_reference(&g, 1.5, 700.0, 1.9, &mut out));
+        let refr = time(&mut || low_reference(g, 1.5, 700.0, 1.9, &mut out));
         println!("low       avx2 {fast:6.2}  baseline {base:6.2}  reference {refr:6.2} ns/pair");
         let m = out.clone();
         let l1 = time(&mut || {
