@@ -54,6 +54,11 @@ const SHIFTER: f64 = 6_755_399_441_055_744.0;
 /// its Taylor series to r¹³ (the next term is below 4.3e-18 relative) and 2^k from the bits.
 #[inline(always)]
 pub(crate) fn exp_v(y: f64) -> f64 {
+    // Below −746 the result is 0 (selected at the end); the arithmetic then runs on y = 0, since
+    // on the real y it would form a subnormal product (2^k1 · 2^k2 at k ≈ −2000), and x86 cores
+    // take a slow microcode path for each. Values above −746 are computed as before.
+    let under = y < -746.0;
+    let y = if under { 0.0 } else { y };
     let t = y * LOG2_E + SHIFTER;
     let kf = t - SHIFTER;
     let r = (y - kf * LN2_HI) - kf * LN2_LO;
@@ -87,7 +92,7 @@ pub(crate) fn exp_v(y: f64) -> f64 {
     let k1 = (kc * 0.5 + SHIFTER) - SHIFTER;
     let k2 = kc - k1;
     let v = p * pow2i(k1) * pow2i(k2);
-    let v = if y < -746.0 { 0.0 } else { v };
+    let v = if under { 0.0 } else { v };
     if y > 709.8 { f64::INFINITY } else { v }
 }
 
