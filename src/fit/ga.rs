@@ -197,7 +197,7 @@ impl<'a> Ga<'a> {
         let d = self.dim();
         // An individual equal bit for bit to another of the population takes its ε instead of
         // being evaluated again: the objective is a pure function of the parameters, so the
-        // result is the same, ~5 % fewer evaluations in a `paper` run (the means of two copies
+        // result is the same, ~4 % fewer evaluations in a `paper` run (the means of two copies
         // of the best, mutations that redraw a copy's parameter into another copy's, ...).
         let bits = |i: usize| -> Vec<u64> { self.get(i).iter().map(|v| v.to_bits()).collect() };
         let mut first: HashMap<Vec<u64>, usize> = HashMap::with_capacity(self.len());
