@@ -130,7 +130,7 @@ fn std_at_gamma_2_is_ggx() {
 #[test]
 fn std_approaches_beckmann_at_rate_one_over_gamma() {
     // max |G1_STD − G1_B| over directions and max |D_STD/D_B − 1| where D_B ≥ 1e-2·peak; both
-    // must shrink ten-fold per decade of γ (O(1/γ)), and the G1 constant is std-math §4's
+    // must shrink ten-fold per decade of γ (O(1/γ)), and the G1 constant is docs/std-math.md §4's
     // ≈ 0.15 at σ = 0.3.
     let sigma = 0.3;
     let b = Beckmann::isotropic(sigma).unwrap();

@@ -1,5 +1,5 @@
 //! `facetfit synth` and `facetfit info`, run as the real binary on files in a tempdir.
-//! The NBRDF check needs `shared/data/nbrdf` and skips with a message when it is absent.
+//! The NBRDF check reads `data/nbrdf/` of this crate (the networks ship with the repository).
 
 use std::path::PathBuf;
 use std::process::Command;
@@ -10,10 +10,24 @@ fn facetfit() -> Command {
     Command::new(env!("CARGO_BIN_EXE_facetfit"))
 }
 
-fn shared() -> PathBuf {
-    std::env::var_os("FACETFIT_SHARED")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared"))
+/// The NBRDF networks that ship with the crate.
+const NBRDF_DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/data/nbrdf");
+
+/// A network of `data/nbrdf/`; a missing file is a broken checkout, not a reason to skip.
+fn nbrdf(name: &str) -> PathBuf {
+    let dir = PathBuf::from(NBRDF_DIR);
+    assert!(
+        dir.is_dir(),
+        "{} is missing: the NBRDF networks ship with the repository (data/nbrdf/README.md)",
+        dir.display()
+    );
+    let path = dir.join(name);
+    assert!(
+        path.is_file(),
+        "{} is missing from data/nbrdf/",
+        path.display()
+    );
+    path
 }
 
 fn run_ok(cmd: &mut Command) -> String {
@@ -28,14 +42,7 @@ fn run_ok(cmd: &mut Command) -> String {
 
 #[test]
 fn info_on_an_nbrdf_file_of_blue_acrylic_matches_the_readme_check_value() {
-    let net = shared().join("data/nbrdf/blue-acrylic.json");
-    if !net.exists() {
-        eprintln!(
-            "SKIPPED: {} is absent (set FACETFIT_SHARED to the shared folder)",
-            net.display()
-        );
-        return;
-    }
+    let net = nbrdf("blue-acrylic.json");
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("blue-acrylic.binary");
     run_ok(
@@ -61,7 +68,7 @@ fn info_on_an_nbrdf_file_of_blue_acrylic_matches_the_readme_check_value() {
         info["sha256"].as_str().unwrap(),
         hex::encode(sha2::Sha256::digest(&bytes))
     );
-    // The bin-centre horizon mask of merl-format.md §1.6.
+    // The bin-centre horizon mask of docs/merl-format.md §1.6.
     assert_eq!(info["valid_cells"], 1_096_216);
 
     // The README's check: i at the normal, o at 45° in the plane → θh = θd = 22.5°, φd = 180°,

@@ -1,5 +1,5 @@
 //! The MERL layout and index mapping pinned with hand-computed expectations
-//! (merl-format.md §1.3–1.5): scale factors, channel-major offsets, θh sqrt truncation, θd
+//! (docs/merl-format.md §1.3–1.5): scale factors, channel-major offsets, θh sqrt truncation, θd
 //! linear bins, φd folding and clamping, the half/difference conversions, bin centres and the
 //! trilinear option.
 
@@ -31,7 +31,7 @@ fn constants_are_the_reference_ones() {
     assert_eq!(CELLS, 90 * 90 * 180);
     assert_eq!(FILE_BYTES, 34_992_012);
     assert_eq!(SCALE[0], 1.0 / 1500.0);
-    assert_eq!(SCALE[1], 1.15 / 1500.0); // tray_rust's bug was 1.0/1500 here
+    assert_eq!(SCALE[1], 1.15 / 1500.0); // tray_rust's bug: 1.0/1500 here
     assert_eq!(SCALE[2], 1.66 / 1500.0);
 }
 

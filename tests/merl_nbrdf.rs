@@ -1,23 +1,33 @@
 //! NBRDF networks: the README's check value, and malformed network files refused by name.
-//! The check needs `shared/data/nbrdf` and skips with a message when it is absent.
+//! The check value reads `data/nbrdf/` of this crate (the networks ship with the repository).
 
 use std::path::PathBuf;
 
 use facetfit::merl::{Nbrdf, NbrdfError};
 
-fn shared() -> PathBuf {
-    std::env::var_os("FACETFIT_SHARED")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared"))
+/// The NBRDF networks that ship with the crate.
+const NBRDF_DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/data/nbrdf");
+
+/// A network of `data/nbrdf/`; a missing file is a broken checkout, not a reason to skip.
+fn nbrdf(name: &str) -> PathBuf {
+    let dir = PathBuf::from(NBRDF_DIR);
+    assert!(
+        dir.is_dir(),
+        "{} is missing: the NBRDF networks ship with the repository (data/nbrdf/README.md)",
+        dir.display()
+    );
+    let path = dir.join(name);
+    assert!(
+        path.is_file(),
+        "{} is missing from data/nbrdf/",
+        path.display()
+    );
+    path
 }
 
 #[test]
 fn blue_acrylic_gives_the_readme_check_value() {
-    let path = shared().join("data/nbrdf/blue-acrylic.json");
-    if !path.exists() {
-        eprintln!("SKIPPED: {} is absent", path.display());
-        return;
-    }
+    let path = nbrdf("blue-acrylic.json");
     let net = Nbrdf::from_file(&path).unwrap();
     assert_eq!(net.material(), "blue-acrylic");
     let d = 22.5f64.to_radians();

@@ -1,7 +1,7 @@
 //! Round trip: a file written from a model into a tempdir and read back reproduces the model at
-//! every cell centre (computed here from design.md's formulas, not by the library) to 1e-12
-//! after scaling; its invalid cells are exactly the below-horizon cells counted here
-//! independently. Plus the writer's noise and drop options, and determinism.
+//! every cell centre (computed here from the formulas of docs/merl-format.md §2, not by the
+//! library) to 1e-12 after scaling; its invalid cells are exactly the below-horizon cells
+//! counted here independently. Plus the writer's noise and drop options, and determinism.
 
 use std::f64::consts::FRAC_PI_2;
 
@@ -22,8 +22,9 @@ fn model(i: Vec3, o: Vec3) -> [f64; 3] {
     ]
 }
 
-/// The bin centre of cell (a, b, c) as directions (φh = 0), written out from design.md:
-/// θh = ((a+½)/90)²·90°, θd = (b+½)°, φd = (c+½)°; i = Ry(θh)·d, o = 2 cosθd·h − i.
+/// The bin centre of cell (a, b, c) as directions (φh = 0), written out from
+/// docs/merl-format.md §2: θh = ((a+½)/90)²·90°, θd = (b+½)°, φd = (c+½)°;
+/// i = Ry(θh)·d, o = 2 cosθd·h − i.
 fn centre(a: usize, b: usize, c: usize) -> (Vec3, Vec3) {
     let th = ((a as f64 + 0.5) / 90.0).powi(2) * FRAC_PI_2;
     let td = (b as f64 + 0.5).to_radians();
@@ -87,7 +88,7 @@ fn written_file_reads_back_as_the_model_at_every_cell_centre() {
     }
     eprintln!("worst relative error {worst:.2e}, {below} cells below the horizon");
     assert_eq!(m.stats().invalid_cells, below);
-    // merl-format.md §1.6's geometric count for bin centres: 1,096,216 valid.
+    // docs/merl-format.md §1.6's geometric count for bin centres: 1,096,216 valid.
     assert_eq!(m.stats().valid_cells, 1_096_216);
 }
 

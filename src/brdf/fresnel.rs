@@ -1,5 +1,5 @@
 //! Exact unpolarised Fresnel reflectance of a dielectric with a real relative index, and the
-//! Torrance–Sparrow V-cavity geometric attenuation (std-math.md §6.1–6.2).
+//! Torrance–Sparrow V-cavity geometric attenuation (docs/std-math.md §6.1–6.2).
 //!
 //! Owns: these two terms. Must not touch: distributions, models, I/O.
 

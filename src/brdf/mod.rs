@@ -2,11 +2,12 @@
 //! importance sampling and pdfs), exact dielectric Fresnel, the Torrance–Sparrow V-cavity term,
 //! and the Cook–Torrance and Löw (ABC) models built from them.
 //!
-//! Owns: every formula of `std-math.md`. Must not touch: I/O, files, or any other module of the
-//! crate — everything here is a pure function of its arguments.
+//! Owns: every formula of `docs/std-math.md`. Must not touch: I/O, files, or any other module of
+//! the crate — everything here is a pure function of its arguments.
 //!
-//! Conventions (design.md): local frame with n = (0, 0, 1); i and o point away from the surface;
-//! h = (i+o)/‖i+o‖; denominators |i·n||o·n|; separable Smith by default; Löw's lobe divided by π.
+//! Conventions (docs/conventions.md): local frame with n = (0, 0, 1); i and o point away from the
+//! surface; h = (i+o)/‖i+o‖; denominators |i·n||o·n|; separable Smith by default; Löw's lobe
+//! divided by π.
 
 mod fresnel;
 mod model;

@@ -1,4 +1,4 @@
-//! The full reflectance models of design.md: Cook–Torrance (seed eq. 1) with any
+//! The full reflectance models of docs/conventions.md: Cook–Torrance (seed eq. 1) with any
 //! [`Distribution`] and a choice of Smith G, and Löw's ABC model (seed eq. 2–3) with the
 //! V-cavity term and the π normalisation; the enum [`Model`] evaluates either at (i, o) for RGB
 //! parameters.
@@ -10,10 +10,10 @@ use super::ndf::Distribution;
 use super::vec3::Vec3;
 use std::f64::consts::FRAC_1_PI;
 
-/// Which Smith geometric attenuation a Cook–Torrance model uses (std-math.md §3.6).
+/// Which Smith geometric attenuation a Cook–Torrance model uses (docs/std-math.md §3.6).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Smith {
-    /// G = G1(i, h)·G1(o, h): the default (design.md; bbm's `ribardiere`).
+    /// G = G1(i, h)·G1(o, h): the default (docs/conventions.md, Smith form; bbm's `ribardiere`).
     #[default]
     Separable,
     /// G = χ⁺(i·h)χ⁺(o·h)/(1 + Λ(i) + Λ(o)).

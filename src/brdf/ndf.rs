@@ -1,5 +1,5 @@
 //! The three microfacet normal distributions — STD (σx, σy, γ), GGX and Beckmann — with their
-//! Smith Λ and G1, exactly as std-math.md §2.2, §3.3 and §4 write them, and the enum
+//! Smith Λ and G1, exactly as docs/std-math.md §2.2, §3.3 and §4 write them, and the enum
 //! [`Distribution`] over them. Sampling lives in `sample.rs`.
 //!
 //! Owns: D(m), Λ(v), G1(v, m) and the per-parameter constants. Must not touch: Fresnel, the
@@ -54,7 +54,7 @@ impl Roughness {
         })
     }
 
-    /// m_x²/αx² + m_y²/αy² (times 1/m_z², this is e(m) of std-math.md §2.1).
+    /// m_x²/αx² + m_y²/αy² (times 1/m_z², this is e(m) of docs/std-math.md §2.1).
     #[inline]
     fn slope2(&self, m: Vec3) -> f64 {
         m.x * m.x * self.inv_ax2 + m.y * m.y * self.inv_ay2
@@ -117,10 +117,11 @@ pub struct Std {
 impl Std {
     /// An STD distribution with any finite γ > 1 (the fitter searches γ towards ∞ and the
     /// stress test covers γ = 1e7). D is normalisable for every γ > 1, but Smith's Λ is finite
-    /// only for γ > 3/2 (std-math.md §2.1): for 1 < γ ≤ 3/2, Λ = +∞ and G1 = 0 except at normal
-    /// incidence, so the models ([`crate::brdf::ModelParams::to_model`]) require γ > 3/2; the
-    /// user-facing range γ ≤ 50 is [`crate::brdf::ModelParams::check_user_range`]. The
-    /// Beckmann limit γ = ∞ is [`Beckmann`], never a large γ.
+    /// only for γ > 3/2 (docs/std-math.md §2.1): for 1 < γ ≤ 3/2, Λ = +∞ and G1 = 0 except at
+    /// normal incidence, so the models ([`crate::brdf::ModelParams::to_model`]) require
+    /// γ > 3/2; the user-facing range γ ≤ 50 is
+    /// [`crate::brdf::ModelParams::check_user_range`]. The Beckmann limit γ = ∞ is
+    /// [`Beckmann`], never a large γ.
     pub fn new(sigma_x: f64, sigma_y: f64, gamma: f64) -> Result<Self, BrdfError> {
         let r = Roughness::new(sigma_x, sigma_y)?;
         if !(gamma.is_finite() && gamma > 1.0) {
@@ -210,7 +211,7 @@ impl Std {
         self.lambda_from_z(self.z(v))
     }
 
-    /// Smith's Λ as a function of z alone (std-math.md §3.3):
+    /// Smith's Λ as a function of z alone (docs/std-math.md §3.3):
     /// Λ = g·x^(γ−3/2)/z − ½·I_x(γ−1, ½), x = c/(c+z²), with I_x from the continued fraction on
     /// whichever side of the switch point converges. Valid for z ∈ (0, ∞]; a fitter that caches
     /// z per direction calls this directly.
@@ -240,7 +241,7 @@ impl Std {
             0.5 * self.k * xa * omx.sqrt() * beta_cf(a, 0.5, x)
         } else {
             // 1/(½B(½,a)) = 2aK; the complement is formed here, where Q is near ½, never in
-            // the upper tail (std-math.md §7.5).
+            // the upper tail (docs/std-math.md §7.5).
             0.5 - a * self.k * xa * omx.sqrt() * beta_cf(0.5, a, omx)
         };
         // The true Λ is > 0; at large z the two terms cancel (amplification ~min(2z², 2γ−2)) and
@@ -303,8 +304,8 @@ impl Ggx {
     }
 
     /// Smith's Λ(v) = (√(1 + 1/z²) − 1)/2, evaluated as ½·w/(√(1+w)+1) with w = 1/z² formed
-    /// directly from the components (no cancellation near normal incidence, std-math.md §4);
-    /// +∞ at or below the horizon.
+    /// directly from the components (no cancellation near normal incidence, docs/std-math.md
+    /// §4); +∞ at or below the horizon.
     #[inline]
     pub fn lambda(&self, v: Vec3) -> f64 {
         if v.z <= 0.0 {
@@ -505,7 +506,7 @@ impl Distribution {
 }
 
 #[cfg(test)]
-// The golden values are kept with the digits std-math.md prints.
+// The golden values are kept with the digits docs/std-math.md §9 prints.
 #[allow(clippy::excessive_precision)]
 mod tests {
     use super::*;
@@ -520,7 +521,7 @@ mod tests {
         }
     }
 
-    /// std-math.md §9: (σx, σy, γ, φ, θ°, D, Λ, G1), mpmath 40 digits.
+    /// docs/std-math.md §9: (σx, σy, γ, φ, θ°, D, Λ, G1), mpmath 40 digits.
     const GOLDEN: [Golden; 14] = [
         (0.3, 0.3, 1.6, 0.0, 0.0, 3.5367765131532299, 0.0, 1.0),
         (

@@ -95,8 +95,8 @@ use super::BrdfError;
 use super::model::{CookTorrance, Low, Model, Smith};
 use super::ndf::{Beckmann, Distribution, Ggx, Std};
 
-/// The model domain of design.md, as `(name, lower, upper)`; the GA and the fast path search
-/// inside it. γ is the exception: the model accepts any finite γ > 3/2 (see
+/// The model domain (docs/conventions.md, Bounds), as `(name, lower, upper)`; the GA and the
+/// fast path search inside it. γ is the exception: the model accepts any finite γ > 3/2 (see
 /// [`ModelParams::check_user_range`]).
 pub mod domain {
     /// ρ per channel.
@@ -172,8 +172,8 @@ fn unused<T>(v: &Option<T>, name: &'static str, model: ModelKind) -> Result<(), 
 }
 
 impl ModelParams {
-    /// Validate every parameter against the model domain of design.md and build the evaluable
-    /// model, with the default separable Smith G.
+    /// Validate every parameter against the model domain (docs/conventions.md, Bounds) and build
+    /// the evaluable model, with the default separable Smith G.
     ///
     /// Domain: ρ ∈ [0,1], ρs ∈ [0,3], ni ∈ [1,3], σ ∈ [0.005,1], A ∈ [0,100], B ∈ [0,1e5],
     /// C ∈ [0,2]; γ finite and > 1.5 for `std` (γ = null on `std` is the Beckmann limit and
@@ -263,9 +263,10 @@ impl ModelParams {
         }))
     }
 
-    /// The user-facing γ range of design.md, γ ∈ (1.5, 50] (the seed's fitted range), for
-    /// parameters typed by a person or sent to the API. It is separate from [`Self::to_model`]
-    /// because the `fast` preset searches γ up to ∞ and its fits must stay evaluable.
+    /// The user-facing γ range (docs/conventions.md, Bounds), γ ∈ (1.5, 50] (the seed's fitted
+    /// range), for parameters a person types (`facetfit synth` and `facetfit eval` warn outside
+    /// it). It is separate from [`Self::to_model`] because the `fast` preset searches γ up to ∞
+    /// and its fits must stay evaluable.
     pub fn check_user_range(&self) -> Result<(), BrdfError> {
         if let (ModelKind::Std, Some(g)) = (self.model, self.gamma) {
             let (lo, hi) = domain::GAMMA_USER;

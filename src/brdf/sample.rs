@@ -1,4 +1,4 @@
-//! Importance sampling of the three distributions (std-math.md §5):
+//! Importance sampling of the three distributions (docs/std-math.md §5):
 //! * NDF sampling, pdf p(m) = D(m)·m_z, by inverting the radial slope CDF in the stable
 //!   log1p/expm1 form (isotropic and anisotropic alike: the slope-space ellipse is sampled, not
 //!   the paper's φ/θ formulas, whose anisotropic version bbm gets wrong);
@@ -197,8 +197,8 @@ impl Std {
     /// A visible normal for the view v (v_z > 0), exactly distributed as
     /// G1·max(0, v·m)·D/v_z: Gamma(γ−1) or Gamma(γ−3/2) mixing variable τ chosen with weights
     /// (v_z, A_v·g(γ)), accepted with probability σ_B(τ)/bound(τ) (≥ 0.767), then a Beckmann
-    /// VNDF sample with roughness σ·√(c/τ) (std-math.md §5.3). Uses an unbounded but small
-    /// (≈ 1.3 trials on average) number of random variates.
+    /// VNDF sample with roughness σ·√(c/τ) (docs/std-math.md §5.3). Uses an unbounded but
+    /// small (≈ 1.3 trials on average) number of random variates.
     ///
     /// For 1 < γ ≤ 3/2 (G1 = 0 off normal incidence) the visible distribution does not exist;
     /// the sampler then returns its limit as γ → 3/2⁺ (all mass on the horizon, τ → 0), and

@@ -1,5 +1,5 @@
 //! Special functions for the microfacet math, each accurate in double precision over the whole
-//! parameter domain (std-math.md §3.3, §7.2):
+//! parameter domain (docs/std-math.md §3.3, §7.2):
 //! the gamma ratio R(t) = Γ(t−½)/Γ(t), the incomplete-beta continued fraction (DLMF 8.17.22,
 //! modified Lentz), erf/erfc (pure-Rust `libm`), and the regularised incomplete gamma functions
 //! P and Q (for χ² p-values in the sampling tests).
@@ -15,7 +15,7 @@ const LENTZ_TINY: f64 = 1e-300;
 /// R(t) = Γ(t−½)/Γ(t) for t > ½, accurate to a few ulp for every t up to 1e300.
 ///
 /// Why not `exp(lgamma(t−½) − lgamma(t))`: that difference loses log10(t) digits (2e-8 relative
-/// at t = 1e7, std-math.md §7.2). Instead, for t ≥ 20 this uses the Stirling difference
+/// at t = 1e7, docs/std-math.md §7.2). Instead, for t ≥ 20 this uses the Stirling difference
 /// `exp(−½ln t + (t−1)·log1p(−1/(2t)) + ½ + corr(t−½) − corr(t))` whose truncation error is
 /// below 1e-17 there, and for t < 20 the exact upward recurrence R(t) = R(t+1)·t/(t−½) (at
 /// most 20 multiplications). Near t = ½ the factor t/(t−½) carries the pole exactly.
@@ -50,7 +50,7 @@ pub fn gamma_half_ratio(t: f64) -> f64 {
 /// of modified Lentz; the unit tests check it against a Lentz evaluation and closed forms.
 ///
 /// It converges fast for x < (p+1)/(p+q+2); callers switch to the complement above that point
-/// (std-math.md §3.3). The iteration count grows like √max(p, q); the cap (100 000) is only
+/// (docs/std-math.md §3.3). The iteration count grows like √max(p, q); the cap (100 000) is only
 /// reached for shapes far beyond the tested γ ≤ 1e7, and then the last convergent is returned.
 pub fn beta_cf(p: f64, q: f64, x: f64) -> f64 {
     let qab = p + q;
@@ -300,7 +300,7 @@ mod tests {
         );
     }
 
-    /// I_x(a, ½) from the continued fraction with the switch of std-math §3.3.
+    /// I_x(a, ½) from the continued fraction with the switch of docs/std-math.md §3.3.
     fn ibeta_half(a: f64, x: f64) -> f64 {
         let k = gamma_half_ratio(a + 1.0) / SQRT_PI; // 1/(a·B(a,½))
         let omx = 1.0 - x;
@@ -316,7 +316,7 @@ mod tests {
     fn incomplete_beta_against_closed_forms() {
         // Integer a: I_x(a,½) = 1 − √(1−x) Σ_{k<a} (½)_k/k! x^k;
         // half-integer a = n+½: I_x = (2/π)[asin√x − √(x(1−x)) Σ_{k<n} k!/(3/2)_k x^k]
-        // (std-math.md §3.2), both independent of the continued fraction.
+        // (docs/std-math.md §3.2), both independent of the continued fraction.
         let mut worst: f64 = 0.0;
         for &x in &[1e-6, 0.01, 0.2, 0.5, 0.7, 0.9, 0.97, 0.999] {
             for a in 1..=40u32 {

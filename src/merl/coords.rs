@@ -1,4 +1,4 @@
-//! Rusinkiewicz half/difference coordinates, both ways (merl-format.md §1.3).
+//! Rusinkiewicz half/difference coordinates, both ways (docs/merl-format.md §1.3).
 //!
 //! Owns: the conversion between standard spherical coordinates (θi, φi, θo, φo), direction
 //! vectors (i, o) and (θh, φh, θd, φd). Must not touch: the index mapping or the table (see

@@ -1,8 +1,9 @@
-//! The MERL index mapping (merl-format.md §1.4), bin centres, and lookups in a [`Merl`] table:
-//! the reference nearest cell, and trilinear interpolation between bin centres as an option.
+//! The MERL index mapping (docs/merl-format.md §1.4), bin centres, and lookups in a [`Merl`]
+//! table: the reference nearest cell, and trilinear interpolation between bin centres as an
+//! option.
 //!
-//! Owns: (θh, θd, φd) ↔ cell index, and the bin-centre convention of design.md. Must not
-//! touch: parsing or writing bytes.
+//! Owns: (θh, θd, φd) ↔ cell index, and the bin-centre convention (docs/merl-format.md §2).
+//! Must not touch: parsing or writing bytes.
 
 use std::f64::consts::{FRAC_PI_2, PI};
 
@@ -91,7 +92,7 @@ pub fn phi_d_centre(k: usize) -> f64 {
     (k as f64 + 0.5) * PI / N_PHI_D as f64
 }
 
-/// The bin-centre coordinates of a cell (design.md's convention), with φh = 0.
+/// The bin-centre coordinates of a cell (docs/merl-format.md §2), with φh = 0.
 pub fn cell_centre(cell: usize) -> HalfDiff {
     let (ih, id, ip) = split_index(cell);
     HalfDiff {

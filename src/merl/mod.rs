@@ -1,8 +1,8 @@
 //! The MERL `.binary` format: parse and validate, write (from a model or an NBRDF network),
 //! Rusinkiewicz half/difference coordinates, nearest-cell and trilinear lookup.
 //!
-//! Owns: the byte layout and the index mapping of `merl-format.md`. Must not touch: fitting,
-//! storage, HTTP.
+//! Owns: the byte layout and the index mapping of `docs/merl-format.md`. Must not touch:
+//! fitting, storage, HTTP.
 //!
 //! A file is a 12-byte header of three little-endian `i32` (90, 90, 180) = (θh, θd, φd bins),
 //! then 3 × 1,458,000 little-endian `f64`, channel-major (all red, then green, then blue),

@@ -1,10 +1,10 @@
-//! NBRDF networks (`shared/data/nbrdf/*.json`): a small MLP fitted to one MERL material,
+//! NBRDF networks (`data/nbrdf/*.json`): a small MLP fitted to one MERL material,
 //! evaluated in half/difference coordinates to give measured-like BRDF values.
 //!
 //! Owns: reading the JSON and evaluating the network. Must not touch: the table or its bytes
 //! (the writer in `write.rs` turns a network into a file).
 //!
-//! Evaluation (the folder's README): x = (sinθh, 0, cosθh, sinθd cosφd, sinθd sinφd, cosθd);
+//! Evaluation (`data/nbrdf/README.md`): x = (sinθh, 0, cosθh, sinθd cosφd, sinθd sinφd, cosθd);
 //! hidden layers `relu(W x + b)`; output `exp(W y + b) − 1`, RGB in 1/sr with the MERL scale
 //! factors already applied. `weights[o][i]` is row o (output unit), column i (input unit).
 

@@ -79,8 +79,8 @@ impl Bins {
 
     /// Expected probability of every bin: ∫∫ pdf(θ, φ) sin θ dθ dφ by Gauss–Legendre in (w, φ).
     /// The last w bins touch θ = 90°, where a visible-normal pdf for γ < 2 has the integrable
-    /// singularity (cos θ)^(2γ−4) (std-math §7.4): there w = 1 − δ with δ = δ0·y^k maps it to
-    /// a smooth integrand in y (k = 2/(2γ−3) makes the power y^1).
+    /// singularity (cos θ)^(2γ−4) (docs/std-math.md §7.4): there w = 1 − δ with δ = δ0·y^k
+    /// maps it to a smooth integrand in y (k = 2/(2γ−3) makes the power y^1).
     pub fn expected(&self, pdf: &dyn Fn(Vec3) -> f64, singular_gamma: Option<f64>) -> Vec<f64> {
         let rule = gauss_legendre(24);
         let rule_edge = gauss_legendre(96);

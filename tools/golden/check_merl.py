@@ -1,12 +1,13 @@
 #!/usr/bin/env python3
-"""Independent numpy reader of the MERL format (merl-format.md §1) to check `facetfit synth`
-and `facetfit info --json`.
+"""Independent numpy reader of the MERL format (docs/merl-format.md §1) to check
+`facetfit synth` and `facetfit info --json`.
 
 Usage: python3 tools/golden/check_merl.py FILE.binary INFO.json [sigma gamma ni rho_r,g,b ks_r,g,b]
 Checks: size and header; per-channel min/mean/max of raw and scaled values over valid cells
 (all three channels ≥ 0) against info's; each --at lookup with the reference nearest-cell
 semantics (§1.3–1.4); and, when the STD parameters are given, 2000 random valid cells against
-the Cook–Torrance STD model evaluated at the bin centre (design.md), with scipy's betainc.
+the Cook–Torrance STD model evaluated at the bin centre (docs/merl-format.md §2), with scipy's
+betainc.
 """
 import json
 import sys
@@ -83,7 +84,7 @@ for a in info.get("at", []):
     cell, bins = index(*hd)
     if cell != a["cell"] or list(bins) != a["bins"]:
         # A pair exactly on a bin boundary (e.g. φd = ±90° at θh ≈ 0, where φh is degenerate,
-        # merl-format.md §1.7) may round to either side; anything else is a real disagreement.
+        # docs/merl-format.md §1.7) may round to either side; anything else is a real disagreement.
         print(f"cell differs at {a['pair_deg']}: info {a['bins']} (half/diff "
               f"{a['half_diff_deg']}), numpy {list(bins)} (half/diff {np.degrees(hd).tolist()})")
         lk += 1

@@ -4,15 +4,16 @@
 Writes tests/data/brdf_golden.csv, which tests/qa_golden.rs reads.
 
 How the values are produced (nothing here reads or imitates src/brdf):
-  * every formula is written out from /work/shared/reference/std-math.md and design.md
-    §Conventions, in mpmath with 40 significant digits (Λ with 120 working digits, because
-    Λ = t1 − Q cancels catastrophically near normal incidence, std-math.md §3.3 caveat);
+  * every formula is written out from docs/std-math.md and docs/conventions.md, in mpmath
+    with 40 significant digits (Λ with 120 working digits, because Λ = t1 − Q cancels
+    catastrophically near normal incidence, docs/std-math.md §3.3 caveat);
   * input directions are stored as the exact IEEE doubles the Rust test builds its Vec3 from
     (17 significant digits, so they round-trip), and mpmath evaluates at exactly those doubles,
     normalised in high precision. The only input rounding left is the Rust side's own f64
     half vector h = normalize(i + o) in the full-model rows;
-  * D: std-math.md §2.1, D = (1 + e/c)^(−γ) / (π σx σy m_z⁴), e = (m_x²/σx² + m_y²/σy²)/m_z²;
-    Beckmann exp(−e)/(π αx αy m_z⁴) (§4), GGX 1/(π αx αy m_z⁴ (1+e)²);
+  * D: docs/std-math.md §2.1, D = (1 + e/c)^(−γ) / (π σx σy m_z⁴),
+    e = (m_x²/σx² + m_y²/σy²)/m_z²; Beckmann exp(−e)/(π αx αy m_z⁴) (§4),
+    GGX 1/(π αx αy m_z⁴ (1+e)²);
   * Λ: STD from the closed form of §3.2 with mpmath's regularised incomplete beta,
     Λ = g(γ) x^(γ−3/2)/z − ½ I_x(γ−1, ½), x = c/(c+z²), g = √c Γ(γ−3/2)/(2√π Γ(γ−1));
     Beckmann e^(−z²)/(2√π z) − ½ erfc z; GGX (√(1+1/z²) − 1)/2. The STD and Beckmann values
