@@ -4,20 +4,36 @@
 //! Owns: everything between a parsed MERL file and a set of fitted parameters. Must not touch:
 //! async runtimes, storage, HTTP.
 
-mod api;
-pub(crate) mod engine;
+mod context;
+mod fast;
 pub(crate) mod ga;
 pub(crate) mod kernel;
 pub(crate) mod lad;
 pub mod metrics;
 pub(crate) mod nearby;
 pub(crate) mod nm;
+mod options;
+pub(crate) mod paper;
+pub(crate) mod prepare;
 pub(crate) mod rng;
+mod run;
 pub mod samples;
 pub mod score;
+mod warnings;
 
-pub use api::{
+pub use options::{
     Bounds, Comparison, FitError, FitOptions, Lookup, ModelFit, Preset, Progress, RhoRule,
-    SmithForm, fit_material,
+    SmithForm,
 };
 pub use samples::SampleSpec;
+
+/// Fit every model of `opts` to `merl`, calling `progress` at least once per generation and
+/// returning [`FitError::Cancelled`] within one generation of `cancel` becoming true.
+pub fn fit_material(
+    merl: &crate::merl::Merl,
+    opts: &FitOptions,
+    progress: &(dyn Fn(&Progress) + Sync),
+    cancel: &std::sync::atomic::AtomicBool,
+) -> Result<Vec<ModelFit>, FitError> {
+    run::fit_material(merl, opts, progress, cancel)
+}

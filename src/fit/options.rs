@@ -1,13 +1,12 @@
 //! The fitting engine's public contract: the options a fit is run with (all recorded with the
 //! result), the progress reports it emits, and the per-model result. The service (`jobs`, `api`,
-//! `store`) depends only on these types and on [`fit_material`].
+//! `store`) depends only on these types and on [`super::fit_material`].
 //!
-//! Owns: the contract types and their defaults. Must not touch: the algorithms (engine.rs).
+//! Owns: the contract types and their defaults. Must not touch: the algorithms.
 
 use super::samples::SampleSpec;
 use crate::brdf::{ModelKind, ModelParams};
 use serde::{Deserialize, Serialize};
-use std::sync::atomic::AtomicBool;
 
 /// The two presets of design.md.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
@@ -370,15 +369,4 @@ pub enum FitError {
     /// The options are invalid.
     #[error("invalid fit options: {0}")]
     InvalidOptions(String),
-}
-
-/// Fit every model of `opts` to `merl`, calling `progress` at least once per generation and
-/// returning [`FitError::Cancelled`] within one generation of `cancel` becoming true.
-pub fn fit_material(
-    merl: &crate::merl::Merl,
-    opts: &FitOptions,
-    progress: &(dyn Fn(&Progress) + Sync),
-    cancel: &AtomicBool,
-) -> Result<Vec<ModelFit>, FitError> {
-    super::engine::fit_material(merl, opts, progress, cancel)
 }

@@ -4,8 +4,8 @@
 //!
 //! Owns: the reference score. Must not touch: the search.
 
-use super::api::{Comparison, FitError, Lookup, SmithForm};
 use super::metrics;
+use super::options::{Comparison, FitError, Lookup, SmithForm};
 use super::samples::SampleSpec;
 use crate::brdf::{ModelParams, Vec3};
 use crate::merl::{self, Merl};

@@ -33,6 +33,8 @@
 //!
 //! Owns: this evaluation. Must not touch: the formulas' definitions (they live in `brdf`).
 
+pub(crate) mod shape;
+
 use super::samples::Geometry;
 use crate::brdf::{Beckmann, Distribution, Ggx, Smith, Std, Vec3, fresnel_dielectric};
 use std::f64::consts::{FRAC_1_PI, LOG2_E, PI};

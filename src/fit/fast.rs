@@ -1,0 +1,425 @@
+//! The `fast` preset (the default). For a fixed shape the model is linear in ρ/π and the
+//! specular factor, so both are solved exactly per channel ([`super::lad`]) and only the shape
+//! is searched, scored by the ε of all three channels (option `shape_on_all_channels`; the shape
+//! is common to them, and a red-only score can pick a broad lobe that explains red's diffuse and
+//! fails green and blue).
+//!
+//! The search runs in the unit cube of a search space: ni linear, σ logarithmic, t = 1/γ ∈
+//! [0, 1/γmin) linear with t = 0 exactly Beckmann (so STD contains GGX at t = ½ and Beckmann),
+//! Löw's B on a log1p scale. Random points are screened on a coarse set (every
+//! [`COARSE_STEP`]-th pair), Nelder–Mead runs from the best few on that set side by side, a run
+//! stopping as soon as its best point comes within [`MERGE_DIST`] of a better run's (both are
+//! descending into one basin), then Nelder–Mead on the full set from the best coarse optimum;
+//! each run stops when ε stops improving. A run's factor solves start from those of the nearest
+//! shapes it has evaluated ([`super::nearby`]). STD's search also starts from the GGX and
+//! Beckmann optima, and STD's result is the best of its own optimum and those two shapes by the
+//! total ε, which guarantees ε(STD) ≤ ε(GGX), ε(Beckmann). t below [`T_SNAP`] (γ above 1e7) is
+//! snapped to 0 (Beckmann): the two differ there by |ΔG1| ≲ 1.5e-8 (docs/std-math.md §4).
+//!
+//! Owns: the search space, the screen, the polishes and STD's nesting. Must not touch: the
+//! factor solvers (`lad/`), the kernel, the orchestration of models (`run.rs`).
+
+use super::context::{Candidate, Ctx, FactorRule, Scratch, model_tag, solve, solve3_warm};
+use super::kernel::shape::Shape;
+use super::lad::{self, Lad};
+use super::nearby::Nearby;
+use super::nm::{self, NmConfig};
+use super::options::{Bounds, FitError};
+use super::prepare::Prepared;
+use super::rng::{Purpose, StreamKey};
+use crate::brdf::ModelKind;
+use rayon::prelude::*;
+use std::sync::atomic::Ordering;
+
+/// Smallest t = 1/γ kept distinct from 0 (Beckmann).
+pub(super) const T_SNAP: f64 = 1e-7;
+
+/// Fast search space: unit cube → shape.
+pub(super) fn decode_fast(kind: ModelKind, u: &[f64], b: &Bounds) -> Shape {
+    let cl = |x: f64| x.clamp(0.0, 1.0);
+    let ni = b.ni[0] + (b.ni[1] - b.ni[0]) * cl(u[0]);
+    let mut sh = Shape {
+        ni,
+        sigma: 0.0,
+        gamma: None,
+        b: 0.0,
+        c: 0.0,
+    };
+    match kind {
+        ModelKind::Low => {
+            sh.b = (cl(u[1]) * b.b_max.ln_1p()).exp_m1().min(b.b_max);
+            sh.c = cl(u[2]) * b.c_max;
+        }
+        _ => {
+            let (l0, l1) = (b.sigma[0].ln(), b.sigma[1].ln());
+            sh.sigma = (l0 + (l1 - l0) * cl(u[1]))
+                .exp()
+                .clamp(b.sigma[0], b.sigma[1]);
+            sh.gamma = match kind {
+                ModelKind::Ggx => Some(2.0),
+                ModelKind::Std => {
+                    let t = cl(u[2]) * t_max(b);
+                    if t < T_SNAP { None } else { Some(1.0 / t) }
+                }
+                _ => None,
+            };
+        }
+    }
+    sh
+}
+
+pub(super) fn t_max(b: &Bounds) -> f64 {
+    // γ > γmin strictly
+    (1.0 / b.gamma[0]) * (1.0 - 1e-9)
+}
+
+/// Inverse of [`decode_fast`] (for seeding STD from the GGX and Beckmann optima).
+pub(super) fn encode_fast(kind: ModelKind, sh: &Shape, b: &Bounds) -> Vec<f64> {
+    let u0 = (sh.ni - b.ni[0]) / (b.ni[1] - b.ni[0]);
+    match kind {
+        ModelKind::Low => vec![u0, sh.b.ln_1p() / b.b_max.ln_1p(), sh.c / b.c_max],
+        _ => {
+            let (l0, l1) = (b.sigma[0].ln(), b.sigma[1].ln());
+            let u1 = (sh.sigma.ln() - l0) / (l1 - l0);
+            let mut u = vec![u0, u1];
+            if kind == ModelKind::Std {
+                u.push(sh.gamma.map_or(0.0, |g| (1.0 / g) / t_max(b)));
+            }
+            u
+        }
+    }
+}
+
+pub(super) fn fast_dim(kind: ModelKind) -> usize {
+    match kind {
+        ModelKind::Std | ModelKind::Low => 3,
+        _ => 2,
+    }
+}
+
+impl Ctx<'_> {
+    /// Nelder–Mead in the unit cube of the fast search space on `prep`, from each of `starts`
+    /// (a point and its initial simplex step), side by side; a run whose best point comes
+    /// within [`MERGE_DIST`] of a better run's stops there ([`nm::minimize_merged`]). A run's
+    /// factor solves start from those of the nearest shapes it has evaluated ([`Nearby`]). Returns
+    /// each run's best point (clamped into the cube) and value, in the order of `starts`.
+    pub(super) fn polish_all(
+        &self,
+        kind: ModelKind,
+        prep: &Prepared,
+        starts: &[(&[f64], f64)],
+        histories: Vec<Nearby>,
+        cfg: NmConfig,
+    ) -> Vec<Polished> {
+        let bd = self.opts.bounds;
+        let b_fix = self.red_b_fix(kind);
+        // each run's solves start from those of the nearest shapes it has evaluated
+        type State = (Scratch, Nearby);
+        let f = |st: &mut State, u: &[f64]| {
+            let outside: f64 = u.iter().map(|x| (x - x.clamp(0.0, 1.0)).abs()).sum();
+            let (sc, nearby) = st;
+            let mut warm = nearby.start(u);
+            let e = self.red_eps(kind, prep, &decode_fast(kind, u, &bd), b_fix, sc, &mut warm);
+            if e.is_finite() {
+                nearby.record(u, &warm);
+            }
+            e * (1.0 + outside)
+        };
+        let runs: Vec<(Vec<f64>, Vec<f64>)> = starts
+            .iter()
+            .map(|(x0, step)| {
+                let x0: Vec<f64> = x0.iter().map(|x| x.clamp(0.0, 1.0)).collect();
+                // step inwards from faces so the simplex is not flattened by the clamp
+                let steps = x0
+                    .iter()
+                    .map(|x| if *x + step > 1.0 { -step } else { *step })
+                    .collect();
+                (x0, steps)
+            })
+            .collect();
+        let mut states: Vec<State> = histories
+            .into_iter()
+            .map(|h| (Scratch::default(), h))
+            .collect();
+        let out = nm::minimize_merged(&mut states, &f, &runs, cfg, MERGE_DIST, &|| {
+            self.cancelled()
+        });
+        out.into_iter()
+            .zip(states)
+            .map(|(o, (_, h))| Polished {
+                x: o.x.iter().map(|x| x.clamp(0.0, 1.0)).collect(),
+                f: o.f,
+                nearby: h,
+            })
+            .collect()
+    }
+
+    /// The fast preset's red-channel shape search: random points and the seeds on the coarse
+    /// set, Nelder–Mead from the best few on the coarse set, then Nelder–Mead on the full set
+    /// from the best coarse optimum. Returns the shape with the factor solver's state there.
+    pub(super) fn fast_red(
+        &self,
+        kind: ModelKind,
+        seeds: &[Shape],
+    ) -> Result<(Shape, [lad::Warm; 3]), FitError> {
+        let d = fast_dim(kind);
+        let bd = self.opts.bounds;
+        let key = StreamKey {
+            seed: self.opts.seed,
+            model: model_tag(kind),
+            channel: 0,
+        };
+        let coarse = self.coarse.unwrap_or(self.prep);
+        let pop = self.opts.population.unwrap_or(24);
+        let n_seeds = seeds.len();
+        let mut starts: Vec<Vec<f64>> = seeds.iter().map(|sh| encode_fast(kind, sh, &bd)).collect();
+        starts.extend((0..pop).map(|i| {
+            let mut s = key.stream(0, Purpose::Starts, i as u64);
+            (0..d).map(|_| s.uniform()).collect::<Vec<f64>>()
+        }));
+        let b_fix = self.red_b_fix(kind);
+        let screened: Vec<(f64, [lad::Warm; 3])> = starts
+            .par_iter()
+            .map(|u| {
+                let mut sc = Scratch::default();
+                let mut warm = [lad::Warm::default(); 3];
+                let e = self.red_eps(
+                    kind,
+                    coarse,
+                    &decode_fast(kind, u, &bd),
+                    b_fix,
+                    &mut sc,
+                    &mut warm,
+                );
+                (e, warm)
+            })
+            .collect();
+        let vals: Vec<f64> = screened.iter().map(|v| v.0).collect();
+        if self.cancelled() {
+            return Err(FitError::Cancelled);
+        }
+        self.report(
+            kind,
+            0,
+            0,
+            vals.iter().copied().fold(f64::INFINITY, f64::min),
+        );
+        let mut order: Vec<usize> = (n_seeds..starts.len()).collect();
+        order.sort_by(|&a, &b| vals[a].total_cmp(&vals[b]).then(a.cmp(&b)));
+        let mut chosen: Vec<usize> = (0..n_seeds).collect();
+        // with seeds (STD from the GGX and Beckmann optima) one random start is enough;
+        // GGX and Beckmann (two shape parameters) use half of them, rounded up: with the default
+        // patience a second start changed no ε on the 20 NBRDF materials
+        let n_random = self.opts.polish_starts.unwrap_or(2);
+        let n_random = match kind {
+            _ if n_seeds > 0 => n_random.min(1),
+            ModelKind::Ggx | ModelKind::Beckmann => n_random.div_ceil(2),
+            _ => n_random,
+        };
+        chosen.extend(order.iter().take(n_random));
+        if chosen.is_empty() {
+            chosen.extend(order.first());
+        }
+        let budget = self.opts.polish_evals.unwrap_or(300);
+        let coarse_cfg = NmConfig {
+            max_evals: budget,
+            patience: coarse_patience(kind) * d as u32,
+            ftol: COARSE_FTOL,
+        };
+        let coarse_starts: Vec<(&[f64], f64)> = chosen
+            .iter()
+            .map(|&i| (starts[i].as_slice(), if i < n_seeds { 0.03 } else { 0.08 }))
+            .collect();
+        // a run's first solve is at its start, which was screened: from that solve's state
+        let histories = chosen
+            .iter()
+            .map(|&i| {
+                let mut h = Nearby::default();
+                if screened[i].0.is_finite() {
+                    h.record(&starts[i], &screened[i].1);
+                }
+                h
+            })
+            .collect();
+        let mut phase_a = self.polish_all(kind, coarse, &coarse_starts, histories, coarse_cfg);
+        if self.cancelled() {
+            return Err(FitError::Cancelled);
+        }
+        phase_a.sort_by(|a, b| a.f.total_cmp(&b.f));
+        let mut best = phase_a.first().cloned().unwrap_or_else(|| Polished {
+            x: starts[0].clone(),
+            f: f64::INFINITY,
+            nearby: Nearby::default(),
+        });
+        if self.coarse.is_some() {
+            // the full set, from the best distinct coarse optima. The seeds (STD: the GGX and
+            // Beckmann shapes) are optima of the full set already and stay candidates for STD's
+            // result (nesting); polishing the better of them again on the full set as well
+            // improved STD's ε by at most 0.56 % on the 20 NBRDF materials (specular-red-phenolic;
+            // chrome 0.16 %, the others ≤ 0.014 %), for 13 % of the median material's wall time
+            let mut tops: Vec<&Polished> = Vec::new();
+            for p in &phase_a {
+                if tops.len() < FINE_STARTS && !tops.iter().any(|t| t.x == p.x) {
+                    tops.push(p);
+                }
+            }
+            let fine_cfg = NmConfig {
+                max_evals: (budget / 4).max(8),
+                patience: 2 * d as u32,
+                ftol: 1e-8,
+            };
+            let fine_starts: Vec<(&[f64], f64)> =
+                tops.iter().map(|t| (t.x.as_slice(), 0.01)).collect();
+            // a fine run starts cold: from the coarse run's states (the pins renumbered), the
+            // trust boxes, settled on the coarse set's optima, missed the full set's so often
+            // that the descents this added cost 5 times the cold starts saved (cherry-235,
+            // teflon)
+            let histories = tops.iter().map(|_| Nearby::default()).collect();
+            let fine = self.polish_all(kind, self.prep, &fine_starts, histories, fine_cfg);
+            best.f = f64::INFINITY;
+            for p in fine {
+                if p.f < best.f {
+                    best = p;
+                }
+            }
+            if self.cancelled() {
+                return Err(FitError::Cancelled);
+            }
+        }
+        self.report(
+            kind,
+            0,
+            1 + (self.evals.load(Ordering::Relaxed) / 32).min(u32::MAX as u64 - 1) as u32,
+            best.f,
+        );
+        Ok((decode_fast(kind, &best.x, &bd), best.nearby.start(&best.x)))
+    }
+
+    /// Exact factors of every channel for a shape (fast preset, and scoring alternatives): a
+    /// candidate with each channel's ε. Free factors are solved side by side from `warm`, the
+    /// solver's state at a nearby shape.
+    pub(super) fn exact_factors(
+        &self,
+        kind: ModelKind,
+        sh: &Shape,
+        warm: &[lad::Warm; 3],
+    ) -> Option<(Candidate, [f64; 3])> {
+        let mut sc = Scratch::default();
+        self.evals.fetch_add(1, Ordering::Relaxed);
+        if !sc.fill(kind, sh, &self.prep.geom, self.smith) {
+            return None;
+        }
+        let rules: [FactorRule; 3] = std::array::from_fn(|c| {
+            let fix = if c == 0 { self.red_b_fix(kind) } else { None };
+            self.rule(kind, c, fix)
+        });
+        let mut warm = *warm;
+        let lads: [Lad; 3] = if rules.iter().all(FactorRule::free) {
+            solve3_warm(self.prep, &rules, &mut sc, &mut warm)
+        } else {
+            std::array::from_fn(|c| solve(&self.prep.m[c], rules[c], &mut sc))
+        };
+        let cand = Candidate {
+            kind,
+            shape: *sh,
+            a: lads.map(|l| l.a),
+            b: lads.map(|l| l.b),
+            warm,
+        };
+        Some((cand, lads.map(|l| l.sum_abs / self.n())))
+    }
+}
+
+/// The fast preset's coarse set keeps every `COARSE_STEP`-th pair …
+pub(super) const COARSE_STEP: usize = 4;
+/// … when the full set has at least this many pairs.
+pub(super) const COARSE_MIN_PAIRS: usize = 8000;
+
+/// Full-set polishes, started from the best coarse optima.
+pub(super) const FINE_STARTS: usize = 1;
+
+/// Coarse-set Nelder–Mead stops after this many iterations per dimension without a relative
+/// improvement of [`COARSE_FTOL`]. STD keeps 4 (3 cost aluminium 0.33 % of ε; with merged
+/// polishes 3 stops short on the γ = 40 cell-centre recovery of `tests/fit_recovery.rs`, ε
+/// 2.3e-4 where 1e-6 is required); for the others
+/// 3 saves ~10 % of their evaluations and, with GGX and Beckmann's single start, cost at most
+/// 0.22 % of ε on the 20 NBRDF materials (nickel GGX; all other ratios ≤ 1.0008; both measured
+/// with the tolerance at 1e-6).
+pub(super) fn coarse_patience(kind: ModelKind) -> u32 {
+    if kind == ModelKind::Std { 4 } else { 3 }
+}
+
+/// Coarse-set Nelder–Mead counts an iteration as an improvement when the best ε fell by more
+/// than this fraction. The full-set polish after it refines the optimum anyway: 1e-5 instead of
+/// 1e-6 took 3–6 % off the median material's wall time in same-sitting A/B runs on the 20 NBRDF
+/// materials, for at most +0.14 % of ε (aluminium Beckmann; every other fit within +0.04 %).
+pub(super) const COARSE_FTOL: f64 = 1e-5;
+
+/// Side-by-side polishes stop a run whose best point is this close (max norm in the unit cube
+/// of the search space) to a better run's best: both are descending into one basin. On the 20
+/// NBRDF materials all three of STD's coarse polishes ended at one point on 14 (a replay of the
+/// recorded paths gave 24 %, 32 % and 40 % fewer of their evaluations at 0.005, 0.02 and
+/// 0.05); at 0.02 STD's evaluations fell 9,352 → 6,473 and Löw's 5,695 → 4,322, for ε within
+/// +0.24 % (blue-acrylic Löw; every other fit within +0.09 %).
+pub(super) const MERGE_DIST: f64 = 0.02;
+
+/// A polish's outcome: its best point in the unit cube, the value there, and the run's solves.
+#[derive(Clone)]
+pub(super) struct Polished {
+    x: Vec<f64>,
+    f: f64,
+    nearby: Nearby,
+}
+
+/// The fast preset's fit of one model. `deps` are the GGX and Beckmann candidates STD starts
+/// from: STD keeps the best of its own optimum and their shapes by the total ε (nesting).
+pub(super) fn fit(ctx: &Ctx, kind: ModelKind, deps: &[&Candidate]) -> Result<Candidate, FitError> {
+    let mut seeds = Vec::new();
+    for c in deps {
+        let mut sh = c.shape;
+        sh.gamma = if c.kind == ModelKind::Ggx {
+            Some(2.0)
+        } else {
+            None
+        };
+        seeds.push((sh, c.warm));
+    }
+    let shapes: Vec<Shape> = seeds.iter().map(|s| s.0).collect();
+    let own = fast_candidate(ctx, kind, &shapes)?;
+    // nesting: keep the best of STD's optimum and the GGX / Beckmann shapes
+    let mut best = (
+        own.clone(),
+        ctx.finish(&own).map_or(f64::INFINITY, |s| s.1.eps),
+    );
+    // (solved side by side, compared in order)
+    let alternatives: Vec<Option<(Candidate, f64)>> = seeds
+        .par_iter()
+        .map(|(sh, warm)| {
+            let (c, _) = ctx.exact_factors(kind, sh, warm)?;
+            let eps = ctx.finish(&c)?.1.eps;
+            Some((c, eps))
+        })
+        .collect();
+    for (c, eps) in alternatives.into_iter().flatten() {
+        if eps < best.1 {
+            best = (c, eps);
+        }
+    }
+    Ok(best.0)
+}
+
+/// The fast preset's fit of one model: the red shape search, then exact factors everywhere.
+pub(super) fn fast_candidate(
+    ctx: &Ctx,
+    kind: ModelKind,
+    seeds: &[Shape],
+) -> Result<Candidate, FitError> {
+    let (shape, warm) = ctx.fast_red(kind, seeds)?;
+    let (cand, e) = ctx
+        .exact_factors(kind, &shape, &warm)
+        .ok_or_else(|| FitError::NotFittable(format!("model {kind}: no evaluable shape found")))?;
+    for c in 1..3u8 {
+        ctx.report(kind, c, 0, e[c as usize]);
+    }
+    Ok(cand)
+}

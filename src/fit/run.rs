@@ -1,0 +1,216 @@
+//! Orchestration: which models run, in which order and side by side, and the accounting of
+//! their evaluations. With `fast`, GGX and Beckmann run side by side and STD as soon as both are
+//! done (it starts from their optima), Löw alongside all of them; with `paper`, where no model
+//! needs another's result, all four side by side. Each model has its own context and evaluation
+//! count, and nothing a model computes depends on the others' timing, so results are
+//! bit-identical whatever the thread count. A model's `wall_s` is its own span from start to
+//! end; spans overlap, so they do not add up to the material's wall time, and STD's excludes the
+//! GGX and Beckmann fits it starts from (their evaluations are added to STD's count only when
+//! they were not asked for).
+//!
+//! Owns: the schedule of a material's models. Must not touch: the presets' algorithms, the
+//! formulas, async runtimes.
+
+use super::context::{Candidate, Ctx};
+use super::fast;
+use super::options::{FitError, FitOptions, ModelFit, Preset, Progress, RhoRule};
+use super::prepare::{Prepared, prepare, seed_rho};
+use super::warnings;
+use crate::brdf::ModelKind;
+use crate::merl::Merl;
+use std::collections::HashMap;
+use std::f64::consts::PI;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::time::Instant;
+
+/// Fewest valid pairs a fit needs.
+const MIN_PAIRS: usize = 16;
+
+/// See [`super::fit_material`].
+pub(crate) fn fit_material(
+    table: &Merl,
+    opts: &FitOptions,
+    progress: &(dyn Fn(&Progress) + Sync),
+    cancel: &AtomicBool,
+) -> Result<Vec<ModelFit>, FitError> {
+    opts.validate()?;
+    let opts = opts.resolved();
+    let prep = prepare(table, &opts.samples, opts.comparison, opts.lookup);
+    fit_prepared(&prep, &opts, progress, cancel)
+}
+
+/// Fit a prepared sample set (`opts` resolved): the data's notes and the ρ rule once, then every
+/// model in its own context on the schedule of the preset.
+pub(crate) fn fit_prepared(
+    prep: &Prepared,
+    opts: &FitOptions,
+    progress: &(dyn Fn(&Progress) + Sync),
+    cancel: &AtomicBool,
+) -> Result<Vec<ModelFit>, FitError> {
+    let n = prep.geom.len();
+    if n < MIN_PAIRS {
+        return Err(FitError::NotFittable(format!(
+            "only {n} of the sample set's {} pairs fall on valid cells; at least {MIN_PAIRS} are needed",
+            prep.n_candidates
+        )));
+    }
+    let mut notes = warnings::data_notes(prep);
+    let rho_fixed = fixed_rho(prep, opts, &mut notes);
+    let coarse = (opts.preset == Preset::Fast && n >= fast::COARSE_MIN_PAIRS)
+        .then(|| prep.subsample(fast::COARSE_STEP));
+    // one context per model: the models run concurrently and each counts its own evaluations
+    let ctx_for = || Ctx {
+        prep,
+        coarse: coarse.as_ref(),
+        opts: opts.clone(),
+        smith: opts.smith.into(),
+        rho_fixed,
+        progress,
+        cancel,
+        evals: AtomicU64::new(0),
+        best_bits: AtomicU64::new(f64::INFINITY.to_bits()),
+    };
+    let mut done = schedule(opts, &|kind, deps| {
+        run_model(&ctx_for(), kind, deps, &notes)
+    })?;
+    if cancel.load(Ordering::Relaxed) {
+        return Err(FitError::Cancelled);
+    }
+    count_dependencies(opts, &mut done);
+    Ok(opts
+        .models
+        .iter()
+        .filter_map(|k| done.remove(k).map(|(f, _)| f))
+        .collect())
+}
+
+/// The seed's ρ rule when the options ask for it: a = ρ/π per channel from the measured values at
+/// normal incidence, clamped to the bound (with a note when it is).
+fn fixed_rho(prep: &Prepared, opts: &FitOptions, notes: &mut Vec<String>) -> Option<[f64; 3]> {
+    match opts.rho_rule {
+        Some(RhoRule::NormalIncidenceMean) => {
+            let a = seed_rho(prep, notes, &opts.samples);
+            let a_max = opts.bounds.rho_max / PI;
+            if a.iter().any(|x| *x > a_max) {
+                notes.push(format!(
+                    "the diffuse rule gave rho above {}; clamped",
+                    opts.bounds.rho_max
+                ));
+            }
+            Some(a.map(|x| x.min(a_max)))
+        }
+        _ => None,
+    }
+}
+
+/// A finished model: its report and the candidate it came from (STD's seeds).
+type Fitted = (ModelFit, Candidate);
+
+/// Fits one model, given the candidates it starts from.
+type RunModel<'a> = dyn Fn(ModelKind, &[&Candidate]) -> Result<Fitted, FitError> + Sync + 'a;
+
+/// Run the models of `opts` on the preset's schedule. With `fast`, STD's search starts from the
+/// GGX and Beckmann optima: those two are fitted whenever STD is asked for, and STD waits for
+/// them; Löw runs alongside. With `paper` no model needs another, so all four run side by side
+/// (one GA's sequential steps overlap the others' evaluations). The first error is returned.
+fn schedule(opts: &FitOptions, run: &RunModel) -> Result<HashMap<ModelKind, Fitted>, FitError> {
+    let wants = |k: ModelKind| opts.models.contains(&k);
+    let fast = opts.preset == Preset::Fast;
+    let need_ct = |k: ModelKind| wants(k) || (fast && wants(ModelKind::Std));
+    let fit_opt = |k: ModelKind| need_ct(k).then(|| run(k, &[]));
+    let low_fit = || wants(ModelKind::Low).then(|| run(ModelKind::Low, &[]));
+    let ((ggx, beckmann, std), low) = if !fast {
+        let ((g, b), (std, low)) = rayon::join(
+            || rayon::join(|| fit_opt(ModelKind::Ggx), || fit_opt(ModelKind::Beckmann)),
+            || {
+                rayon::join(
+                    || wants(ModelKind::Std).then(|| run(ModelKind::Std, &[])),
+                    low_fit,
+                )
+            },
+        );
+        ((g, b, std), low)
+    } else {
+        rayon::join(
+            || {
+                let (g, b) =
+                    rayon::join(|| fit_opt(ModelKind::Ggx), || fit_opt(ModelKind::Beckmann));
+                // a failed GGX or Beckmann fit is reported below (it is in the list whether asked
+                // for or not), so STD is skipped then
+                let failed = [&g, &b].iter().any(|d| matches!(d, Some(Err(_))));
+                let std = (wants(ModelKind::Std) && !failed).then(|| {
+                    let deps: Vec<&Candidate> = [&g, &b]
+                        .into_iter()
+                        .filter_map(|d| d.as_ref().and_then(|r| r.as_ref().ok()))
+                        .map(|f| &f.1)
+                        .collect();
+                    run(ModelKind::Std, &deps)
+                });
+                (g, b, std)
+            },
+            low_fit,
+        )
+    };
+    let mut done = HashMap::new();
+    for (k, r) in [
+        (ModelKind::Ggx, ggx),
+        (ModelKind::Beckmann, beckmann),
+        (ModelKind::Std, std),
+        (ModelKind::Low, low),
+    ] {
+        if let Some(r) = r {
+            done.insert(k, r?);
+        }
+    }
+    Ok(done)
+}
+
+/// STD's evaluation count includes the GGX and Beckmann fits it needed when those were not asked
+/// for (they are not reported on their own).
+fn count_dependencies(opts: &FitOptions, done: &mut HashMap<ModelKind, Fitted>) {
+    let mut extra = 0;
+    for k in [ModelKind::Ggx, ModelKind::Beckmann] {
+        if !opts.models.contains(&k)
+            && let Some(f) = done.get(&k)
+        {
+            extra += f.0.evaluations;
+        }
+    }
+    if let Some(f) = done.get_mut(&ModelKind::Std) {
+        f.0.evaluations += extra;
+    }
+}
+
+/// Fit one model in its own context; `deps` are the GGX and Beckmann candidates STD starts from
+/// (fast preset). `wall_s` is this model's own time from its start to its end.
+fn run_model(
+    ctx: &Ctx,
+    kind: ModelKind,
+    deps: &[&Candidate],
+    notes: &[String],
+) -> Result<Fitted, FitError> {
+    let t0 = Instant::now();
+    let cand = match ctx.opts.preset {
+        Preset::Paper => ctx.paper_fit(kind)?,
+        Preset::Fast => fast::fit(ctx, kind, deps)?,
+    };
+    if ctx.cancelled() {
+        return Err(FitError::Cancelled);
+    }
+    let Some((params, score)) = ctx.finish(&cand) else {
+        return Err(FitError::NotFittable(format!(
+            "model {kind}: the fitted parameters could not be evaluated"
+        )));
+    };
+    let fit = ModelFit {
+        warnings: warnings::fit_warnings(ctx, &params, notes),
+        params,
+        eps: score.eps,
+        rmse: score.rmse,
+        n_pairs: score.n,
+        wall_s: t0.elapsed().as_secs_f64(),
+        evaluations: ctx.evals.load(Ordering::Relaxed),
+        options: ctx.opts.clone(),
+    };
+    Ok((fit, cand))
+}
