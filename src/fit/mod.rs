@@ -27,6 +27,9 @@ pub use options::{
 };
 pub use samples::SampleSpec;
 
+#[doc(hidden)]
+pub use kernel::probe::{KernelProbe, Pass as KernelPass};
+
 /// Fit every model of `opts` to `merl`, calling `progress` at least once per generation and
 /// returning [`FitError::Cancelled`] within one generation of `cancel` becoming true.
 pub fn fit_material(
