@@ -27,34 +27,14 @@ fn pairs() -> Vec<(Vec3, Vec3)> {
 }
 
 fn ct(kind: ModelKind, gamma: Option<f64>) -> ModelParams {
-    ModelParams {
-        model: kind,
-        rho: [0.1, 0.2, 0.3],
-        ks: Some([1.0, 0.8, 0.6]),
-        a: None,
-        ni: 1.5,
-        sigma: Some(0.3),
-        gamma,
-        b: None,
-        c: None,
-    }
+    ModelParams::cook_torrance(kind, [0.1, 0.2, 0.3], [1.0, 0.8, 0.6], 1.5, 0.3, gamma)
 }
 
 fn bench(c: &mut Criterion) {
     let p = pairs();
     let mut g = c.benchmark_group("model_eval");
     g.throughput(Throughput::Elements(N as u64));
-    let low = ModelParams {
-        model: ModelKind::Low,
-        rho: [0.1, 0.2, 0.3],
-        ks: None,
-        a: Some([20.0, 15.0, 10.0]),
-        ni: 1.5,
-        sigma: None,
-        gamma: None,
-        b: Some(300.0),
-        c: Some(0.6),
-    };
+    let low = ModelParams::low([0.1, 0.2, 0.3], [20.0, 15.0, 10.0], 1.5, 300.0, 0.6);
     for (name, params) in [
         ("ct_std_gamma1.6", ct(ModelKind::Std, Some(1.6))),
         ("ct_std_gamma50", ct(ModelKind::Std, Some(50.0))),

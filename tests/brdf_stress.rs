@@ -84,16 +84,8 @@ fn sweep(model: &Model, dirs: &[Vec3]) -> usize {
 fn stress_grid_over_the_whole_domain() {
     let dirs = directions();
     let mut n = 0;
-    let ct = |kind, sigma, gamma, ni| ModelParams {
-        model: kind,
-        rho: [0.0, 0.5, 1.0],
-        ks: Some([0.0, 1.0, 3.0]),
-        a: None,
-        ni,
-        sigma: Some(sigma),
-        gamma,
-        b: None,
-        c: None,
+    let ct = |kind, sigma, gamma, ni| {
+        ModelParams::cook_torrance(kind, [0.0, 0.5, 1.0], [0.0, 1.0, 3.0], ni, sigma, gamma)
     };
     for &sigma in &SIGMAS {
         for &ni in &NIS {
@@ -168,19 +160,18 @@ fn params() -> impl Strategy<Value = ModelParams> {
         -20.7..16.1f64,
         any::<bool>(),
     )
-        .prop_map(|(kind, rho, ks, ni, sigma, lg, beck)| ModelParams {
-            model: kind,
-            rho,
-            ks: Some(ks),
-            a: None,
-            ni,
-            sigma: Some(sigma),
-            gamma: match kind {
-                ModelKind::Std if !beck => Some(1.5 + lg.exp()),
-                _ => None,
-            },
-            b: None,
-            c: None,
+        .prop_map(|(kind, rho, ks, ni, sigma, lg, beck)| {
+            ModelParams::cook_torrance(
+                kind,
+                rho,
+                ks,
+                ni,
+                sigma,
+                match kind {
+                    ModelKind::Std if !beck => Some(1.5 + lg.exp()),
+                    _ => None,
+                },
+            )
         });
     let low = (
         rgb(1.0),
@@ -189,17 +180,7 @@ fn params() -> impl Strategy<Value = ModelParams> {
         0.0..=1e5f64,
         0.0..=2.0f64,
     )
-        .prop_map(|(rho, a, ni, b, c)| ModelParams {
-            model: ModelKind::Low,
-            rho,
-            ks: None,
-            a: Some(a),
-            ni,
-            sigma: None,
-            gamma: None,
-            b: Some(b),
-            c: Some(c),
-        });
+        .prop_map(|(rho, a, ni, b, c)| ModelParams::low(rho, a, ni, b, c));
     prop_oneof![3 => ct, 1 => low]
 }
 

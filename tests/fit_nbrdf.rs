@@ -1,7 +1,6 @@
-//! Nesting on the 20 measured-like NBRDF materials of `shared/data/nbrdf/` with the fast preset:
+//! Nesting on the 20 measured-like NBRDF materials of `data/nbrdf/` with the fast preset:
 //! ε(STD) ≤ ε(GGX) and ε(STD) ≤ ε(Beckmann) up to the last-digit rounding of the metric (the
-//! paper's own tables violate it on 10 of 98 materials). Skips with a message when the folder is
-//! absent.
+//! paper's own tables violate it on 10 of 98 materials).
 
 mod fit_common;
 
@@ -12,14 +11,9 @@ use std::sync::atomic::AtomicBool;
 
 #[test]
 fn std_nests_ggx_and_beckmann_on_every_nbrdf_material() {
-    let dir = fit_common::shared_dir().join("data/nbrdf");
-    let Ok(rd) = std::fs::read_dir(&dir) else {
-        eprintln!(
-            "SKIPPED: {} is absent; NBRDF nesting not checked",
-            dir.display()
-        );
-        return;
-    };
+    let dir = fit_common::nbrdf_dir();
+    let rd = std::fs::read_dir(&dir)
+        .unwrap_or_else(|e| panic!("{}: {e} (the networks ship in data/nbrdf/)", dir.display()));
     let mut files: Vec<_> = rd
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| p.extension().is_some_and(|x| x == "json"))

@@ -160,17 +160,14 @@ fn synth_writes_the_model_the_flags_describe() {
         "3",
     ]));
     let m = Merl::from_file(&file).unwrap();
-    let model = ModelParams {
-        model: ModelKind::Std,
-        rho: [0.1, 0.05, 0.02],
-        ks: Some([1.0, 0.8, 0.6]),
-        a: None,
-        ni: 1.5,
-        sigma: Some(0.1),
-        gamma: Some(3.0),
-        b: None,
-        c: None,
-    }
+    let model = ModelParams::cook_torrance(
+        ModelKind::Std,
+        [0.1, 0.05, 0.02],
+        [1.0, 0.8, 0.6],
+        1.5,
+        0.1,
+        Some(3.0),
+    )
     .to_model()
     .unwrap();
     for (a, b, c) in [(0, 0, 0), (10, 20, 30), (45, 22, 179), (80, 5, 90)] {

@@ -200,28 +200,10 @@ fn bad_models_and_options_are_refused() {
 #[test]
 fn every_model_of_the_core_round_trips_through_a_file() {
     use facetfit::brdf::{ModelKind, ModelParams};
-    let ct = |model, gamma| ModelParams {
-        model,
-        rho: [0.3, 0.1, 0.05],
-        ks: Some([1.0, 0.8, 0.5]),
-        a: None,
-        ni: 1.5,
-        sigma: Some(0.1),
-        gamma,
-        b: None,
-        c: None,
+    let ct = |model, gamma| {
+        ModelParams::cook_torrance(model, [0.3, 0.1, 0.05], [1.0, 0.8, 0.5], 1.5, 0.1, gamma)
     };
-    let low = ModelParams {
-        model: ModelKind::Low,
-        rho: [0.2, 0.1, 0.05],
-        ks: None,
-        a: Some([20.0, 15.0, 10.0]),
-        ni: 1.5,
-        sigma: None,
-        gamma: None,
-        b: Some(400.0),
-        c: Some(0.8),
-    };
+    let low = ModelParams::low([0.2, 0.1, 0.05], [20.0, 15.0, 10.0], 1.5, 400.0, 0.8);
     let dir = tempfile::tempdir().unwrap();
     for p in [
         ct(ModelKind::Std, Some(3.0)),

@@ -172,6 +172,44 @@ fn unused<T>(v: &Option<T>, name: &'static str, model: ModelKind) -> Result<(), 
 }
 
 impl ModelParams {
+    /// A Cook–Torrance parameter set: `model` is STD, GGX or Beckmann and `gamma` STD's γ
+    /// (2 for GGX, `None` for Beckmann).
+    pub fn cook_torrance(
+        model: ModelKind,
+        rho: [f64; 3],
+        ks: [f64; 3],
+        ni: f64,
+        sigma: f64,
+        gamma: Option<f64>,
+    ) -> Self {
+        ModelParams {
+            model,
+            rho,
+            ks: Some(ks),
+            a: None,
+            ni,
+            sigma: Some(sigma),
+            gamma,
+            b: None,
+            c: None,
+        }
+    }
+
+    /// A Löw parameter set.
+    pub fn low(rho: [f64; 3], a: [f64; 3], ni: f64, b: f64, c: f64) -> Self {
+        ModelParams {
+            model: ModelKind::Low,
+            rho,
+            ks: None,
+            a: Some(a),
+            ni,
+            sigma: None,
+            gamma: None,
+            b: Some(b),
+            c: Some(c),
+        }
+    }
+
     /// Validate every parameter against the model domain (docs/conventions.md, Bounds) and build
     /// the evaluable model, with the default separable Smith G.
     ///

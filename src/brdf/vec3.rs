@@ -102,6 +102,13 @@ impl Vec3 {
     }
 }
 
+impl From<[f64; 3]> for Vec3 {
+    /// (x, y, z) from an array, as the sample sets store directions.
+    fn from([x, y, z]: [f64; 3]) -> Self {
+        Vec3::new(x, y, z)
+    }
+}
+
 /// (sin, cos) of an angle in degrees, exact at multiples of 90°.
 fn sin_cos_deg(deg: f64) -> (f64, f64) {
     let r = deg.rem_euclid(360.0);

@@ -1,5 +1,5 @@
 //! `facetfit bench [--materials DIR_OR_FILES] [--presets fast,paper] [--out DIR]`: runs presets
-//! on analytic materials it synthesises and on the NBRDF materials of `shared/data/nbrdf/`
+//! on analytic materials it synthesises and on the NBRDF materials of `data/nbrdf/`
 //! (written through the MERL writer in memory), and prints wall time against ε per preset, model
 //! and material, writing the same as `bench.csv` (and `summary.csv`: per material and preset,
 //! the wall time of all models and, when both presets ran, the ε ratio fast/paper).
@@ -12,8 +12,8 @@
 //!
 //! Owns: argument parsing, material synthesis for the run, printing. Must not touch: the fitting.
 
-use super::fit::{SampleArgs, parse_preset};
-use crate::brdf::{ModelKind, ModelParams, Vec3};
+use super::fit::SampleArgs;
+use crate::brdf::{ModelKind, ModelParams};
 use crate::fit::{FitOptions, ModelFit, Preset, fit_material};
 use crate::merl::{Merl, Nbrdf, SynthOptions};
 use anyhow::Context;
@@ -28,8 +28,8 @@ pub struct BenchArgs {
     /// MERL files, or folders of `.binary` files, to add to the run.
     #[arg(long, num_args = 1..)]
     pub materials: Vec<PathBuf>,
-    /// Folder of NBRDF networks (default `$FACETFIT_SHARED/data/nbrdf`, else `../shared/data/nbrdf`
-    /// beside the crate).
+    /// Folder of NBRDF networks (default `data/nbrdf` of the current folder when it exists, else
+    /// the crate's own `data/nbrdf`).
     #[arg(long)]
     pub nbrdf: Option<PathBuf>,
     /// Only these NBRDF materials (comma-separated names); default all.
@@ -42,7 +42,7 @@ pub struct BenchArgs {
     #[arg(long)]
     pub no_analytic: bool,
     /// Presets, comma-separated.
-    #[arg(long, value_delimiter = ',', default_value = "fast", value_parser = parse_preset)]
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "fast")]
     pub presets: Vec<Preset>,
     /// Models, comma-separated.
     #[arg(long, value_delimiter = ',', default_value = "std,ggx,beckmann,low")]
@@ -64,24 +64,21 @@ pub struct BenchArgs {
     pub samples: SampleArgs,
 }
 
-fn shared_dir() -> PathBuf {
-    std::env::var_os("FACETFIT_SHARED")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared"))
+/// The NBRDF folder when `--nbrdf` is not given: `data/nbrdf` here (a checkout), else the one the
+/// binary was built from.
+fn default_nbrdf_dir() -> PathBuf {
+    let here = PathBuf::from("data/nbrdf");
+    if here.is_dir() {
+        here
+    } else {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("data/nbrdf")
+    }
 }
 
 /// The built-in analytic materials: (name, parameters).
 pub fn analytic_materials() -> Vec<(String, ModelParams)> {
-    let ct = |model, rho, ks, ni, sigma, gamma| ModelParams {
-        model,
-        rho,
-        ks: Some(ks),
-        a: None,
-        ni,
-        sigma: Some(sigma),
-        gamma,
-        b: None,
-        c: None,
+    let ct = |model, rho, ks, ni, sigma, gamma| {
+        ModelParams::cook_torrance(model, rho, ks, ni, sigma, gamma)
     };
     vec![
         (
@@ -119,17 +116,7 @@ pub fn analytic_materials() -> Vec<(String, ModelParams)> {
         ),
         (
             "analytic-low".into(),
-            ModelParams {
-                model: ModelKind::Low,
-                rho: [0.05, 0.06, 0.05],
-                ks: None,
-                a: Some([18.0, 17.0, 17.2]),
-                ni: 1.3,
-                sigma: None,
-                gamma: None,
-                b: Some(700.0),
-                c: Some(1.9),
-            },
+            ModelParams::low([0.05, 0.06, 0.05], [18.0, 17.0, 17.2], 1.3, 700.0, 1.9),
         ),
     ]
 }
@@ -137,7 +124,7 @@ pub fn analytic_materials() -> Vec<(String, ModelParams)> {
 fn synth(p: &ModelParams) -> anyhow::Result<Merl> {
     let model = p.to_model()?;
     Ok(Merl::from_fn(
-        |i, o| model.eval(Vec3::new(i.x, i.y, i.z), Vec3::new(o.x, o.y, o.z)),
+        |i, o| model.eval(i, o),
         &SynthOptions::default(),
     )?)
 }
@@ -173,10 +160,7 @@ fn materials(args: &BenchArgs) -> anyhow::Result<Vec<(String, Source)>> {
         }
     }
     if !args.no_nbrdf {
-        let dir = args
-            .nbrdf
-            .clone()
-            .unwrap_or_else(|| shared_dir().join("data/nbrdf"));
+        let dir = args.nbrdf.clone().unwrap_or_else(default_nbrdf_dir);
         match std::fs::read_dir(&dir) {
             Ok(rd) => {
                 let mut files: Vec<PathBuf> = rd

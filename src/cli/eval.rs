@@ -5,7 +5,9 @@
 //! Owns: parsing these arguments and printing. Must not touch: the math (it calls
 //! [`crate::brdf`]).
 
+use super::args;
 use crate::brdf::{ModelKind, ModelParams, Smith, Terms, Vec3};
+use crate::fit::SmithForm;
 use anyhow::{Context, bail};
 
 /// Arguments of `facetfit eval`.
@@ -43,9 +45,9 @@ pub struct EvalArgs {
     /// Löw's C, in [0, 2].
     #[arg(long = "C", allow_negative_numbers = true)]
     pub c: Option<f64>,
-    /// Smith G of the Cook–Torrance models: separable (default) or correlated.
-    #[arg(long, default_value = "separable", allow_negative_numbers = true)]
-    pub smith: String,
+    /// Smith G of the Cook–Torrance models: separable (default) or height-correlated.
+    #[arg(long, value_enum, default_value_t)]
+    pub smith: SmithForm,
     /// Polar angle of the incident direction i, degrees in [0, 90).
     #[arg(long, allow_negative_numbers = true)]
     pub theta_i: f64,
@@ -63,41 +65,6 @@ pub struct EvalArgs {
     pub json: bool,
 }
 
-fn parse_rgb(name: &str, s: &str) -> anyhow::Result<[f64; 3]> {
-    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
-    let vals = parts
-        .iter()
-        .map(|p| {
-            p.parse::<f64>()
-                .with_context(|| format!("--{name}: '{p}' is not a number"))
-        })
-        .collect::<anyhow::Result<Vec<f64>>>()?;
-    match vals.as_slice() {
-        [v] => Ok([*v; 3]),
-        [r, g, b] => Ok([*r, *g, *b]),
-        _ => bail!(
-            "--{name} takes r,g,b (three numbers) or one number, got {} values",
-            vals.len()
-        ),
-    }
-}
-
-fn parse_gamma(s: &str) -> anyhow::Result<Option<f64>> {
-    match s.trim().to_ascii_lowercase().as_str() {
-        "inf" | "infinity" | "+inf" | "none" | "null" | "beckmann" => Ok(None),
-        other => {
-            let g: f64 = other
-                .parse()
-                .with_context(|| format!("--gamma: '{s}' is not a number (or 'inf')"))?;
-            if g.is_infinite() && g > 0.0 {
-                Ok(None)
-            } else {
-                Ok(Some(g))
-            }
-        }
-    }
-}
-
 fn direction(name: &str, theta: f64, phi: f64) -> anyhow::Result<Vec3> {
     if !(0.0..90.0).contains(&theta) {
         bail!("--theta-{name} = {theta} is outside [0, 90) degrees (the open upper hemisphere)");
@@ -112,10 +79,10 @@ fn direction(name: &str, theta: f64, phi: f64) -> anyhow::Result<Vec3> {
 /// errors, so a typo cannot be silently ignored.
 fn params(args: &EvalArgs) -> anyhow::Result<ModelParams> {
     let kind = args.model;
-    let rho = parse_rgb("rho", &args.rho)?;
-    let ks = args.ks.as_deref().map(|s| parse_rgb("ks", s)).transpose()?;
-    let a = args.a.as_deref().map(|s| parse_rgb("A", s)).transpose()?;
-    let gamma = args.gamma.as_deref().map(parse_gamma).transpose()?;
+    let rho = args::rgb("rho", &args.rho)?;
+    let ks = args.ks.as_deref().map(|s| args::rgb("ks", s)).transpose()?;
+    let a = args.a.as_deref().map(|s| args::rgb("A", s)).transpose()?;
+    let gamma = args.gamma.as_deref().map(args::gamma).transpose()?;
     if kind == ModelKind::Low {
         if args.ks.is_some() || args.sigma.is_some() || args.gamma.is_some() {
             bail!("--model low takes --A, --B and --C instead of --ks, --sigma and --gamma");
@@ -151,11 +118,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
 
 /// Evaluate and format (table or JSON), separated from printing for tests.
 pub fn evaluate(args: &EvalArgs) -> anyhow::Result<String> {
-    let smith = match args.smith.trim().to_ascii_lowercase().as_str() {
-        "separable" | "uncorrelated" => Smith::Separable,
-        "correlated" | "height-correlated" => Smith::HeightCorrelated,
-        other => bail!("--smith '{other}': expected separable or correlated"),
-    };
+    let smith: Smith = args.smith.into();
     let p = params(args)?;
     let model = p.to_model_with(smith).context("invalid model parameters")?;
     let warning = p.check_user_range().err();

@@ -33,13 +33,13 @@ pub struct SampleArgs {
     pub theta_o_max: f64,
     /// Where the model is evaluated: exact-pair (the seed's way) or cell-centre (no binning
     /// floor).
-    #[arg(long, default_value = "exact-pair", value_parser = parse_comparison)]
+    #[arg(long, value_enum, default_value_t)]
     pub comparison: Comparison,
     /// How measured values are read: nearest or trilinear.
-    #[arg(long, default_value = "nearest", value_parser = parse_lookup)]
+    #[arg(long, value_enum, default_value_t)]
     pub lookup: Lookup,
     /// Smith form: separable or height-correlated.
-    #[arg(long, default_value = "separable", value_parser = parse_smith)]
+    #[arg(long, value_enum, default_value_t)]
     pub smith: SmithForm,
 }
 
@@ -55,44 +55,6 @@ impl SampleArgs {
     }
 }
 
-fn parse_comparison(s: &str) -> Result<Comparison, String> {
-    match s {
-        "exact-pair" | "exact" => Ok(Comparison::ExactPair),
-        "cell-centre" | "cell-center" | "centre" => Ok(Comparison::CellCentre),
-        _ => Err(format!("'{s}': expected exact-pair or cell-centre")),
-    }
-}
-
-fn parse_lookup(s: &str) -> Result<Lookup, String> {
-    match s {
-        "nearest" => Ok(Lookup::Nearest),
-        "trilinear" => Ok(Lookup::Trilinear),
-        _ => Err(format!("'{s}': expected nearest or trilinear")),
-    }
-}
-
-fn parse_smith(s: &str) -> Result<SmithForm, String> {
-    match s {
-        "separable" => Ok(SmithForm::Separable),
-        "height-correlated" | "correlated" => Ok(SmithForm::HeightCorrelated),
-        _ => Err(format!("'{s}': expected separable or height-correlated")),
-    }
-}
-
-/// Parse a preset name.
-pub fn parse_preset(s: &str) -> Result<Preset, String> {
-    match s.trim() {
-        "fast" => Ok(Preset::Fast),
-        "paper" => Ok(Preset::Paper),
-        _ => Err(format!("'{s}': expected fast or paper")),
-    }
-}
-
-/// Parse a comma-separated model list.
-pub fn parse_models(s: &str) -> Result<Vec<ModelKind>, String> {
-    s.split(',').map(|m| m.parse::<ModelKind>()).collect()
-}
-
 /// Arguments of `facetfit fit`.
 #[derive(Debug, clap::Args)]
 pub struct FitArgs {
@@ -102,7 +64,7 @@ pub struct FitArgs {
     #[arg(long, value_delimiter = ',', default_value = "std,ggx,beckmann,low")]
     pub models: Vec<ModelKind>,
     /// Preset: fast (default) or paper (the seed's GA).
-    #[arg(long, default_value = "fast", value_parser = parse_preset)]
+    #[arg(long, value_enum, default_value_t)]
     pub preset: Preset,
     /// Seed of every random stream.
     #[arg(long, default_value_t = 0)]

@@ -25,25 +25,11 @@ pub struct InfoArgs {
     #[arg(long)]
     pub json: bool,
     /// Also look up the BRDF at a direction pair, in degrees: θi,φi,θo,φo (repeatable).
-    #[arg(long = "at", value_name = "θi,φi,θo,φo", value_parser = parse_pair)]
+    #[arg(long = "at", value_name = "θi,φi,θo,φo", value_parser = super::args::pair)]
     pub at: Vec<[f64; 4]>,
     /// With --at, interpolate trilinearly between bin centres instead of the nearest cell.
     #[arg(long)]
     pub trilinear: bool,
-}
-
-fn parse_pair(s: &str) -> Result<[f64; 4], String> {
-    let v: Vec<f64> = s
-        .split(',')
-        .map(|x| x.trim().parse::<f64>())
-        .collect::<Result<_, _>>()
-        .map_err(|e| format!("'{s}': {e}; expected four angles in degrees, θi,φi,θo,φo"))?;
-    match v.as_slice() {
-        [a, b, c, d] if v.iter().all(|x| x.is_finite()) => Ok([*a, *b, *c, *d]),
-        _ => Err(format!(
-            "'{s}': expected four finite angles in degrees, θi,φi,θo,φo"
-        )),
-    }
 }
 
 #[derive(Serialize)]

@@ -3,6 +3,7 @@
 //!
 //! Owns: argument parsing and printing. Must not touch: library logic (it calls the modules).
 
+pub mod args;
 pub mod bench;
 pub mod eval;
 pub mod fit;

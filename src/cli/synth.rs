@@ -11,24 +11,9 @@ use std::time::Instant;
 
 use anyhow::{Context, bail};
 
+use super::args;
 use crate::brdf::{ModelKind, ModelParams};
 use crate::merl::{CELLS, Merl, Nbrdf, SynthOptions};
-
-/// Parse "r,g,b" (or one number for all three channels).
-pub fn parse_rgb(s: &str) -> Result<[f64; 3], String> {
-    let v: Vec<f64> = s
-        .split(',')
-        .map(|x| x.trim().parse::<f64>())
-        .collect::<Result<_, _>>()
-        .map_err(|e| format!("'{s}': {e}; expected r,g,b"))?;
-    match v.as_slice() {
-        [x] => Ok([*x; 3]),
-        [r, g, b] => Ok([*r, *g, *b]),
-        _ => Err(format!(
-            "'{s}': expected three comma-separated numbers r,g,b"
-        )),
-    }
-}
 
 /// The model and its parameters, with the flag names and meanings of `facetfit eval`
 /// (whose arguments also hold the directions, so they are not reused as a struct).
@@ -38,10 +23,10 @@ pub struct ModelArgs {
     #[arg(long)]
     pub model: Option<ModelKind>,
     /// Diffuse albedo ρ: r,g,b (or one value for all three), each in [0, 1].
-    #[arg(long, value_parser = parse_rgb, default_value = "0,0,0", allow_negative_numbers = true)]
+    #[arg(long, value_parser = |s: &str| args::rgb("rho", s), default_value = "0,0,0", allow_negative_numbers = true)]
     pub rho: [f64; 3],
     /// Specular factor ρs (Cook–Torrance models): r,g,b or one value, each in [0, 3].
-    #[arg(long, value_parser = parse_rgb, allow_negative_numbers = true)]
+    #[arg(long, value_parser = |s: &str| args::rgb("ks", s), allow_negative_numbers = true)]
     pub ks: Option<[f64; 3]>,
     /// Refractive index of the Fresnel term, in [1, 3].
     #[arg(long, allow_negative_numbers = true)]
@@ -53,7 +38,7 @@ pub struct ModelArgs {
     #[arg(long, value_parser = parse_gamma, allow_negative_numbers = true)]
     pub gamma: Option<Gamma>,
     /// Löw's lobe height A: r,g,b or one value, each in [0, 100].
-    #[arg(long = "A", value_parser = parse_rgb, allow_negative_numbers = true)]
+    #[arg(long = "A", value_parser = |s: &str| args::rgb("A", s), allow_negative_numbers = true)]
     pub a: Option<[f64; 3]>,
     /// Löw's B, in [0, 1e5].
     #[arg(long = "B", allow_negative_numbers = true)]
@@ -67,14 +52,8 @@ pub struct ModelArgs {
 #[derive(Debug, Clone, Copy)]
 pub struct Gamma(pub Option<f64>);
 
-fn parse_gamma(s: &str) -> Result<Gamma, String> {
-    match s.trim().to_ascii_lowercase().as_str() {
-        "inf" | "infinity" | "+inf" | "beckmann" => Ok(Gamma(None)),
-        other => other
-            .parse::<f64>()
-            .map(|g| Gamma(if g == f64::INFINITY { None } else { Some(g) }))
-            .map_err(|e| format!("'{s}': {e}; expected a number > 1.5 or 'inf'")),
-    }
+fn parse_gamma(s: &str) -> Result<Gamma, args::ArgError> {
+    args::gamma(s).map(Gamma)
 }
 
 impl ModelArgs {
@@ -110,7 +89,7 @@ pub struct SynthArgs {
     /// Output MERL file.
     #[arg(short = 'o', long = "out")]
     pub out: PathBuf,
-    /// An NBRDF network (shared/data/nbrdf/*.json) instead of an analytic model.
+    /// An NBRDF network (such as data/nbrdf/*.json) instead of an analytic model.
     #[arg(long, conflicts_with = "model")]
     pub nbrdf: Option<PathBuf>,
     #[command(flatten)]

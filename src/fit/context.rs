@@ -282,32 +282,19 @@ impl Ctx<'_> {
         let rho: [f64; 3] = std::array::from_fn(|c| (cand.a[c] * PI).clamp(0.0, bd.rho_max));
         let sh = &cand.shape;
         let params = match cand.kind {
-            ModelKind::Low => ModelParams {
-                model: ModelKind::Low,
+            ModelKind::Low => ModelParams::low(rho, cand.b, sh.ni, sh.b, sh.c),
+            kind => ModelParams::cook_torrance(
+                kind,
                 rho,
-                ks: None,
-                a: Some(cand.b),
-                ni: sh.ni,
-                sigma: None,
-                gamma: None,
-                b: Some(sh.b),
-                c: Some(sh.c),
-            },
-            kind => ModelParams {
-                model: kind,
-                rho,
-                ks: Some(cand.b),
-                a: None,
-                ni: sh.ni,
-                sigma: Some(sh.sigma),
-                gamma: match kind {
+                cand.b,
+                sh.ni,
+                sh.sigma,
+                match kind {
                     ModelKind::Ggx => Some(2.0),
                     ModelKind::Beckmann => None,
                     _ => sh.gamma,
                 },
-                b: None,
-                c: None,
-            },
+            ),
         };
         let mut sc = Scratch::default();
         if !sc.fill(cand.kind, sh, &self.prep.geom, self.smith) {

@@ -22,10 +22,10 @@ pub mod score;
 mod warnings;
 
 pub use options::{
-    Bounds, Comparison, FitError, FitOptions, Lookup, ModelFit, Preset, Progress, RhoRule,
-    SmithForm,
+    Bounds, BoundsError, Comparison, FitError, FitOptions, Lookup, ModelFit, Preset, Progress,
+    RhoRule, SmithForm,
 };
-pub use samples::SampleSpec;
+pub use samples::{SampleSpec, SampleSpecError};
 
 #[doc(hidden)]
 pub use kernel::probe::{KernelProbe, Pass as KernelPass};

@@ -4,13 +4,14 @@
 //!
 //! Owns: the contract types and their defaults. Must not touch: the algorithms.
 
-use super::samples::SampleSpec;
+use super::samples::{SampleSpec, SampleSpecError};
 use crate::brdf::{ModelKind, ModelParams};
 use serde::{Deserialize, Serialize};
 
 /// The two presets of design.md.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
+#[derive(clap::ValueEnum)]
 pub enum Preset {
     /// The default: reach the paper preset's ε or lower in the least time.
     #[default]
@@ -32,19 +33,23 @@ impl Preset {
 /// Where the model is evaluated for each pair of the sample set (design.md, "the binning floor").
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
+#[derive(clap::ValueEnum)]
 pub enum Comparison {
     /// At the exact pair (i, o), against the value of the pair's MERL cell: the seed's way. A
     /// perfect model still scores ε > 0 (the binning floor).
     #[default]
+    #[value(alias = "exact")]
     ExactPair,
     /// At the centre of the pair's MERL cell: no binning floor (ε of the true parameters of a
     /// synthetic file is 0 to round-off). Needs the nearest-cell lookup.
+    #[value(alias = "cell-center", alias = "centre")]
     CellCentre,
 }
 
 /// How the measured value of a pair is read from the table.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
+#[derive(clap::ValueEnum)]
 pub enum Lookup {
     /// The reference nearest-cell lookup.
     #[default]
@@ -56,11 +61,14 @@ pub enum Lookup {
 /// The Smith masking–shadowing form of the Cook–Torrance models.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
+#[derive(clap::ValueEnum)]
 pub enum SmithForm {
-    /// G1(i)·G1(o) (design.md's default).
+    /// G1(i)·G1(o), the default (docs/conventions.md, Smith form).
     #[default]
+    #[value(alias = "uncorrelated")]
     Separable,
     /// 1/(1 + Λ(i) + Λ(o)).
+    #[value(alias = "correlated")]
     HeightCorrelated,
 }
 
@@ -157,15 +165,17 @@ impl Default for Bounds {
 
 impl Bounds {
     /// Check the bounds lie inside the model domain and are ordered.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), BoundsError> {
         use crate::brdf::domain;
-        let within = |name: &str, [lo, hi]: [f64; 2], (dlo, dhi): (f64, f64)| {
+        let within = |name: &'static str, [lo, hi]: [f64; 2], (dlo, dhi): (f64, f64)| {
             if lo.is_finite() && hi.is_finite() && dlo <= lo && lo < hi && hi <= dhi {
                 Ok(())
             } else {
-                Err(format!(
-                    "bounds.{name} = [{lo}, {hi}] must be ordered and inside [{dlo}, {dhi}]"
-                ))
+                Err(BoundsError {
+                    name,
+                    range: [lo, hi],
+                    domain: [dlo, dhi],
+                })
             }
         };
         within("ni", self.ni, domain::NI)?;
@@ -178,6 +188,18 @@ impl Bounds {
         within("c_max", [0.0, self.c_max], domain::C)?;
         Ok(())
     }
+}
+
+/// A bound that is unordered or reaches outside the model's domain.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("bounds.{name} = [{}, {}] must be ordered and inside [{}, {}]", range[0], range[1], domain[0], domain[1])]
+pub struct BoundsError {
+    /// The bound's name.
+    pub name: &'static str,
+    /// Its range as given.
+    pub range: [f64; 2],
+    /// The domain it must lie in.
+    pub domain: [f64; 2],
 }
 
 /// Everything that determines a fit besides the material bytes. Two requests with equal
@@ -291,8 +313,8 @@ impl FitOptions {
         if seen.len() != self.models.len() {
             return bad("models lists a model twice".into());
         }
-        self.samples.validate().map_err(FitError::InvalidOptions)?;
-        self.bounds.validate().map_err(FitError::InvalidOptions)?;
+        self.samples.validate()?;
+        self.bounds.validate()?;
         if self.comparison == Comparison::CellCentre && self.lookup == Lookup::Trilinear {
             return bad("comparison cell-centre needs the nearest-cell lookup".into());
         }
@@ -369,4 +391,10 @@ pub enum FitError {
     /// The options are invalid.
     #[error("invalid fit options: {0}")]
     InvalidOptions(String),
+    /// The sample set is invalid.
+    #[error("invalid fit options: {0}")]
+    Samples(#[from] SampleSpecError),
+    /// A bound is invalid.
+    #[error("invalid fit options: {0}")]
+    Bounds(#[from] BoundsError),
 }

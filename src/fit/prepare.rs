@@ -5,7 +5,8 @@
 //! not touch: models, the search.
 
 use super::options::{Comparison, Lookup};
-use super::samples::{Geometry, SampleSpec};
+use super::samples::{Dir, Geometry, SampleSpec};
+use crate::brdf::Vec3;
 use crate::merl::{self, Merl};
 use std::collections::HashMap;
 
@@ -21,10 +22,6 @@ pub(crate) struct Prepared {
     pub n_candidates: usize,
 }
 
-fn mv(d: &[f64; 3]) -> merl::Vec3 {
-    merl::Vec3::new(d[0], d[1], d[2])
-}
-
 impl Prepared {
     /// Every `step`-th pair: the coarse set of the fast preset's global phase.
     pub(crate) fn subsample(&self, step: usize) -> Prepared {
@@ -38,23 +35,24 @@ impl Prepared {
     }
 }
 
-/// Look the set up in the table once; in cell-centre mode the model directions are the centre of
-/// each pair's cell.
-pub(crate) fn prepare(
+/// Every pair of the set that falls on a valid cell, in the set's order: `f(j, i, o, value)`
+/// with `j` the index of the pair's incidence angle, `i` and `o` the directions the model is
+/// evaluated at (the pair itself, or in cell-centre mode the centre of its cell) and the
+/// measured value (finite and ≥ 0 in every channel). Returns the number of pairs in the set
+/// before invalid cells are skipped. Fits and the reference score both read the table through
+/// this one loop.
+pub(crate) fn for_each_measured(
     table: &Merl,
     spec: &SampleSpec,
     comparison: Comparison,
     lookup: Lookup,
-) -> Prepared {
+    mut f: impl FnMut(usize, &Dir, &Dir, [f64; 3]),
+) -> usize {
     let ins = spec.incidence_dirs();
     let outs = spec.outgoing_dirs();
-    let mut geom = Geometry::default();
-    let mut index = HashMap::new();
-    let mut m: [Vec<f64>; 3] = Default::default();
-    let mut inc = Vec::new();
     for (j, i) in ins.iter().enumerate() {
         for o in &outs {
-            let (iv, ov) = (mv(i), mv(o));
+            let (iv, ov) = (Vec3::from(*i), Vec3::from(*o));
             let value = match lookup {
                 Lookup::Nearest => table.lookup(iv, ov),
                 Lookup::Trilinear => table.lookup_trilinear(iv, ov),
@@ -63,29 +61,46 @@ pub(crate) fn prepare(
             if !v.iter().all(|x| x.is_finite() && *x >= 0.0) {
                 continue;
             }
-            let pushed = match comparison {
-                Comparison::ExactPair => geom.push(i, o, &mut index),
+            match comparison {
+                Comparison::ExactPair => f(j, i, o, v),
                 Comparison::CellCentre => {
                     let Some(cell) = merl::cell_of(iv, ov) else {
                         continue;
                     };
                     let (ci, co) = merl::cell_centre_dirs(cell);
-                    geom.push(&[ci.x, ci.y, ci.z], &[co.x, co.y, co.z], &mut index)
+                    f(j, &[ci.x, ci.y, ci.z], &[co.x, co.y, co.z], v)
                 }
-            };
-            if pushed {
-                for c in 0..3 {
-                    m[c].push(v[c]);
-                }
-                inc.push(j as u16);
             }
         }
     }
+    ins.len() * outs.len()
+}
+
+/// Look the set up in the table once; in cell-centre mode the model directions are the centre of
+/// each pair's cell.
+pub(crate) fn prepare(
+    table: &Merl,
+    spec: &SampleSpec,
+    comparison: Comparison,
+    lookup: Lookup,
+) -> Prepared {
+    let mut geom = Geometry::default();
+    let mut index = HashMap::new();
+    let mut m: [Vec<f64>; 3] = Default::default();
+    let mut inc = Vec::new();
+    let n_candidates = for_each_measured(table, spec, comparison, lookup, |j, i, o, v| {
+        if geom.push(i, o, &mut index) {
+            for c in 0..3 {
+                m[c].push(v[c]);
+            }
+            inc.push(j as u16);
+        }
+    });
     Prepared {
         geom,
         m,
         inc,
-        n_candidates: ins.len() * outs.len(),
+        n_candidates,
     }
 }
 

@@ -63,32 +63,40 @@ impl Default for SampleSpec {
 /// The most pairs a set may have (keeps a request from asking for gigabytes).
 pub const MAX_PAIRS: usize = 4_000_000;
 
+/// A sample set that cannot be used; the message says which field is wrong.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SampleSpecError {
+    /// A count of 0.
+    #[error("sample counts must be at least 1")]
+    Empty,
+    /// More pairs than [`MAX_PAIRS`].
+    #[error("sample set of {0} × {1} pairs exceeds the limit of {MAX_PAIRS}")]
+    TooLarge(usize, usize),
+    /// θi,max outside [0, 90).
+    #[error("theta_i_max_deg must be in [0, 90), got {0}")]
+    ThetaI(f64),
+    /// θo,max outside (0, 90].
+    #[error("theta_o_max_deg must be in (0, 90], got {0}")]
+    ThetaO(f64),
+}
+
 impl SampleSpec {
-    /// Check the counts and cut-offs; the message says which is wrong.
-    pub fn validate(&self) -> Result<(), String> {
+    /// Check the counts and cut-offs.
+    pub fn validate(&self) -> Result<(), SampleSpecError> {
         if self.n_incidence == 0 || self.n_outgoing == 0 {
-            return Err("sample counts must be at least 1".into());
+            return Err(SampleSpecError::Empty);
         }
         if self.n_incidence.saturating_mul(self.n_outgoing) > MAX_PAIRS {
-            return Err(format!(
-                "sample set of {} × {} pairs exceeds the limit of {MAX_PAIRS}",
-                self.n_incidence, self.n_outgoing
-            ));
+            return Err(SampleSpecError::TooLarge(self.n_incidence, self.n_outgoing));
         }
         if !(self.theta_i_max_deg.is_finite() && (0.0..90.0).contains(&self.theta_i_max_deg)) {
-            return Err(format!(
-                "theta_i_max_deg must be in [0, 90), got {}",
-                self.theta_i_max_deg
-            ));
+            return Err(SampleSpecError::ThetaI(self.theta_i_max_deg));
         }
         if !(self.theta_o_max_deg.is_finite()
             && self.theta_o_max_deg > 0.0
             && self.theta_o_max_deg <= 90.0)
         {
-            return Err(format!(
-                "theta_o_max_deg must be in (0, 90], got {}",
-                self.theta_o_max_deg
-            ));
+            return Err(SampleSpecError::ThetaO(self.theta_o_max_deg));
         }
         Ok(())
     }

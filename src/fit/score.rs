@@ -6,9 +6,10 @@
 
 use super::metrics;
 use super::options::{Comparison, FitError, Lookup, SmithForm};
+use super::prepare::for_each_measured;
 use super::samples::SampleSpec;
 use crate::brdf::{ModelParams, Vec3};
-use crate::merl::{self, Merl};
+use crate::merl::Merl;
 use serde::{Deserialize, Serialize};
 
 /// How a score was measured, and the figures.
@@ -43,7 +44,7 @@ pub fn score_params(
     lookup: Lookup,
     smith: SmithForm,
 ) -> Result<ScoreReport, FitError> {
-    spec.validate().map_err(FitError::InvalidOptions)?;
+    spec.validate()?;
     if comparison == Comparison::CellCentre && lookup == Lookup::Trilinear {
         return Err(FitError::InvalidOptions(
             "comparison cell-centre needs the nearest-cell lookup".into(),
@@ -52,44 +53,19 @@ pub fn score_params(
     let model = params
         .to_model_with(smith.into())
         .map_err(|e| FitError::InvalidOptions(e.to_string()))?;
-    let ins = spec.incidence_dirs();
-    let outs = spec.outgoing_dirs();
     let mut m: [Vec<f64>; 3] = Default::default();
     let mut f: [Vec<f64>; 3] = Default::default();
-    for i in &ins {
-        for o in &outs {
-            let (iv, ov) = (
-                merl::Vec3::new(i[0], i[1], i[2]),
-                merl::Vec3::new(o[0], o[1], o[2]),
-            );
-            let value = match lookup {
-                Lookup::Nearest => table.lookup(iv, ov),
-                Lookup::Trilinear => table.lookup_trilinear(iv, ov),
-            };
-            let Some(v) = value else { continue };
-            if !v.iter().all(|x| x.is_finite() && *x >= 0.0) {
-                continue;
-            }
-            let (mi, mo) = match comparison {
-                Comparison::ExactPair => (Vec3::new(i[0], i[1], i[2]), Vec3::new(o[0], o[1], o[2])),
-                Comparison::CellCentre => {
-                    let Some(cell) = merl::cell_of(iv, ov) else {
-                        continue;
-                    };
-                    let (a, b) = merl::cell_centre_dirs(cell);
-                    (Vec3::new(a.x, a.y, a.z), Vec3::new(b.x, b.y, b.z))
-                }
-            };
-            if !(mi.z > 0.0 && mo.z > 0.0) {
-                continue;
-            }
-            let fv = model.eval(mi, mo);
-            for c in 0..3 {
-                m[c].push(v[c]);
-                f[c].push(fv[c]);
-            }
+    let n_candidates = for_each_measured(table, spec, comparison, lookup, |_, i, o, v| {
+        let (mi, mo) = (Vec3::from(*i), Vec3::from(*o));
+        if !(mi.z > 0.0 && mo.z > 0.0) {
+            return;
         }
-    }
+        let fv = model.eval(mi, mo);
+        for c in 0..3 {
+            m[c].push(v[c]);
+            f[c].push(fv[c]);
+        }
+    });
     let n = m[0].len();
     if n == 0 {
         return Err(FitError::NotFittable(
@@ -106,7 +82,7 @@ pub fn score_params(
         eps: s.eps,
         rmse: s.rmse,
         n_pairs: n,
-        n_candidates: ins.len() * outs.len(),
+        n_candidates,
         samples: *spec,
         comparison,
         lookup,

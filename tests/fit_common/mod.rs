@@ -15,32 +15,12 @@ pub fn ct(
     sigma: f64,
     gamma: Option<f64>,
 ) -> ModelParams {
-    ModelParams {
-        model,
-        rho,
-        ks: Some(ks),
-        a: None,
-        ni,
-        sigma: Some(sigma),
-        gamma,
-        b: None,
-        c: None,
-    }
+    ModelParams::cook_torrance(model, rho, ks, ni, sigma, gamma)
 }
 
 /// Löw parameters.
 pub fn low(rho: [f64; 3], a: [f64; 3], ni: f64, b: f64, c: f64) -> ModelParams {
-    ModelParams {
-        model: ModelKind::Low,
-        rho,
-        ks: None,
-        a: Some(a),
-        ni,
-        sigma: None,
-        gamma: None,
-        b: Some(b),
-        c: Some(c),
-    }
+    ModelParams::low(rho, a, ni, b, c)
 }
 
 /// A MERL table written from a parameter set (bin centres, −1 below the horizon).
@@ -75,9 +55,7 @@ pub fn synth(p: &ModelParams) -> Arc<Merl> {
     m
 }
 
-/// The shared folder: `$FACETFIT_SHARED` or `../shared` beside the crate.
-pub fn shared_dir() -> std::path::PathBuf {
-    std::env::var_os("FACETFIT_SHARED")
-        .map(std::path::PathBuf::from)
-        .unwrap_or_else(|| std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared"))
+/// The NBRDF networks that ship with the crate (`data/nbrdf/`).
+pub fn nbrdf_dir() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/nbrdf")
 }

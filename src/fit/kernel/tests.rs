@@ -80,17 +80,7 @@ fn set() -> (Geometry, Vec<(Vec3, Vec3)>) {
 }
 
 fn ct(kind: ModelKind, ni: f64, sigma: f64, gamma: Option<f64>) -> ModelParams {
-    ModelParams {
-        model: kind,
-        rho: [0.0; 3],
-        ks: Some([1.0; 3]),
-        a: None,
-        ni,
-        sigma: Some(sigma),
-        gamma,
-        b: None,
-        c: None,
-    }
+    ModelParams::cook_torrance(kind, [0.0; 3], [1.0; 3], ni, sigma, gamma)
 }
 
 fn cases() -> Vec<ModelParams> {
@@ -107,17 +97,7 @@ fn cases() -> Vec<ModelParams> {
     for &ni in &[1.0, 1.2, 3.0] {
         for &b in &[0.0, 1.0, 700.0, 1e5] {
             for &c in &[0.0, 0.5, 1.9, 2.0] {
-                v.push(ModelParams {
-                    model: ModelKind::Low,
-                    rho: [0.0; 3],
-                    ks: None,
-                    a: Some([1.0; 3]),
-                    ni,
-                    sigma: None,
-                    gamma: None,
-                    b: Some(b),
-                    c: Some(c),
-                });
+                v.push(ModelParams::low([0.0; 3], [1.0; 3], ni, b, c));
             }
         }
     }
