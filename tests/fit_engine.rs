@@ -454,7 +454,7 @@ fn binning_floor_of_an_analytic_file_in_both_modes() {
     );
     // cell centres: zero to round-off (values ~0.1–10 sr⁻¹ stored after a scale division)
     assert!(centre.eps < 1e-15, "{}", centre.eps);
-    // exact pairs: a floor of the size design.md reports (0.0046 for this σ, γ), lower with cut-offs
+    // exact pairs: a floor of the size docs/conventions.md reports (0.0046 for this σ, γ), lower with cut-offs
     assert!(exact.eps > 1e-3 && exact.eps < 1e-2, "{}", exact.eps);
     assert!(exact80.eps < 0.6 * exact.eps);
 }

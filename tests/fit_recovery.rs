@@ -159,7 +159,7 @@ fn check_centre(kind: ModelKind) {
 }
 
 /// The default lookup's set for recovery: the default counts with θi, θo ≤ 80°, where the
-/// binning floor is 3× lower (design.md); at 87.75° the ni–ρs trade-off absorbs binning error.
+/// binning floor is 3× lower (docs/conventions.md, Binning floor); at 87.75° the ni–ρs trade-off absorbs binning error.
 fn default_set() -> SampleSpec {
     SampleSpec {
         theta_i_max_deg: 80.0,

@@ -1,10 +1,10 @@
 //! Independent golden values for D, Λ, G1, F, G_TS, Löw's lobe and the full Cook–Torrance and
 //! Löw models, read from `tests/data/brdf_golden.csv`. The CSV is written by
-//! `tools/golden/gen_brdf_golden.py` with mpmath at 40 digits from the formulas of std-math.md
-//! and design.md (nothing there reads src/brdf); regenerate it with
+//! `tools/golden/gen_brdf_golden.py` with mpmath at 40 digits from the formulas of docs/std-math.md
+//! and docs/conventions.md (nothing there reads src/brdf); regenerate it with
 //! `python3 tools/golden/gen_brdf_golden.py --check` (mpmath in a venv).
 //!
-//! Tolerances, each from std-math.md or from the conditioning of the inputs, never fitted to
+//! Tolerances, each from docs/std-math.md or from the conditioning of the inputs, never fitted to
 //! the code under test:
 //! * D: relative 2e-14·max(1, |ln(D·π σx σy m_z⁴)|) — the exponent γ·log1p(e/c) (e for
 //!   Beckmann) carries its absolute rounding into D, and also bounds how much the f64 rounding
@@ -150,7 +150,7 @@ fn dist_of(r: &Row) -> Distribution {
     }
 }
 
-/// Relative tolerance of Λ and absolute tolerance of G1 for a distribution (std-math.md §3.3).
+/// Relative tolerance of Λ and absolute tolerance of G1 for a distribution (docs/std-math.md §3.3).
 fn lambda_tols(d: &Distribution) -> (f64, f64, f64) {
     match d {
         Distribution::Ggx(_) => (2e-12, 0.0, 2e-14),

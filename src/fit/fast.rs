@@ -73,7 +73,7 @@ pub(super) fn t_max(b: &Bounds) -> f64 {
     (1.0 / b.gamma[0]) * (1.0 - 1e-9)
 }
 
-/// Inverse of [`decode_fast`] (for seeding STD from the GGX and Beckmann optima).
+/// Inverse of [`decode_fast`] (for starting STD from the GGX and Beckmann optima).
 pub(super) fn encode_fast(kind: ModelKind, sh: &Shape, b: &Bounds) -> Vec<f64> {
     let u0 = (sh.ni - b.ni[0]) / (b.ni[1] - b.ni[0]);
     match kind {
@@ -154,13 +154,13 @@ impl Ctx<'_> {
             .collect()
     }
 
-    /// The fast preset's red-channel shape search: random points and the seeds on the coarse
+    /// The fast preset's red-channel shape search: random points and the anchors on the coarse
     /// set, Nelder–Mead from the best few on the coarse set, then Nelder–Mead on the full set
     /// from the best coarse optimum. Returns the shape with the factor solver's state there.
     pub(super) fn fast_red(
         &self,
         kind: ModelKind,
-        seeds: &[Shape],
+        anchors: &[Shape],
     ) -> Result<(Shape, [lad::Warm; 3]), FitError> {
         let d = fast_dim(kind);
         let bd = self.opts.bounds;
@@ -171,8 +171,11 @@ impl Ctx<'_> {
         };
         let coarse = self.coarse.unwrap_or(self.prep);
         let pop = self.opts.population.unwrap_or(24);
-        let n_seeds = seeds.len();
-        let mut starts: Vec<Vec<f64>> = seeds.iter().map(|sh| encode_fast(kind, sh, &bd)).collect();
+        let n_anchors = anchors.len();
+        let mut starts: Vec<Vec<f64>> = anchors
+            .iter()
+            .map(|sh| encode_fast(kind, sh, &bd))
+            .collect();
         starts.extend((0..pop).map(|i| {
             let mut s = key.stream(0, Purpose::Starts, i as u64);
             (0..d).map(|_| s.uniform()).collect::<Vec<f64>>()
@@ -204,15 +207,16 @@ impl Ctx<'_> {
             0,
             vals.iter().copied().fold(f64::INFINITY, f64::min),
         );
-        let mut order: Vec<usize> = (n_seeds..starts.len()).collect();
+        let mut order: Vec<usize> = (n_anchors..starts.len()).collect();
         order.sort_by(|&a, &b| vals[a].total_cmp(&vals[b]).then(a.cmp(&b)));
-        let mut chosen: Vec<usize> = (0..n_seeds).collect();
-        // with seeds (STD from the GGX and Beckmann optima) one random start is enough;
-        // GGX and Beckmann (two shape parameters) use half of them, rounded up: with the default
-        // patience a second start changed no ε on the 20 NBRDF materials
+        let mut chosen: Vec<usize> = (0..n_anchors).collect();
+        // with anchors (STD from the GGX and Beckmann optima) one random start is enough, since
+        // the anchors already cover the basins the two-parameter fits found; GGX and Beckmann
+        // (two shape parameters, a landscape the screen covers densely) use half of them,
+        // rounded up
         let n_random = self.opts.polish_starts.unwrap_or(2);
         let n_random = match kind {
-            _ if n_seeds > 0 => n_random.min(1),
+            _ if n_anchors > 0 => n_random.min(1),
             ModelKind::Ggx | ModelKind::Beckmann => n_random.div_ceil(2),
             _ => n_random,
         };
@@ -228,7 +232,12 @@ impl Ctx<'_> {
         };
         let coarse_starts: Vec<(&[f64], f64)> = chosen
             .iter()
-            .map(|&i| (starts[i].as_slice(), if i < n_seeds { 0.03 } else { 0.08 }))
+            .map(|&i| {
+                (
+                    starts[i].as_slice(),
+                    if i < n_anchors { 0.03 } else { 0.08 },
+                )
+            })
             .collect();
         // a run's first solve is at its start, which was screened: from that solve's state
         let histories = chosen
@@ -252,11 +261,9 @@ impl Ctx<'_> {
             nearby: Nearby::default(),
         });
         if self.coarse.is_some() {
-            // the full set, from the best distinct coarse optima. The seeds (STD: the GGX and
+            // the full set, from the best distinct coarse optima. The anchors (STD: the GGX and
             // Beckmann shapes) are optima of the full set already and stay candidates for STD's
-            // result (nesting); polishing the better of them again on the full set as well
-            // improved STD's ε by at most 0.56 % on the 20 NBRDF materials (specular-red-phenolic;
-            // chrome 0.16 %, the others ≤ 0.014 %), for 13 % of the median material's wall time
+            // result (nesting), so they are not polished again on the full set
             let mut tops: Vec<&Polished> = Vec::new();
             for p in &phase_a {
                 if tops.len() < FINE_STARTS && !tops.iter().any(|t| t.x == p.x) {
@@ -266,14 +273,13 @@ impl Ctx<'_> {
             let fine_cfg = NmConfig {
                 max_evals: (budget / 4).max(8),
                 patience: 2 * d as u32,
-                ftol: 1e-8,
+                ftol: FINE_FTOL,
             };
             let fine_starts: Vec<(&[f64], f64)> =
                 tops.iter().map(|t| (t.x.as_slice(), 0.01)).collect();
-            // a fine run starts cold: from the coarse run's states (the pins renumbered), the
-            // trust boxes, settled on the coarse set's optima, missed the full set's so often
-            // that the descents this added cost 5 times the cold starts saved (cherry-235,
-            // teflon)
+            // a fine run starts cold: the coarse run's states (their trust boxes settled on the
+            // coarse set's optima) mostly miss the full set's optima, and each miss costs a
+            // full descent, more than a cold start
             let histories = tops.iter().map(|_| Nearby::default()).collect();
             let fine = self.polish_all(kind, self.prep, &fine_starts, histories, fine_cfg);
             best.f = f64::INFINITY;
@@ -339,28 +345,25 @@ pub(super) const COARSE_MIN_PAIRS: usize = 8000;
 pub(super) const FINE_STARTS: usize = 1;
 
 /// Coarse-set Nelder–Mead stops after this many iterations per dimension without a relative
-/// improvement of [`COARSE_FTOL`]. STD keeps 4 (3 cost aluminium 0.33 % of ε; with merged
-/// polishes 3 stops short on the γ = 40 cell-centre recovery of `tests/fit_recovery.rs`, ε
-/// 2.3e-4 where 1e-6 is required); for the others
-/// 3 saves ~10 % of their evaluations and, with GGX and Beckmann's single start, cost at most
-/// 0.22 % of ε on the 20 NBRDF materials (nickel GGX; all other ratios ≤ 1.0008; both measured
-/// with the tolerance at 1e-6).
+/// improvement of [`COARSE_FTOL`]. STD keeps 4: its γ direction is flat far from GGX, and 3
+/// stops short of the optimum on the γ = 40 cell-centre recovery of `tests/fit_recovery.rs`.
+/// The others, with two or three well-conditioned shape parameters, stop at 3.
 pub(super) fn coarse_patience(kind: ModelKind) -> u32 {
     if kind == ModelKind::Std { 4 } else { 3 }
 }
 
 /// Coarse-set Nelder–Mead counts an iteration as an improvement when the best ε fell by more
-/// than this fraction. The full-set polish after it refines the optimum anyway: 1e-5 instead of
-/// 1e-6 took 3–6 % off the median material's wall time in same-sitting A/B runs on the 20 NBRDF
-/// materials, for at most +0.14 % of ε (aluminium Beckmann; every other fit within +0.04 %).
+/// than this fraction. The coarse polish only has to find the basin: the full-set polish after
+/// it refines the optimum to [`FINE_FTOL`].
 pub(super) const COARSE_FTOL: f64 = 1e-5;
 
+/// The full-set polish's relative improvement threshold.
+const FINE_FTOL: f64 = 1e-8;
+
 /// Side-by-side polishes stop a run whose best point is this close (max norm in the unit cube
-/// of the search space) to a better run's best: both are descending into one basin. On the 20
-/// NBRDF materials all three of STD's coarse polishes ended at one point on 14 (a replay of the
-/// recorded paths gave 24 %, 32 % and 40 % fewer of their evaluations at 0.005, 0.02 and
-/// 0.05); at 0.02 STD's evaluations fell 9,352 → 6,473 and Löw's 5,695 → 4,322, for ε within
-/// +0.24 % (blue-acrylic Löw; every other fit within +0.09 %).
+/// of the search space) to a better run's best: both are descending into one basin, and the
+/// better one is enough. 0.02 is 2 % of each parameter's range: far below the distance between
+/// distinct basins, well above where two runs into one basin meet.
 pub(super) const MERGE_DIST: f64 = 0.02;
 
 /// A polish's outcome: its best point in the unit cube, the value there, and the run's solves.
@@ -374,7 +377,7 @@ pub(super) struct Polished {
 /// The fast preset's fit of one model. `deps` are the GGX and Beckmann candidates STD starts
 /// from: STD keeps the best of its own optimum and their shapes by the total ε (nesting).
 pub(super) fn fit(ctx: &Ctx, kind: ModelKind, deps: &[&Candidate]) -> Result<Candidate, FitError> {
-    let mut seeds = Vec::new();
+    let mut anchors = Vec::new();
     for c in deps {
         let mut sh = c.shape;
         sh.gamma = if c.kind == ModelKind::Ggx {
@@ -382,9 +385,9 @@ pub(super) fn fit(ctx: &Ctx, kind: ModelKind, deps: &[&Candidate]) -> Result<Can
         } else {
             None
         };
-        seeds.push((sh, c.warm));
+        anchors.push((sh, c.warm));
     }
-    let shapes: Vec<Shape> = seeds.iter().map(|s| s.0).collect();
+    let shapes: Vec<Shape> = anchors.iter().map(|s| s.0).collect();
     let own = fast_candidate(ctx, kind, &shapes)?;
     // nesting: keep the best of STD's optimum and the GGX / Beckmann shapes
     let mut best = (
@@ -392,7 +395,7 @@ pub(super) fn fit(ctx: &Ctx, kind: ModelKind, deps: &[&Candidate]) -> Result<Can
         ctx.finish(&own).map_or(f64::INFINITY, |s| s.1.eps),
     );
     // (solved side by side, compared in order)
-    let alternatives: Vec<Option<(Candidate, f64)>> = seeds
+    let alternatives: Vec<Option<(Candidate, f64)>> = anchors
         .par_iter()
         .map(|(sh, warm)| {
             let (c, _) = ctx.exact_factors(kind, sh, warm)?;
@@ -412,9 +415,9 @@ pub(super) fn fit(ctx: &Ctx, kind: ModelKind, deps: &[&Candidate]) -> Result<Can
 pub(super) fn fast_candidate(
     ctx: &Ctx,
     kind: ModelKind,
-    seeds: &[Shape],
+    anchors: &[Shape],
 ) -> Result<Candidate, FitError> {
-    let (shape, warm) = ctx.fast_red(kind, seeds)?;
+    let (shape, warm) = ctx.fast_red(kind, anchors)?;
     let (cand, e) = ctx
         .exact_factors(kind, &shape, &warm)
         .ok_or_else(|| FitError::NotFittable(format!("model {kind}: no evaluable shape found")))?;

@@ -106,7 +106,7 @@ pub(crate) struct GaConfig {
 
 impl GaConfig {
     /// The seed's GA with the given population and loop count.
-    pub(crate) fn seed(population: usize, generations: u32) -> Self {
+    pub(crate) fn paper(population: usize, generations: u32) -> Self {
         GaConfig {
             population,
             generations,
@@ -197,8 +197,8 @@ impl<'a> Ga<'a> {
         let d = self.dim();
         // An individual equal bit for bit to another of the population takes its ε instead of
         // being evaluated again: the objective is a pure function of the parameters, so the
-        // result is the same, ~4 % fewer evaluations in a `paper` run (the means of two copies
-        // of the best, mutations that redraw a copy's parameter into another copy's, ...).
+        // result is the same bits. Such copies arise as the means of two copies of the best, or
+        // mutations that redraw a copy's parameter into another copy's.
         let bits = |i: usize| -> Vec<u64> { self.get(i).iter().map(|v| v.to_bits()).collect() };
         let mut first: HashMap<Vec<u64>, usize> = HashMap::with_capacity(self.len());
         for i in (0..self.len()).filter(|&i| self.eps[i].is_some()) {
@@ -424,7 +424,7 @@ mod tests {
     #[test]
     fn initial_population_is_uniform_in_the_ranges() {
         let r = ranges();
-        let ga = Ga::new(&r, GaConfig::seed(2000, 0), key());
+        let ga = Ga::new(&r, GaConfig::paper(2000, 0), key());
         assert_eq!(ga.len(), 2000);
         let mean_gamma: f64 = (0..2000).map(|i| ga.get(i)[2]).sum::<f64>() / 2000.0;
         // U(1.5, 50] has mean 25.75 and sd 14; the standard error of 2000 draws is 0.31
@@ -439,7 +439,7 @@ mod tests {
     #[test]
     fn selection_keeps_the_best_removes_by_rank_and_crossover_restores_the_size() {
         let r = ranges();
-        let mut ga = Ga::new(&r, GaConfig::seed(1000, 5), key());
+        let mut ga = Ga::new(&r, GaConfig::paper(1000, 5), key());
         ga.evaluate(&bowl);
         let (b, be) = ga.best();
         let survivors = ga.select(1);
@@ -482,7 +482,7 @@ mod tests {
     #[test]
     fn crossover_children_follow_algorithm_2() {
         let r = ranges();
-        let mut ga = Ga::new(&r, GaConfig::seed(400, 1), key());
+        let mut ga = Ga::new(&r, GaConfig::paper(400, 1), key());
         ga.evaluate(&bowl);
         let survivors = ga.select(1);
         let parents: Vec<Vec<f64>> = survivors.iter().map(|&i| ga.get(i).to_vec()).collect();
@@ -522,7 +522,7 @@ mod tests {
     fn individuals_equal_bit_for_bit_are_evaluated_once() {
         use std::sync::atomic::AtomicUsize;
         let r = ranges();
-        let mut ga = Ga::new(&r, GaConfig::seed(10, 0), key());
+        let mut ga = Ga::new(&r, GaConfig::paper(10, 0), key());
         // 3, 5 and 7 are copies of 1, and 8 of 2: six distinct individuals
         for (dst, src) in [(3, 1), (5, 1), (7, 1), (8, 2)] {
             let v = ga.get(src).to_vec();
@@ -563,7 +563,7 @@ mod tests {
         let mut trace = Vec::new();
         let out = run(
             &r,
-            GaConfig::seed(300, 40),
+            GaConfig::paper(300, 40),
             key(),
             &bowl,
             &mut |g, _, e| trace.push((g, e)),
@@ -587,7 +587,7 @@ mod tests {
         let mut trace = Vec::new();
         let out = run(
             &r,
-            GaConfig::seed(p, 0),
+            GaConfig::paper(p, 0),
             key(),
             &bowl,
             &mut |g, e, best| trace.push((g, e, best)),
@@ -603,7 +603,7 @@ mod tests {
         let mut seen = Vec::new();
         let out = run(
             &r,
-            GaConfig::seed(p, 3),
+            GaConfig::paper(p, 3),
             key(),
             &bowl,
             &mut |_, e, _| {
@@ -623,7 +623,7 @@ mod tests {
         let mut gens = 0;
         let out = run(
             &r,
-            GaConfig::seed(100, 50),
+            GaConfig::paper(100, 50),
             key(),
             &bowl,
             &mut |g, _, _| {
@@ -650,7 +650,7 @@ mod tests {
                     p.install(|| {
                         run(
                             &r,
-                            GaConfig::seed(500, 10),
+                            GaConfig::paper(500, 10),
                             key(),
                             &bowl,
                             &mut |_, _, _| {},

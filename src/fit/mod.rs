@@ -1,5 +1,29 @@
-//! Fitting: sample sets, the ε and RMSE metrics, the paper's genetic algorithm and the fast
-//! preset. CPU-parallel with rayon, reproducible for a given seed.
+//! Fitting: from a parsed MERL file to fitted parameters of the four models, with the `paper`
+//! preset (the seed's genetic algorithm) and the `fast` preset (exact factors, a search over the
+//! shape alone). CPU-parallel with rayon; a fit is a pure function of the bytes and the resolved
+//! options, bit for bit whatever the thread count.
+//!
+//! For every model the red channel fits the shape (ni, σ, γ for STD; ni, σ for GGX and
+//! Beckmann; ni, B, C for Löw) with its factors; green and blue then fit only their factors with
+//! the shape fixed (docs/conventions.md, Fitting procedure).
+//!
+//! # The plan, by layer (each file one idea)
+//!
+//! | file | idea |
+//! |---|---|
+//! | `options` (re-exported) | the contract: [`FitOptions`], [`Progress`], [`ModelFit`], [`FitError`] |
+//! | `run` | orchestration: which models run, side by side, and their evaluation counts |
+//! | `fast`, `paper` | the two presets' searches (`paper` also holds its O(log N) objective) |
+//! | `context` | one model's fit: prepared data, factor rules, progress, scoring a candidate |
+//! | `warnings` | the notes and warnings a fit carries |
+//! | `prepare` | a material's sample set looked up once (also the reference score's loop) |
+//! | `lad` | exact L1-optimal factors: medians, descent, box, band, warm start |
+//! | `nm`, `nearby`, `ga`, `rng` | Nelder–Mead, warm starts from nearby shapes, the GA, random streams |
+//! | `kernel` | the shape s_k of a lobe over the sample set (vectorised passes, shape adapters) |
+//! | `samples`, `metrics`, `score` | the sample set, ε and RMSE, the reference score |
+//!
+//! Imports run down this table and never back up: `run` calls the presets, which call
+//! `context`, which calls `lad` and `kernel`.
 //!
 //! Owns: everything between a parsed MERL file and a set of fitted parameters. Must not touch:
 //! async runtimes, storage, HTTP.

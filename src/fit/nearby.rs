@@ -14,22 +14,20 @@
 //! |λᵢ| > [`MAX_WEIGHT`]).
 //!
 //! The start only moves where the solver begins; the solves are exact, so factors and ε do not
-//! depend on it (identical to the bit on the 80 fits of the 20 NBRDF materials), and as each
-//! run keeps its own history, nothing depends on the threads' timing.
+//! depend on it, and as each run keeps its own history, nothing depends on the threads' timing.
 //!
 //! Owns: the history and the prediction. Must not touch: the solvers (`lad`), the search (`nm`).
 
 use super::lad::Warm;
 use std::collections::VecDeque;
 
-/// Shapes a run remembers. Same-sitting A/B runs on the 20 NBRDF materials, against the state
-/// of the last shape evaluated: 8 and 16 took the median material's wall time to 0.84 and
-/// 0.80 of it.
+/// Shapes a run remembers: enough to hold the simplex and the points a Nelder–Mead run moves
+/// between, few enough that the nearest-shape search costs nothing beside a solve.
 pub(crate) const CAP: usize = 16;
 
 /// Largest barycentric weight of a guess: beyond it u lies far outside the simplex of the
 /// nearest shapes, or the simplex is nearly flat, and an extrapolation is no better than the
-/// nearest state (10 instead of 3 saved nothing on cherry-235 and teflon).
+/// nearest state.
 const MAX_WEIGHT: f64 = 3.0;
 
 /// The shapes one local search has solved, with their per-channel solver states, oldest first.

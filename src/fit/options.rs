@@ -8,7 +8,7 @@ use super::samples::{SampleSpec, SampleSpecError};
 use crate::brdf::{ModelKind, ModelParams};
 use serde::{Deserialize, Serialize};
 
-/// The two presets of design.md.
+/// The two presets (docs/conventions.md, Presets).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
 #[derive(clap::ValueEnum)]
@@ -30,7 +30,8 @@ impl Preset {
     }
 }
 
-/// Where the model is evaluated for each pair of the sample set (design.md, "the binning floor").
+/// Where the model is evaluated for each pair of the sample set (docs/conventions.md, Binning
+/// floor).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
 #[derive(clap::ValueEnum)]
@@ -93,7 +94,7 @@ pub enum RhoRule {
     Fitted,
 }
 
-/// Parameter bounds of the search (design.md's ranges by default; each must lie inside them,
+/// Parameter bounds of the search (the ranges of docs/conventions.md, Bounds, by default; each must lie inside them,
 /// since the results must be valid `ModelParams`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Bounds {
@@ -253,7 +254,7 @@ pub struct FitOptions {
     /// Fast preset: evaluation budget of each local search; `None`: 300.
     #[serde(default)]
     pub polish_evals: Option<u64>,
-    /// Parameter bounds (design.md's ranges by default).
+    /// Parameter bounds (the ranges of docs/conventions.md, Bounds, by default).
     #[serde(default)]
     pub bounds: Bounds,
 }

@@ -91,7 +91,7 @@ impl Ctx<'_> {
     }
 
     pub(super) fn paper_cfg(&self) -> GaConfig {
-        GaConfig::seed(
+        GaConfig::paper(
             self.opts.population.unwrap_or(5000),
             self.opts.generations.unwrap_or(100),
         )

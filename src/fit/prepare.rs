@@ -106,7 +106,11 @@ pub(crate) fn prepare(
 
 /// The seed's ρ rule: a = ρ/π = the mean measured value at the lowest incidence angle with valid
 /// pairs (θi = 0 normally), per channel.
-pub(super) fn seed_rho(prep: &Prepared, notes: &mut Vec<String>, spec: &SampleSpec) -> [f64; 3] {
+pub(super) fn normal_incidence_rho(
+    prep: &Prepared,
+    notes: &mut Vec<String>,
+    spec: &SampleSpec,
+) -> [f64; 3] {
     let j0 = prep.inc.iter().copied().min().unwrap_or(0);
     if j0 != 0 {
         notes.push(format!(

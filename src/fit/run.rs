@@ -14,7 +14,7 @@
 use super::context::{Candidate, Ctx};
 use super::fast;
 use super::options::{FitError, FitOptions, ModelFit, Preset, Progress, RhoRule};
-use super::prepare::{Prepared, prepare, seed_rho};
+use super::prepare::{Prepared, normal_incidence_rho, prepare};
 use super::warnings;
 use crate::brdf::ModelKind;
 use crate::merl::Merl;
@@ -89,7 +89,7 @@ pub(crate) fn fit_prepared(
 fn fixed_rho(prep: &Prepared, opts: &FitOptions, notes: &mut Vec<String>) -> Option<[f64; 3]> {
     match opts.rho_rule {
         Some(RhoRule::NormalIncidenceMean) => {
-            let a = seed_rho(prep, notes, &opts.samples);
+            let a = normal_incidence_rho(prep, notes, &opts.samples);
             let a_max = opts.bounds.rho_max / PI;
             if a.iter().any(|x| *x > a_max) {
                 notes.push(format!(

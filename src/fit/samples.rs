@@ -1,11 +1,11 @@
-//! The sample set of design.md: incidence directions at φi = 0 × equal-solid-angle outgoing
-//! directions (a spherical Fibonacci set), with the per-pair geometry every model evaluation
-//! needs precomputed once, in structure-of-arrays form.
+//! The sample set (docs/conventions.md, Sample set): incidence directions at φi = 0 ×
+//! equal-solid-angle outgoing directions (a spherical Fibonacci set), with the per-pair geometry
+//! every model evaluation needs precomputed once, in structure-of-arrays form.
 //!
 //! The default set is the seed's N = 49,160 = 40 × 1,229:
 //! - incidence: θi,j = j · θi,max / (n_i − 1), j = 0 … n_i − 1, φi = 0. With the default
-//!   θi,max = 87.75° the spacing is exactly 2.25° (0°, 2.25°, …, 87.75°), the set of design.md's
-//!   binning-floor note;
+//!   θi,max = 87.75° the spacing is exactly 2.25° (0°, 2.25°, …, 87.75°), the set of
+//!   docs/conventions.md, Binning floor;
 //! - outgoing: the spherical Fibonacci set cos θo,k = 1 − (k + ½)/n_o · (1 − cos θo,max),
 //!   φo,k = 2π · frac(k / Φ) (Φ the golden ratio), k = 0 … n_o − 1: equal solid angle per
 //!   point over the cap θo ≤ θo,max (default 90°, the whole hemisphere).

@@ -17,9 +17,8 @@
 //!   reduction with a Taylor / fdlibm polynomial, no table, no call), and every guard of the
 //!   reference formulas is a select. A pass runs block by block ([`BLOCK`] pairs), one short loop
 //!   per stage of the formula (logarithm, exponential, Fresnel, the rest), so that the CPU
-//!   overlaps the long dependency chains of several vectors: the same operations in the same
-//!   order as one loop over the whole formula, 22–25 % less time (measured on the `paper`
-//!   preset). The passes are compiled twice, for baseline x86-64 (SSE2,
+//!   overlaps the long dependency chains of several vectors, with the same operations in the
+//!   same order as one loop over the whole formula. The passes are compiled twice, for baseline x86-64 (SSE2,
 //!   two lanes) and for AVX2 (four), and the AVX2 build runs where the CPU has it (detected at
 //!   run time; the crate's only `unsafe`, with its proof). No fused multiply-add is used
 //!   anywhere, so both builds give the same bits and a fit does not depend on the CPU.
@@ -253,7 +252,7 @@ impl IsoD for GgxD {
 /// latency of the exponential's chain of 26 dependent multiplies and adds (one loop over the
 /// whole formula is ~120 instructions an iteration, and the reorder window then holds about
 /// two). Every pair goes through the same operations in the same order as in the one-loop form,
-/// so the bits are the same. 128 and 256 measured alike; a block of 128 is 1 KiB of stack.
+/// so the bits are the same. A block of 128 is 1 KiB of stack per stage buffer.
 const BLOCK: usize = 128;
 
 /// e[k] = exp_v(e[k]) for every k.

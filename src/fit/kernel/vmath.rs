@@ -23,7 +23,7 @@ const SHIFTER: f64 = 6_755_399_441_055_744.0;
 pub(crate) fn exp_v(y: f64) -> f64 {
     // Below −746 the result is 0 (selected at the end); the arithmetic then runs on y = 0, since
     // on the real y it would form a subnormal product (2^k1 · 2^k2 at k ≈ −2000), and x86 cores
-    // take a slow microcode path for each. Values above −746 are computed as before.
+    // take a slow microcode path for each. Values above −746 are computed unchanged.
     let under = y < -746.0;
     let y = if under { 0.0 } else { y };
     let t = y * LOG2_E + SHIFTER;

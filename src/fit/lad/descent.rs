@@ -21,8 +21,8 @@ thread_local! {
 /// Relative half-width of the window around a slope hint that [`slope_median`] bins.
 pub(super) const WINDOW: f64 = 0.05;
 
-/// Bins of that window (each 0.08 % of the hint wide; on the NBRDF materials ±5 % holds ~40 %
-/// of the items, so a bin holds a few hundred of 49,160).
+/// Bins of that window (each 0.08 % of the hint wide): fine enough that the bin holding the
+/// median keeps a small share of the items, so the final selection is cheap.
 pub(super) const BINS: usize = 128;
 
 /// The weighted median of the slopes (m_k − m_j)/(s_k − s_j) with weights |s_k − s_j| over
