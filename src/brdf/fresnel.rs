@@ -20,7 +20,7 @@ pub fn fresnel_dielectric(cos: f64, n: f64) -> f64 {
         return 0.0;
     }
     // n² − 1 as (n−1)(n+1): n·n − 1 would cancel for n near 1 and, at grazing c where g² ≈
-    // n² − 1, cost up to 1.5e-12 relative in F (n = 1.0001, c = 1.7e-4; tests/qa_golden.rs).
+    // n² − 1, cost up to 1.5e-12 relative in F (n = 1.0001, c = 1.7e-4; tests/brdf_golden.rs).
     let g2 = (n - 1.0) * (n + 1.0) + c * c;
     if g2 <= 0.0 {
         return 1.0;

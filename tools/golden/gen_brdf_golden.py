@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Golden values for the facetfit microfacet math, computed independently of the Rust code.
 
-Writes tests/data/brdf_golden.csv, which tests/qa_golden.rs reads.
+Writes tests/data/brdf_golden.csv, which tests/brdf_golden.rs reads.
 
 How the values are produced (nothing here reads or imitates src/brdf):
   * every formula is written out from docs/std-math.md and docs/conventions.md, in mpmath
@@ -353,7 +353,7 @@ def main():
     path = args[0] if args else "tests/data/brdf_golden.csv"
     rows = ndf_rows(check) + fresnel_rows(check) + ct_rows() + low_rows()
     with open(path, "w", encoding="utf-8") as fh:
-        fh.write("# Golden values for tests/qa_golden.rs, written by tools/golden/gen_brdf_golden.py\n")
+        fh.write("# Golden values for tests/brdf_golden.rs, written by tools/golden/gen_brdf_golden.py\n")
         fh.write("# (mpmath, 40 digits; Λ with 120 working digits). Do not edit by hand.\n")
         fh.write(HEADER + "\n")
         for r in rows:
