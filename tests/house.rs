@@ -182,18 +182,33 @@ fn nothing_points_outside_the_repository() {
 }
 
 /// A word of 7 to 40 hex digits with a letter and a digit in it: what a commit hash looks like
-/// (a sha256 is 64 digits; decimals have no letter; words have no digit).
+/// (a sha256 is 64 digits; decimals have no letter; words have no digit). A word right after a
+/// decimal point is the fraction of a number (2.344793624253e0), not a hash.
 fn commit_hashes(text: &str) -> Vec<String> {
-    text.split(|c: char| !c.is_ascii_alphanumeric())
-        .filter(|w| {
-            (7..=40).contains(&w.len())
-                && w.chars()
-                    .all(|c| c.is_ascii_hexdigit() && !c.is_ascii_uppercase())
-                && w.chars().any(|c| c.is_ascii_digit())
-                && w.chars().any(|c| c.is_ascii_alphabetic())
-        })
-        .map(String::from)
-        .collect()
+    let mut out = Vec::new();
+    let mut start = None;
+    let chars: Vec<char> = text.chars().chain(std::iter::once(' ')).collect();
+    for (i, c) in chars.iter().enumerate() {
+        match (start, c.is_ascii_alphanumeric()) {
+            (None, true) => start = Some(i),
+            (Some(s), false) => {
+                let w: String = chars[s..i].iter().collect();
+                let fraction = s > 0 && chars[s - 1] == '.';
+                if !fraction
+                    && (7..=40).contains(&w.len())
+                    && w.chars()
+                        .all(|c| c.is_ascii_hexdigit() && !c.is_ascii_uppercase())
+                    && w.chars().any(|c| c.is_ascii_digit())
+                    && w.chars().any(|c| c.is_ascii_alphabetic())
+                {
+                    out.push(w);
+                }
+                start = None;
+            }
+            _ => {}
+        }
+    }
+    out
 }
 
 #[test]
@@ -206,7 +221,7 @@ fn the_readme_and_docs_hold_no_commit_hash() {
         commit_hashes("sha256 326addd14cf8e3ecc26317ec3aab41e0ae8aa089ecac9747d66fd8ddc0367cf7")
             .is_empty()
     );
-    assert!(commit_hashes("0.13473355073034469 decade facade").is_empty());
+    assert!(commit_hashes("0.13473355073034469 2.344793624253e0 decade facade").is_empty());
     let found: Vec<String> = texts()
         .into_iter()
         .filter(|(p, _)| p.extension().is_some_and(|x| x == "md"))
