@@ -59,54 +59,64 @@ pub fn beta_cf(p: f64, q: f64, x: f64) -> f64 {
     // n = 1 (the odd term m = 0): num = −qab·x, den = p+1.
     // Wallis convergents of a1/(b1 + a2/(b2 + …)) with a1 = b1 = 1, a_{k+1} = d_k:
     // A_1 = B_1 = 1 (f_1 = 1), then A_2 = den1, B_2 = den1 + num1 (f_2 = 1/(1 + d1)).
-    let (mut a_prev, mut b_prev) = (1.0_f64, 1.0_f64);
     let den1 = p + 1.0;
-    let mut a_cur = den1;
-    let mut b_cur = den1 - qab * x;
-    let mut den_prev = den1;
-    let mut f_old = a_cur / b_cur;
+    let mut w = Wallis {
+        a_prev: 1.0,
+        b_prev: 1.0,
+        a_cur: den1,
+        b_cur: den1 - qab * x,
+        den_prev: den1,
+    };
+    let mut f_old = w.a_cur / w.b_cur;
     for m in 1..100_000u32 {
         let m = f64::from(m);
         let m2 = 2.0 * m;
         // even term d_{2m}
-        let num = m * (q - m) * x;
-        let den = (p + m2 - 1.0) * (p + m2);
-        let an = num * den_prev;
-        let a_next = den * a_cur + an * a_prev;
-        let b_next = den * b_cur + an * b_prev;
-        a_prev = a_cur;
-        b_prev = b_cur;
-        a_cur = a_next;
-        b_cur = b_next;
-        den_prev = den;
+        w.push(m * (q - m) * x, (p + m2 - 1.0) * (p + m2));
         // odd term d_{2m+1}
-        let num = -(p + m) * (qab + m) * x;
-        let den = (p + m2) * (p + m2 + 1.0);
-        let an = num * den_prev;
-        let a_next = den * a_cur + an * a_prev;
-        let b_next = den * b_cur + an * b_prev;
-        a_prev = a_cur;
-        b_prev = b_cur;
-        a_cur = a_next;
-        b_cur = b_next;
-        den_prev = den;
+        w.push(-(p + m) * (qab + m) * x, (p + m2) * (p + m2 + 1.0));
         // Renormalise (the convergents grow like ∏ den) and test convergence.
-        let inv = 1.0 / b_cur;
-        a_cur *= inv;
-        a_prev *= inv;
-        b_prev *= inv;
-        b_cur = 1.0;
+        let inv = 1.0 / w.b_cur;
+        w.a_cur *= inv;
+        w.a_prev *= inv;
+        w.b_prev *= inv;
+        w.b_cur = 1.0;
         // den_prev also scales the next a_n'; keep it O(1) by folding it into the state.
-        a_prev *= den_prev;
-        b_prev *= den_prev;
-        den_prev = 1.0;
-        let f = a_cur;
+        w.a_prev *= w.den_prev;
+        w.b_prev *= w.den_prev;
+        w.den_prev = 1.0;
+        let f = w.a_cur;
         if (f - f_old).abs() <= 1e-16 * f.abs() {
             return f;
         }
         f_old = f;
     }
     f_old
+}
+
+/// The state of the forward (Wallis) recurrence of [`beta_cf`]: the last two convergents'
+/// numerators and denominators, and the previous term's denominator.
+struct Wallis {
+    a_prev: f64,
+    b_prev: f64,
+    a_cur: f64,
+    b_cur: f64,
+    den_prev: f64,
+}
+
+impl Wallis {
+    /// Append the term num/den: a_n' = num·den_{n−1}, b_n' = den.
+    #[inline(always)]
+    fn push(&mut self, num: f64, den: f64) {
+        let an = num * self.den_prev;
+        let a_next = den * self.a_cur + an * self.a_prev;
+        let b_next = den * self.b_cur + an * self.b_prev;
+        self.a_prev = self.a_cur;
+        self.b_prev = self.b_cur;
+        self.a_cur = a_next;
+        self.b_cur = b_next;
+        self.den_prev = den;
+    }
 }
 
 /// The complementary error function (pure-Rust port of musl's, < 1 ulp-ish). `std` has no

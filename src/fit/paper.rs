@@ -158,37 +158,32 @@ impl Ctx<'_> {
                 self.evals.store(base + e, Ordering::Relaxed);
                 self.report(kind, c as u8, g, best);
             };
-            let out = match rule.a_fix {
-                Some(a_fix) => {
-                    let r: Vec<f64> = m.iter().map(|v| v - a_fix).collect();
-                    let sorted = SortedL1::new(&r, &s);
-                    let obj = |x: &[f64]| sorted.eval(x[0]) / n;
-                    ga::run(
-                        &range,
-                        self.paper_cfg(),
-                        key(c as u64),
-                        &obj,
-                        &mut on_gen,
-                        self.cancel,
-                    )
-                }
-                None => {
-                    let obj = |x: &[f64]| {
-                        let r: Vec<f64> = m.iter().zip(&s).map(|(v, s)| v - x[0] * s).collect();
-                        let mut items = Vec::new();
-                        let a = lad::offset_nonneg(&r, &mut items).min(rule.a_max);
-                        lad::l1(m, &s, a, x[0]) / n
-                    };
-                    ga::run(
-                        &range,
-                        self.paper_cfg(),
-                        key(c as u64),
-                        &obj,
-                        &mut on_gen,
-                        self.cancel,
-                    )
-                }
-            }
+            // with ρ fixed, the sum over b alone in O(log N) per evaluation; else the offset's
+            // clamped median for each b
+            let sorted = rule.a_fix.map(|a_fix| {
+                let r: Vec<f64> = m.iter().map(|v| v - a_fix).collect();
+                SortedL1::new(&r, &s)
+            });
+            let by_sorted = |x: &[f64]| sorted.as_ref().map_or(0.0, |t| t.eval(x[0])) / n;
+            let by_median = |x: &[f64]| {
+                let r: Vec<f64> = m.iter().zip(&s).map(|(v, s)| v - x[0] * s).collect();
+                let mut items = Vec::new();
+                let a = lad::offset_nonneg(&r, &mut items).min(rule.a_max);
+                lad::l1(m, &s, a, x[0]) / n
+            };
+            let obj: &(dyn Fn(&[f64]) -> f64 + Sync) = if sorted.is_some() {
+                &by_sorted
+            } else {
+                &by_median
+            };
+            let out = ga::run(
+                &range,
+                self.paper_cfg(),
+                key(c as u64),
+                obj,
+                &mut on_gen,
+                self.cancel,
+            )
             .ok_or(FitError::Cancelled)?;
             let mut sc2 = Scratch {
                 s: s.clone(),

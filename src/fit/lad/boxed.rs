@@ -7,7 +7,7 @@
 //! warm-start state.
 
 use super::descent::{add_sign, lad_line};
-use super::median::{Item, factor_median, factor_nonneg, offset_nonneg, weighted_median};
+use super::median::{Item, factor_median, factor_nonneg, median, offset_nonneg};
 use super::{Lad, l1};
 
 /// Which bound a factor of the box [0, max] is at: −1 at 0, +1 at the upper end, `None` inside.
@@ -113,13 +113,7 @@ pub(super) fn face_full(
         (a, b, k as usize)
     } else {
         let b = if face == Face::BLo { 0.0 } else { b_max };
-        items.clear();
-        items.extend(m.iter().zip(s).enumerate().map(|(k, (mi, si))| Item {
-            v: mi - b * si,
-            w: 1.0,
-            k: k as u32,
-        }));
-        let (a, k) = weighted_median(items)?;
+        let (a, k) = median(m.iter().zip(s).map(|(mi, si)| mi - b * si), items)?;
         (a, b, k as usize)
     };
     // past an end of the face the 1-D optimum is that end (convexity): a corner

@@ -8,7 +8,7 @@
 //! Owns: the descent and the vertex optimality test. Must not touch: the box constraints and the
 //! band (`boxed.rs`, `band.rs`).
 
-use super::median::{Item, weighted_median};
+use super::median::{Item, median, weighted_median};
 use super::{Lad, l1};
 use crate::fit::metrics;
 
@@ -234,13 +234,7 @@ pub(super) fn lad_line_from(
         Some(p) if (p as usize) < n => p,
         _ => {
             // pin through the point whose value is the median of m (the b = 0 solution)
-            scratch.clear();
-            scratch.extend(m.iter().enumerate().map(|(k, v)| Item {
-                v: *v,
-                w: 1.0,
-                k: k as u32,
-            }));
-            weighted_median(scratch).map_or(0, |(_, k)| k)
+            median(m.iter().copied(), scratch).map_or(0, |(_, k)| k)
         }
     };
     let mut best: Option<(Lad, u32)> = None;
@@ -248,15 +242,7 @@ pub(super) fn lad_line_from(
         let (mj, sj) = (m[pivot as usize], s[pivot as usize]);
         let Some((b, next)) = slope_median(m, s, pivot as usize, hint, scratch) else {
             // every s equal: the slope is undetermined; b = 0, a = median
-            let a = {
-                scratch.clear();
-                scratch.extend(m.iter().enumerate().map(|(k, v)| Item {
-                    v: *v,
-                    w: 1.0,
-                    k: k as u32,
-                }));
-                weighted_median(scratch).map_or(0.0, |(a, _)| a)
-            };
+            let a = median(m.iter().copied(), scratch).map_or(0.0, |(a, _)| a);
             return (
                 Lad {
                     a,

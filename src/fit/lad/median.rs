@@ -111,11 +111,20 @@ pub(super) fn factor_median(
 
 /// a ≥ 0 minimising Σ|r − a|: the clamped median.
 pub(crate) fn offset_nonneg(r: &[f64], scratch: &mut Vec<Item>) -> f64 {
+    median(r.iter().copied(), scratch).map_or(0.0, |(a, _)| a.max(0.0))
+}
+
+/// The median of `values` (each weight 1) and the index of the value attaining it; `None` when
+/// there is none.
+pub(crate) fn median(
+    values: impl Iterator<Item = f64>,
+    scratch: &mut Vec<Item>,
+) -> Option<(f64, u32)> {
     scratch.clear();
-    scratch.extend(r.iter().enumerate().map(|(k, v)| Item {
-        v: *v,
+    scratch.extend(values.enumerate().map(|(k, v)| Item {
+        v,
         w: 1.0,
         k: k as u32,
     }));
-    weighted_median(scratch).map_or(0.0, |(a, _)| a.max(0.0))
+    weighted_median(scratch)
 }
