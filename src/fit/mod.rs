@@ -4,6 +4,8 @@
 //! Owns: everything between a parsed MERL file and a set of fitted parameters. Must not touch:
 //! async runtimes, storage, HTTP.
 
+// The contract types' file is options.rs; inside src/fit its module is still named `api`.
+#[path = "options.rs"]
 mod api;
 pub(crate) mod engine;
 pub(crate) mod ga;
