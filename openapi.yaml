@@ -751,7 +751,7 @@ components:
           format: int64
           description: First start, Unix ms.
         status:
-          $ref: '#/components/schemas/JobState'
+          $ref: '#/components/schemas/JobStatus'
           description: Status.
     JobLinks:
       type: object
@@ -844,9 +844,9 @@ components:
           maximum: 18446744073709551615
           minimum: 0
       additionalProperties: false
-    JobState:
+    JobStatus:
       type: string
-      description: Status of a job.
+      description: 'Status of a job: `queued → running → succeeded | failed | cancelled`, and `running → queued` on a retry, a shutdown or an expired lease.'
       enum:
       - queued
       - running

@@ -7,7 +7,7 @@ use super::AppState;
 use super::error::{ApiError, Json, Problem};
 use super::types::{Job, JobRequest};
 use crate::brdf::ModelKind;
-use crate::store::{JobRow, NewJob};
+use crate::store::{JobRow, JobStatus, NewJob};
 use axum::extract::{Path, State};
 use axum::http::{StatusCode, header};
 use axum::response::sse::{Event, KeepAlive, Sse};
@@ -18,7 +18,7 @@ use std::time::Duration;
 
 /// The view of a job with its stored fits (when it succeeded).
 pub(crate) async fn job_view(st: &AppState, row: JobRow) -> Result<Job, ApiError> {
-    let fits = if row.status == "succeeded" {
+    let fits = if row.status == JobStatus::Succeeded {
         st.store
             .fits_of_job(&row)
             .await?
@@ -142,7 +142,7 @@ pub(crate) async fn queue_job(
             max_attempts: st.max_attempts,
         })
         .await?;
-    let status = if inserted && row.status == "queued" {
+    let status = if inserted && row.status == JobStatus::Queued {
         st.runner.wake();
         tracing::info!(job = row.id, "job queued");
         StatusCode::ACCEPTED
@@ -197,7 +197,7 @@ pub async fn cancel_job(
         .get_job(n)
         .await?
         .ok_or_else(|| ApiError::not_found(format!("no job {n}")))?;
-    if matches!(before.status.as_str(), "succeeded" | "failed") {
+    if matches!(before.status, JobStatus::Succeeded | JobStatus::Failed) {
         return Err(ApiError::new(
             StatusCode::CONFLICT,
             format!(
@@ -212,7 +212,7 @@ pub async fn cancel_job(
         .await?
         .ok_or_else(|| ApiError::not_found(format!("no job {n}")))?;
     st.runner.cancel_local(n);
-    let status = if row.status == "running" {
+    let status = if row.status == JobStatus::Running {
         StatusCode::ACCEPTED
     } else {
         StatusCode::OK

@@ -6,7 +6,7 @@
 use super::error::ApiError;
 use crate::brdf::{ModelKind, ModelParams};
 use crate::fit::{Preset, Progress};
-use crate::store::{FitRow, JobRow, MaterialRow};
+use crate::store::{FitRow, JobRow, JobStatus, MaterialRow};
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
@@ -185,29 +185,13 @@ impl From<Progress> for JobProgress {
     }
 }
 
-/// Status of a job.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
-#[serde(rename_all = "lowercase")]
-pub enum JobState {
-    /// Waiting for a worker.
-    Queued,
-    /// A worker is fitting it.
-    Running,
-    /// Every requested model has a stored fit (see `fits`).
-    Succeeded,
-    /// Failed on every allowed attempt (see `error`).
-    Failed,
-    /// Cancelled.
-    Cancelled,
-}
-
 /// A fit job.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct Job {
     /// Job id.
     pub id: i64,
     /// Status.
-    pub status: JobState,
+    pub status: JobStatus,
     /// The material's id.
     pub material: String,
     /// The models requested.
@@ -270,14 +254,6 @@ impl Job {
             .get("models")
             .map(|m| models_of(&m.to_string()))
             .unwrap_or_default();
-        let status = match crate::store::JobStatus::parse(&row.status) {
-            Some(crate::store::JobStatus::Queued) => JobState::Queued,
-            Some(crate::store::JobStatus::Running) => JobState::Running,
-            Some(crate::store::JobStatus::Succeeded) => JobState::Succeeded,
-            Some(crate::store::JobStatus::Failed) => JobState::Failed,
-            Some(crate::store::JobStatus::Cancelled) => JobState::Cancelled,
-            None => return Err(ApiError::internal(format!("bad status {}", row.status))),
-        };
         let progress = row
             .progress
             .as_deref()
@@ -291,7 +267,7 @@ impl Job {
                 fits: format!("/v1/fits?material={}", row.material_sha256),
             },
             id: row.id,
-            status,
+            status: row.status,
             pending_models: models_of(&row.pending_models),
             material: row.material_sha256,
             models,
@@ -310,10 +286,7 @@ impl Job {
 
     /// Whether the job will not change any more.
     pub fn is_terminal(&self) -> bool {
-        matches!(
-            self.status,
-            JobState::Succeeded | JobState::Failed | JobState::Cancelled
-        )
+        self.status.is_terminal()
     }
 }
 

@@ -9,7 +9,7 @@ mod objects;
 mod queue;
 
 pub use objects::is_sha256_hex;
-pub use queue::{JobStatus, NewJob};
+pub use queue::{JobStatus, NewJob, UnknownJobStatus};
 
 use serde::Serialize;
 use sqlx::sqlite::{
@@ -79,8 +79,8 @@ pub struct JobRow {
     pub preset: String,
     /// JSON array of the models still to fit.
     pub pending_models: String,
-    /// Status name (see [`JobStatus`]).
-    pub status: String,
+    /// Status, stored as its name.
+    pub status: JobStatus,
     /// Claims so far.
     pub attempts: i64,
     /// Claims allowed before the job fails for good.
@@ -124,6 +124,23 @@ pub struct NewFit {
     pub evaluations: i64,
     /// JSON array of warnings.
     pub warnings: String,
+}
+
+#[cfg(test)]
+impl NewFit {
+    /// A fit of `model` with fixed numbers, for tests of what is stored where.
+    pub(crate) fn for_test(model: &str) -> Self {
+        NewFit {
+            model: model.into(),
+            params: "{}".into(),
+            eps: 0.1,
+            rmse: 0.2,
+            n_pairs: 10,
+            wall_s: 0.5,
+            evaluations: 100,
+            warnings: "[]".into(),
+        }
+    }
 }
 
 /// A stored fit.
@@ -317,9 +334,11 @@ impl Store {
     pub async fn delete_material(&self, sha: &str) -> Result<bool, StoreError> {
         let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await?;
         let live: i64 = sqlx::query_scalar(
-            "SELECT COUNT(*) FROM jobs WHERE material_sha256 = ? AND status IN ('queued','running')",
+            "SELECT COUNT(*) FROM jobs WHERE material_sha256 = ? AND status IN (?, ?)",
         )
         .bind(sha)
+        .bind(JobStatus::Queued)
+        .bind(JobStatus::Running)
         .fetch_one(&mut *tx)
         .await?;
         if live > 0 {

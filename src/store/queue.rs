@@ -7,14 +7,27 @@
 //! Owns: every job state transition. Must not touch: what a job computes.
 
 use super::{FitRow, JobRow, NewFit, Store, StoreError, now_ms};
+use sqlx::encode::IsNull;
+use sqlx::error::BoxDynError;
+use sqlx::sqlite::{Sqlite, SqliteArgumentsBuffer, SqliteTypeInfo, SqliteValueRef};
 
 /// The states of a job. `queued → running → succeeded | failed | cancelled`, with
 /// `running → queued` on a retry, a shutdown or an expired lease.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+///
+/// The database stores a status as its name ([`JobStatus::as_str`]); rows are decoded into
+/// this type here, so no layer above compares status strings. The API shows the same names.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize, utoipa::ToSchema,
+)]
+#[serde(rename_all = "lowercase")]
+#[schema(
+    description = "Status of a job: `queued → running → succeeded | failed | cancelled`, and \
+                   `running → queued` on a retry, a shutdown or an expired lease."
+)]
 pub enum JobStatus {
-    /// Waiting to be claimed.
+    /// Waiting for a worker.
     Queued,
-    /// Claimed by a worker holding a lease.
+    /// A worker holding a lease is fitting it.
     Running,
     /// Every requested model has a stored fit.
     Succeeded,
@@ -45,17 +58,56 @@ impl JobStatus {
         }
     }
 
-    /// Parse a stored name.
-    pub fn parse(s: &str) -> Option<Self> {
-        Self::ALL.into_iter().find(|st| st.as_str() == s)
-    }
-
     /// Whether no further transition happens.
     pub fn is_terminal(self) -> bool {
         matches!(
             self,
             JobStatus::Succeeded | JobStatus::Failed | JobStatus::Cancelled
         )
+    }
+}
+
+impl std::fmt::Display for JobStatus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// A stored status name that is not a [`JobStatus`] (the database was written by something
+/// else than this schema's code).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "the database holds the job status '{0}', which is none of queued, running, succeeded, \
+     failed, cancelled; it was not written by this version of facetfit"
+)]
+pub struct UnknownJobStatus(pub String);
+
+impl TryFrom<&str> for JobStatus {
+    type Error = UnknownJobStatus;
+    fn try_from(s: &str) -> Result<Self, Self::Error> {
+        Self::ALL
+            .into_iter()
+            .find(|st| st.as_str() == s)
+            .ok_or_else(|| UnknownJobStatus(s.to_string()))
+    }
+}
+
+impl sqlx::Type<Sqlite> for JobStatus {
+    fn type_info() -> SqliteTypeInfo {
+        <str as sqlx::Type<Sqlite>>::type_info()
+    }
+}
+
+impl<'r> sqlx::Decode<'r, Sqlite> for JobStatus {
+    fn decode(value: SqliteValueRef<'r>) -> Result<Self, BoxDynError> {
+        let name = <&str as sqlx::Decode<Sqlite>>::decode(value)?;
+        Ok(JobStatus::try_from(name)?)
+    }
+}
+
+impl sqlx::Encode<'_, Sqlite> for JobStatus {
+    fn encode_by_ref(&self, buf: &mut SqliteArgumentsBuffer) -> Result<IsNull, BoxDynError> {
+        <&str as sqlx::Encode<Sqlite>>::encode_by_ref(&self.as_str(), buf)
     }
 }
 
@@ -79,16 +131,19 @@ pub struct NewJob {
     pub max_attempts: i64,
 }
 
+/// The identical-request lookup. Its status list is spelt out as the predicate of the partial
+/// index `jobs_dedupe` (migrations/sqlite): SQLite searches a partial index only when the
+/// query's terms match the index's literally, and bound statuses would scan every job.
+const JOB_BY_REQUEST: &str = "SELECT * FROM jobs WHERE request_hash = ? \
+     AND status IN ('queued', 'running', 'succeeded') ORDER BY id DESC LIMIT 1";
+
 impl Store {
     /// The live or succeeded job of an identical request, if any.
     pub async fn job_by_request(&self, request_hash: &str) -> Result<Option<JobRow>, StoreError> {
-        Ok(sqlx::query_as(
-            "SELECT * FROM jobs WHERE request_hash = ? \
-             AND status IN ('queued','running','succeeded') ORDER BY id DESC LIMIT 1",
-        )
-        .bind(request_hash)
-        .fetch_optional(&self.pool)
-        .await?)
+        Ok(sqlx::query_as(JOB_BY_REQUEST)
+            .bind(request_hash)
+            .fetch_optional(&self.pool)
+            .await?)
     }
 
     /// Insert a job unless an identical request is queued, running or succeeded. Returns the
@@ -113,7 +168,7 @@ impl Store {
         .bind(&job.request_hash)
         .bind(&job.preset)
         .bind(pending)
-        .bind(status.as_str())
+        .bind(status)
         .bind(job.max_attempts)
         .bind(now)
         .bind(now)
@@ -150,18 +205,20 @@ impl Store {
         let now = now_ms();
         let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await?;
         let row: Option<JobRow> = sqlx::query_as(
-            "UPDATE jobs SET status = 'running', lease_owner = ?1, lease_expires_at = ?2, \
+            "UPDATE jobs SET status = ?4, lease_owner = ?1, lease_expires_at = ?2, \
              attempts = attempts + 1, cancel_requested = 0, \
              started_at = COALESCE(started_at, ?3) \
              WHERE id = (SELECT id FROM jobs WHERE \
-               (status = 'queued' AND run_after <= ?3) OR \
-               (status = 'running' AND lease_expires_at < ?3 AND attempts < max_attempts) \
+               (status = ?5 AND run_after <= ?3) OR \
+               (status = ?4 AND lease_expires_at < ?3 AND attempts < max_attempts) \
                ORDER BY run_after, id LIMIT 1) \
              RETURNING *",
         )
         .bind(owner)
         .bind(now + lease_ms)
         .bind(now)
+        .bind(JobStatus::Running)
+        .bind(JobStatus::Queued)
         .fetch_optional(&mut *tx)
         .await?;
         tx.commit().await?;
@@ -180,13 +237,14 @@ impl Store {
     ) -> Result<Option<bool>, StoreError> {
         Ok(sqlx::query_scalar(
             "UPDATE jobs SET lease_expires_at = ?1, progress = COALESCE(?2, progress) \
-             WHERE id = ?3 AND lease_owner = ?4 AND status = 'running' \
+             WHERE id = ?3 AND lease_owner = ?4 AND status = ?5 \
              RETURNING cancel_requested",
         )
         .bind(now_ms() + lease_ms)
         .bind(progress)
         .bind(id)
         .bind(owner)
+        .bind(JobStatus::Running)
         .fetch_optional(&self.pool)
         .await?)
     }
@@ -202,13 +260,13 @@ impl Store {
     ) -> Result<bool, StoreError> {
         let now = now_ms();
         let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await?;
-        let job: Option<JobRow> = sqlx::query_as(
-            "SELECT * FROM jobs WHERE id = ? AND lease_owner = ? AND status = 'running'",
-        )
-        .bind(id)
-        .bind(owner)
-        .fetch_optional(&mut *tx)
-        .await?;
+        let job: Option<JobRow> =
+            sqlx::query_as("SELECT * FROM jobs WHERE id = ? AND lease_owner = ? AND status = ?")
+                .bind(id)
+                .bind(owner)
+                .bind(JobStatus::Running)
+                .fetch_optional(&mut *tx)
+                .await?;
         let Some(job) = job else {
             return Ok(false);
         };
@@ -235,9 +293,10 @@ impl Store {
             .await?;
         }
         sqlx::query(
-            "UPDATE jobs SET status = 'succeeded', lease_owner = NULL, lease_expires_at = NULL, \
+            "UPDATE jobs SET status = ?, lease_owner = NULL, lease_expires_at = NULL, \
              pending_models = '[]', finished_at = ? WHERE id = ?",
         )
+        .bind(JobStatus::Succeeded)
         .bind(now)
         .bind(id)
         .execute(&mut *tx)
@@ -256,32 +315,36 @@ impl Store {
         retry_delay_ms: i64,
     ) -> Result<Option<JobStatus>, StoreError> {
         let now = now_ms();
-        let status: Option<String> = sqlx::query_scalar(
+        Ok(sqlx::query_scalar(
             "UPDATE jobs SET \
-               status = CASE WHEN attempts < max_attempts THEN 'queued' ELSE 'failed' END, \
+               status = CASE WHEN attempts < max_attempts THEN ?6 ELSE ?7 END, \
                run_after = ?1, error = ?2, lease_owner = NULL, lease_expires_at = NULL, \
                finished_at = CASE WHEN attempts < max_attempts THEN NULL ELSE ?3 END \
-             WHERE id = ?4 AND lease_owner = ?5 AND status = 'running' RETURNING status",
+             WHERE id = ?4 AND lease_owner = ?5 AND status = ?8 RETURNING status",
         )
         .bind(now + retry_delay_ms)
         .bind(error)
         .bind(now)
         .bind(id)
         .bind(owner)
+        .bind(JobStatus::Queued)
+        .bind(JobStatus::Failed)
+        .bind(JobStatus::Running)
         .fetch_optional(&self.pool)
-        .await?;
-        Ok(status.as_deref().and_then(JobStatus::parse))
+        .await?)
     }
 
     /// Mark a running job cancelled (its fit stopped on the cancel flag).
     pub async fn cancel_running(&self, id: i64, owner: &str) -> Result<bool, StoreError> {
         Ok(sqlx::query(
-            "UPDATE jobs SET status = 'cancelled', lease_owner = NULL, lease_expires_at = NULL, \
-             finished_at = ? WHERE id = ? AND lease_owner = ? AND status = 'running'",
+            "UPDATE jobs SET status = ?, lease_owner = NULL, lease_expires_at = NULL, \
+             finished_at = ? WHERE id = ? AND lease_owner = ? AND status = ?",
         )
+        .bind(JobStatus::Cancelled)
         .bind(now_ms())
         .bind(id)
         .bind(owner)
+        .bind(JobStatus::Running)
         .execute(&self.pool)
         .await?
         .rows_affected()
@@ -292,13 +355,15 @@ impl Store {
     /// job's fault).
     pub async fn release_job(&self, id: i64, owner: &str) -> Result<bool, StoreError> {
         Ok(sqlx::query(
-            "UPDATE jobs SET status = 'queued', lease_owner = NULL, lease_expires_at = NULL, \
+            "UPDATE jobs SET status = ?, lease_owner = NULL, lease_expires_at = NULL, \
              attempts = MAX(attempts - 1, 0), run_after = ? \
-             WHERE id = ? AND lease_owner = ? AND status = 'running'",
+             WHERE id = ? AND lease_owner = ? AND status = ?",
         )
+        .bind(JobStatus::Queued)
         .bind(now_ms())
         .bind(id)
         .bind(owner)
+        .bind(JobStatus::Running)
         .execute(&self.pool)
         .await?
         .rows_affected()
@@ -311,15 +376,18 @@ impl Store {
     pub async fn request_cancel(&self, id: i64) -> Result<Option<JobRow>, StoreError> {
         let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await?;
         sqlx::query(
-            "UPDATE jobs SET status = 'cancelled', finished_at = ?, cancel_requested = 1 \
-             WHERE id = ? AND status = 'queued'",
+            "UPDATE jobs SET status = ?, finished_at = ?, cancel_requested = 1 \
+             WHERE id = ? AND status = ?",
         )
+        .bind(JobStatus::Cancelled)
         .bind(now_ms())
         .bind(id)
+        .bind(JobStatus::Queued)
         .execute(&mut *tx)
         .await?;
-        sqlx::query("UPDATE jobs SET cancel_requested = 1 WHERE id = ? AND status = 'running'")
+        sqlx::query("UPDATE jobs SET cancel_requested = 1 WHERE id = ? AND status = ?")
             .bind(id)
+            .bind(JobStatus::Running)
             .execute(&mut *tx)
             .await?;
         let row = sqlx::query_as("SELECT * FROM jobs WHERE id = ?")
@@ -338,24 +406,28 @@ impl Store {
         let pattern = format!("{owner_prefix}%");
         let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await?;
         let failed = sqlx::query(
-            "UPDATE jobs SET status = 'failed', lease_owner = NULL, lease_expires_at = NULL, \
+            "UPDATE jobs SET status = ?3, lease_owner = NULL, lease_expires_at = NULL, \
              finished_at = ?1, error = COALESCE(error || '; ', '') || \
                'the worker stopped during attempt ' || attempts || ' of ' || max_attempts \
-             WHERE status = 'running' AND (lease_expires_at < ?1 OR lease_owner LIKE ?2) \
+             WHERE status = ?4 AND (lease_expires_at < ?1 OR lease_owner LIKE ?2) \
              AND attempts >= max_attempts",
         )
         .bind(now)
         .bind(&pattern)
+        .bind(JobStatus::Failed)
+        .bind(JobStatus::Running)
         .execute(&mut *tx)
         .await?
         .rows_affected();
         let requeued = sqlx::query(
-            "UPDATE jobs SET status = 'queued', lease_owner = NULL, lease_expires_at = NULL, \
+            "UPDATE jobs SET status = ?3, lease_owner = NULL, lease_expires_at = NULL, \
              run_after = ?1 \
-             WHERE status = 'running' AND (lease_expires_at < ?1 OR lease_owner LIKE ?2)",
+             WHERE status = ?4 AND (lease_expires_at < ?1 OR lease_owner LIKE ?2)",
         )
         .bind(now)
         .bind(&pattern)
+        .bind(JobStatus::Queued)
+        .bind(JobStatus::Running)
         .execute(&mut *tx)
         .await?
         .rows_affected();
@@ -365,17 +437,14 @@ impl Store {
 
     /// Jobs per status (every status present, zero included).
     pub async fn job_counts(&self) -> Result<Vec<(JobStatus, i64)>, StoreError> {
-        let rows: Vec<(String, i64)> =
+        let rows: Vec<(JobStatus, i64)> =
             sqlx::query_as("SELECT status, COUNT(*) FROM jobs GROUP BY status")
                 .fetch_all(&self.pool)
                 .await?;
         Ok(JobStatus::ALL
             .into_iter()
             .map(|st| {
-                let n = rows
-                    .iter()
-                    .find(|(s, _)| s == st.as_str())
-                    .map_or(0, |(_, n)| *n);
+                let n = rows.iter().find(|(s, _)| *s == st).map_or(0, |(_, n)| *n);
                 (st, n)
             })
             .collect())
@@ -422,19 +491,6 @@ mod tests {
             preset: "fast".into(),
             pending_models: models.iter().map(|s| s.to_string()).collect(),
             max_attempts,
-        }
-    }
-
-    fn fit(model: &str) -> NewFit {
-        NewFit {
-            model: model.into(),
-            params: "{}".into(),
-            eps: 0.1,
-            rmse: 0.2,
-            n_pairs: 10,
-            wall_s: 0.5,
-            evaluations: 100,
-            warnings: "[]".into(),
         }
     }
 
@@ -497,16 +553,23 @@ mod tests {
         assert_eq!(row.progress.as_deref(), Some(r#"{"generation":3}"#));
         assert!(
             store
-                .complete_job(j.id, "w2", &[fit("ggx"), fit("std")])
+                .complete_job(
+                    j.id,
+                    "w2",
+                    &[NewFit::for_test("ggx"), NewFit::for_test("std")]
+                )
                 .await
                 .unwrap()
         );
         assert!(
-            !store.complete_job(j.id, "w2", &[fit("ggx")]).await.unwrap(),
+            !store
+                .complete_job(j.id, "w2", &[NewFit::for_test("ggx")])
+                .await
+                .unwrap(),
             "no lease"
         );
         let row = store.get_job(j.id).await.unwrap().unwrap();
-        assert_eq!(row.status, "succeeded");
+        assert_eq!(row.status, JobStatus::Succeeded);
         assert_eq!(store.fits_of_job(&row).await.unwrap().len(), 2);
         // a second job on the same key storing an overlapping fit does not duplicate it
         let (k, _) = store
@@ -516,7 +579,11 @@ mod tests {
         store.claim_job("w2", 60_000).await.unwrap().unwrap();
         assert!(
             store
-                .complete_job(k.id, "w2", &[fit("ggx"), fit("low")])
+                .complete_job(
+                    k.id,
+                    "w2",
+                    &[NewFit::for_test("ggx"), NewFit::for_test("low")]
+                )
                 .await
                 .unwrap()
         );
@@ -609,14 +676,14 @@ mod tests {
         let (requeued, failed) = store.recover_leases("node-x:").await.unwrap();
         assert_eq!((requeued, failed), (0, 1));
         let b_row = store.get_job(b.id).await.unwrap().unwrap();
-        assert_eq!(b_row.status, "failed");
+        assert_eq!(b_row.status, JobStatus::Failed);
         assert!(b_row.error.unwrap().contains("attempt 1 of 1"));
         assert_eq!(
             store.get_job(c.id).await.unwrap().unwrap().status,
-            "running"
+            JobStatus::Running
         );
         let a_row = store.get_job(a.id).await.unwrap().unwrap();
-        assert_eq!((a_row.status.as_str(), a_row.attempts), ("queued", 1));
+        assert_eq!((a_row.status, a_row.attempts), (JobStatus::Queued, 1));
         // recovery of a crashed process of this node with attempts left
         store.claim_job("node-x:10", 60_000).await.unwrap().unwrap();
         assert_eq!(store.recover_leases("node-x:").await.unwrap(), (1, 0));
@@ -635,9 +702,9 @@ mod tests {
             .unwrap();
         store.claim_job("w", 60_000).await.unwrap().unwrap();
         let b_row = store.request_cancel(b.id).await.unwrap().unwrap();
-        assert_eq!(b_row.status, "cancelled");
+        assert_eq!(b_row.status, JobStatus::Cancelled);
         let a_row = store.request_cancel(a.id).await.unwrap().unwrap();
-        assert_eq!(a_row.status, "running");
+        assert_eq!(a_row.status, JobStatus::Running);
         assert_eq!(
             store.heartbeat(a.id, "w", 60_000, None).await.unwrap(),
             Some(true)
@@ -649,12 +716,43 @@ mod tests {
         assert!(counts.contains(&(JobStatus::Queued, 0)));
     }
 
+    #[test]
+    fn status_names_parse_back_and_match_the_wire() {
+        for st in JobStatus::ALL {
+            assert_eq!(JobStatus::try_from(st.as_str()), Ok(st));
+            assert_eq!(
+                serde_json::to_value(st).unwrap(),
+                serde_json::Value::from(st.as_str())
+            );
+        }
+        let err = JobStatus::try_from("paused").unwrap_err();
+        assert_eq!(err, UnknownJobStatus("paused".into()));
+        assert!(err.to_string().contains("'paused'"), "{err}");
+    }
+
+    #[tokio::test]
+    async fn the_identical_request_lookup_searches_the_dedupe_index() {
+        let (_d, store, _) = store_with_material().await;
+        let plan: Vec<(i64, i64, i64, String)> = sqlx::query_as(sqlx::AssertSqlSafe(format!(
+            "EXPLAIN QUERY PLAN {JOB_BY_REQUEST}"
+        )))
+        .bind("h")
+        .fetch_all(&store.pool)
+        .await
+        .unwrap();
+        assert!(
+            plan.iter()
+                .any(|(.., d)| d.contains("USING INDEX jobs_dedupe")),
+            "{plan:?}"
+        );
+    }
+
     #[tokio::test]
     async fn a_job_with_nothing_to_fit_is_born_succeeded() {
         let (_d, store, sha) = store_with_material().await;
         let (j, new) = store.insert_job(&job(&sha, "h", &[], 3)).await.unwrap();
         assert!(new);
-        assert_eq!(j.status, "succeeded");
+        assert_eq!(j.status, JobStatus::Succeeded);
         assert!(store.claim_job("w", 60_000).await.unwrap().is_none());
     }
 }
