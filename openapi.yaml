@@ -90,7 +90,7 @@ paths:
         schema:
           oneOf:
           - type: string
-            description: A preset name.
+            description: 'A preset name: `fast` (the default) or `paper` (the seed''s GA).'
             enum:
             - fast
             - paper
@@ -582,7 +582,7 @@ components:
           type: string
           description: The material's id.
         model:
-          $ref: '#/components/schemas/ModelName'
+          $ref: '#/components/schemas/ModelKind'
           description: Model.
         n_pairs:
           type: integer
@@ -596,7 +596,7 @@ components:
           type: object
           description: The options the fit ran with (without the model list).
         preset:
-          $ref: '#/components/schemas/PresetName'
+          $ref: '#/components/schemas/Preset'
           description: Preset.
         rho:
           type: array
@@ -729,7 +729,7 @@ components:
         models:
           type: array
           items:
-            $ref: '#/components/schemas/ModelName'
+            $ref: '#/components/schemas/ModelKind'
           description: The models requested.
         options:
           type: object
@@ -737,7 +737,7 @@ components:
         pending_models:
           type: array
           items:
-            $ref: '#/components/schemas/ModelName'
+            $ref: '#/components/schemas/ModelKind'
           description: The models this job fits itself (the others were stored already).
         progress:
           oneOf:
@@ -804,7 +804,7 @@ components:
           description: Generation (or iteration) within the channel.
           minimum: 0
         model:
-          $ref: '#/components/schemas/ModelName'
+          $ref: '#/components/schemas/ModelKind'
           description: Model being fitted.
     JobRequest:
       type: object
@@ -821,7 +821,7 @@ components:
           - array
           - 'null'
           items:
-            $ref: '#/components/schemas/ModelName'
+            $ref: '#/components/schemas/ModelKind'
           description: 'Models to fit (default: all four). Order and duplicates do not matter.'
         options:
           type:
@@ -832,7 +832,7 @@ components:
             rejected with the list of known ones.
         preset:
           oneOf:
-          - $ref: '#/components/schemas/PresetName'
+          - $ref: '#/components/schemas/Preset'
             description: Preset (default `fast`).
           - type: 'null'
         seed:
@@ -920,7 +920,7 @@ components:
           type: integer
           format: int64
           description: Materials in total.
-    ModelName:
+    ModelKind:
       type: string
       description: A model name.
       enum:
@@ -928,9 +928,9 @@ components:
       - ggx
       - beckmann
       - low
-    PresetName:
+    Preset:
       type: string
-      description: A preset name.
+      description: 'A preset name: `fast` (the default) or `paper` (the seed''s GA).'
       enum:
       - fast
       - paper

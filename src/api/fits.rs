@@ -5,7 +5,9 @@
 use super::AppState;
 use super::error::{ApiError, Json, Problem, Query};
 use super::materials::page;
-use super::types::{FITS_CSV_HEADER, Fit, FitPage, ModelName, PresetName};
+use super::types::{FITS_CSV_HEADER, Fit, FitPage};
+use crate::brdf::ModelKind;
+use crate::fit::Preset;
 use crate::store::FitFilter;
 use axum::extract::{Path, State};
 use axum::http::{HeaderMap, header};
@@ -31,10 +33,10 @@ pub struct FitsQuery {
     pub material: Option<String>,
     /// Only this model.
     #[param(inline)]
-    pub model: Option<ModelName>,
+    pub model: Option<ModelKind>,
     /// Only this preset.
     #[param(inline)]
-    pub preset: Option<PresetName>,
+    pub preset: Option<Preset>,
     /// Page size, 1–1000 (default 100).
     #[param(minimum = 1, maximum = 1000)]
     pub limit: Option<i64>,
@@ -44,12 +46,6 @@ pub struct FitsQuery {
     /// `csv` for CSV (same as `Accept: text/csv`), `json` for JSON.
     #[param(inline)]
     pub format: Option<Format>,
-}
-
-fn name_of<T: serde::Serialize>(v: T) -> Option<String> {
-    serde_json::to_value(v)
-        .ok()
-        .and_then(|v| v.as_str().map(String::from))
 }
 
 fn wants_csv(format: Option<Format>, headers: &HeaderMap) -> bool {
@@ -93,8 +89,8 @@ pub async fn list_fits(
     }
     let filter = FitFilter {
         material: q.material.clone(),
-        model: q.model.and_then(name_of),
-        preset: q.preset.and_then(name_of),
+        model: q.model.map(|m| m.name().to_string()),
+        preset: q.preset.map(|p| p.name().to_string()),
     };
     let (rows, total) = st.store.list_fits(&filter, limit, offset).await?;
     let items = rows

@@ -1,5 +1,6 @@
 //! The JSON shapes of the API (what the OpenAPI document describes) and their conversion from
-//! stored rows.
+//! stored rows. Model, preset and job status are the domain's own enums
+//! ([`ModelKind`], [`Preset`], [`JobStatus`]), whose serde names are the wire names.
 //!
 //! Owns: response and request bodies. Must not touch: SQL, fitting internals.
 
@@ -9,50 +10,6 @@ use crate::fit::{Preset, Progress};
 use crate::store::{FitRow, JobRow, JobStatus, MaterialRow};
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
-
-/// A model name.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
-#[serde(rename_all = "lowercase")]
-pub enum ModelName {
-    /// Cook–Torrance with the STD distribution (σ, γ).
-    Std,
-    /// Cook–Torrance with GGX.
-    Ggx,
-    /// Cook–Torrance with Beckmann.
-    Beckmann,
-    /// Löw's ABC model.
-    Low,
-}
-
-impl From<ModelName> for ModelKind {
-    fn from(m: ModelName) -> Self {
-        match m {
-            ModelName::Std => ModelKind::Std,
-            ModelName::Ggx => ModelKind::Ggx,
-            ModelName::Beckmann => ModelKind::Beckmann,
-            ModelName::Low => ModelKind::Low,
-        }
-    }
-}
-
-/// A preset name.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
-#[serde(rename_all = "lowercase")]
-pub enum PresetName {
-    /// Reach the paper preset's ε or lower in the least time (the default).
-    Fast,
-    /// The seed's genetic algorithm exactly.
-    Paper,
-}
-
-impl From<PresetName> for Preset {
-    fn from(p: PresetName) -> Self {
-        match p {
-            PresetName::Fast => Preset::Fast,
-            PresetName::Paper => Preset::Paper,
-        }
-    }
-}
 
 /// A stored material.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
@@ -116,10 +73,10 @@ pub struct JobRequest {
     pub material: String,
     /// Models to fit (default: all four). Order and duplicates do not matter.
     #[serde(default)]
-    pub models: Option<Vec<ModelName>>,
+    pub models: Option<Vec<ModelKind>>,
     /// Preset (default `fast`).
     #[serde(default)]
-    pub preset: Option<PresetName>,
+    pub preset: Option<Preset>,
     /// Seed of every random stream (default 0): the same seed gives the same fit.
     #[serde(default, deserialize_with = "de_seed")]
     #[schema(minimum = 0, maximum = 18446744073709551615_u64)]
@@ -153,7 +110,7 @@ fn de_seed<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<u64>, D::Err
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct JobProgress {
     /// Model being fitted.
-    pub model: ModelName,
+    pub model: ModelKind,
     /// Channel: 0 red, 1 green, 2 blue.
     pub channel: u8,
     /// Generation (or iteration) within the channel.
@@ -164,19 +121,10 @@ pub struct JobProgress {
     pub best_eps: f64,
 }
 
-fn model_name(m: ModelKind) -> ModelName {
-    match m {
-        ModelKind::Std => ModelName::Std,
-        ModelKind::Ggx => ModelName::Ggx,
-        ModelKind::Beckmann => ModelName::Beckmann,
-        ModelKind::Low => ModelName::Low,
-    }
-}
-
 impl From<Progress> for JobProgress {
     fn from(p: Progress) -> Self {
         JobProgress {
-            model: model_name(p.model),
+            model: p.model,
             channel: p.channel,
             generation: p.generation,
             evaluations: p.evaluations,
@@ -195,9 +143,9 @@ pub struct Job {
     /// The material's id.
     pub material: String,
     /// The models requested.
-    pub models: Vec<ModelName>,
+    pub models: Vec<ModelKind>,
     /// The models this job fits itself (the others were stored already).
-    pub pending_models: Vec<ModelName>,
+    pub pending_models: Vec<ModelKind>,
     /// The normalised options the fit runs with (defaults filled in).
     #[schema(value_type = Object)]
     pub options: serde_json::Value,
@@ -237,12 +185,8 @@ pub struct JobLinks {
     pub fits: String,
 }
 
-fn models_of(json: &str) -> Vec<ModelName> {
-    serde_json::from_str::<Vec<ModelKind>>(json)
-        .unwrap_or_default()
-        .into_iter()
-        .map(model_name)
-        .collect()
+fn models_of(json: &str) -> Vec<ModelKind> {
+    serde_json::from_str(json).unwrap_or_default()
 }
 
 impl Job {
@@ -298,9 +242,9 @@ pub struct Fit {
     /// The material's id.
     pub material: String,
     /// Model.
-    pub model: ModelName,
+    pub model: ModelKind,
     /// Preset.
-    pub preset: PresetName,
+    pub preset: Preset,
     /// Diffuse albedo ρ (R, G, B).
     pub rho: [f64; 3],
     /// Which specular factor `specular` holds: `ks` (ρs, Cook–Torrance) or `A` (Löw).
@@ -350,13 +294,13 @@ impl Fit {
             (None, None) => ("ks", [0.0; 3]),
         };
         let preset = match r.preset.as_str() {
-            "paper" => PresetName::Paper,
-            _ => PresetName::Fast,
+            "paper" => Preset::Paper,
+            _ => Preset::Fast,
         };
         Ok(Fit {
             id: r.id,
             material: r.material_sha256,
-            model: model_name(params.model),
+            model: params.model,
             preset,
             rho: params.rho,
             specular_kind: specular_kind.into(),
@@ -404,19 +348,11 @@ impl Fit {
     /// This fit as one CSV line (no newline). Empty cells are parameters the model does not
     /// have (and γ of Beckmann, which is ∞).
     pub fn csv_line(&self) -> String {
-        let model = serde_json::to_value(self.model)
-            .ok()
-            .and_then(|v| v.as_str().map(String::from))
-            .unwrap_or_default();
-        let preset = serde_json::to_value(self.preset)
-            .ok()
-            .and_then(|v| v.as_str().map(String::from))
-            .unwrap_or_default();
         [
             self.id.to_string(),
             self.material.clone(),
-            model,
-            preset,
+            self.model.name().to_string(),
+            self.preset.name().to_string(),
             self.rho[0].to_string(),
             self.rho[1].to_string(),
             self.rho[2].to_string(),

@@ -10,6 +10,8 @@ use serde::{Deserialize, Serialize};
 /// Which model a parameter set describes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
+#[derive(utoipa::ToSchema)]
+#[schema(description = "A model name.")]
 pub enum ModelKind {
     /// Cook–Torrance with the STD distribution (σ, γ); γ = null means the Beckmann limit γ = ∞.
     Std,

@@ -12,6 +12,8 @@ use std::sync::atomic::AtomicBool;
 /// The two presets of design.md.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
+#[derive(utoipa::ToSchema)]
+#[schema(description = "A preset name: `fast` (the default) or `paper` (the seed's GA).")]
 pub enum Preset {
     /// The default: reach the paper preset's ε or lower in the least time.
     #[default]
