@@ -1,12 +1,12 @@
 //! `serve --demo`: synthesise one material (a GGX Cook–Torrance paint written by the MERL
 //! writer), store it and queue a fit of all four models through the same code paths as
-//! `POST /v1/materials` and `POST /v1/jobs`, so a newcomer sees a result at once.
+//! `POST /v1/materials` and `POST /v1/jobs` ([`crate::jobs::Runner::submit`]), so a newcomer
+//! sees a result at once.
 //!
 //! Owns: the demo material's parameters. Must not touch: SQL.
 
 use super::AppState;
 use super::error::ApiError;
-use super::types::JobRequest;
 use crate::brdf::{ModelKind, ModelParams};
 use crate::merl::{Merl, SynthOptions, Vec3};
 use std::sync::Arc;
@@ -50,16 +50,12 @@ pub(crate) async fn seed(st: &AppState) -> Result<(String, i64), ApiError> {
     st.store
         .insert_material(&sha, Some("demo: GGX σ = 0.15, ni = 1.5"), len)
         .await?;
-    let (_, job) = super::jobs::queue_job(
-        st,
-        JobRequest {
+    let job = st
+        .runner
+        .submit(crate::jobs::Request {
             material: sha.clone(),
-            models: None,
-            preset: None,
-            seed: None,
-            options: None,
-        },
-    )
-    .await?;
-    Ok((sha, job.id))
+            ..Default::default()
+        })
+        .await?;
+    Ok((sha, job.job().id))
 }

@@ -78,6 +78,24 @@ impl From<crate::store::StoreError> for ApiError {
     }
 }
 
+impl From<crate::jobs::JobsError> for ApiError {
+    fn from(e: crate::jobs::JobsError) -> Self {
+        use crate::jobs::JobsError as E;
+        match e {
+            E::NotAMaterialId(m) => Self::unprocessable(format!(
+                "`material` must be a material id (the sha256 returned by POST /v1/materials); \
+                 got '{m}'"
+            )),
+            E::NoSuchMaterial(m) => Self::not_found(format!(
+                "no material {m}; upload it with POST /v1/materials first"
+            )),
+            E::Invalid(e) if e.is_request_error() => Self::unprocessable(e.to_string()),
+            E::Invalid(e) => Self::internal(e),
+            E::Store(e) => e.into(),
+        }
+    }
+}
+
 /// Build a problem response.
 pub fn problem_response(status: StatusCode, detail: &str) -> Response {
     let body = Problem {

@@ -1,13 +1,14 @@
-//! `/v1/jobs`: queue a fit (with the identical-request shortcut and reuse of models already
-//! fitted), read its status and progress, follow it as server-sent events, cancel it.
+//! `/v1/jobs`: queue a fit (through [`crate::jobs::Runner::submit`], which decides the
+//! identical-request shortcut and the reuse of models already fitted), read its status and
+//! progress, follow it as server-sent events, cancel it.
 //!
-//! Owns: the HTTP side of jobs. Must not touch: SQL, the worker pool's internals.
+//! Owns: the HTTP side of jobs. Must not touch: SQL, job policy, the worker pool's internals.
 
 use super::AppState;
 use super::error::{ApiError, Json, Problem};
 use super::types::{Job, JobRequest};
-use crate::brdf::ModelKind;
-use crate::store::{JobRow, JobStatus, NewJob};
+use crate::jobs::Submitted;
+use crate::store::{JobRow, JobStatus};
 use axum::extract::{Path, State};
 use axum::http::{StatusCode, header};
 use axum::response::sse::{Event, KeepAlive, Sse};
@@ -82,74 +83,13 @@ pub async fn create_job(
     State(st): State<AppState>,
     Json(req): Json<JobRequest>,
 ) -> Result<Response, ApiError> {
-    let (status, job) = queue_job(&st, req).await?;
-    Ok(with_location(status, job))
-}
-
-/// Queue `req` (or find its identical predecessor): 202 for a new queued job, 200 for an
-/// existing one or one whose every model is stored already.
-pub(crate) async fn queue_job(
-    st: &AppState,
-    req: JobRequest,
-) -> Result<(StatusCode, Job), ApiError> {
-    if !crate::store::is_sha256_hex(&req.material) {
-        return Err(ApiError::unprocessable(format!(
-            "`material` must be a material id (the sha256 returned by POST /v1/materials); got '{}'",
-            req.material
-        )));
-    }
-    if st.store.get_material(&req.material).await?.is_none() {
-        return Err(ApiError::not_found(format!(
-            "no material {}; upload it with POST /v1/materials first",
-            req.material
-        )));
-    }
-    let models = req
-        .models
-        .map(|m| m.into_iter().map(ModelKind::from).collect::<Vec<_>>());
-    let norm = crate::jobs::normalise(
-        &req.material,
-        models,
-        req.preset.map(Into::into),
-        req.seed,
-        req.options,
-    )
-    .map_err(ApiError::unprocessable)?;
-
-    if let Some(existing) = st.store.job_by_request(&norm.request_hash).await? {
-        return Ok((StatusCode::OK, job_view(st, existing).await?));
-    }
-    let fitted = st.store.fitted_models(&req.material, &norm.fit_key).await?;
-    let pending: Vec<String> = norm
-        .models
-        .iter()
-        .map(|m| m.name().to_string())
-        .filter(|m| !fitted.contains(m))
-        .collect();
-    let preset = serde_json::to_value(norm.options.preset)
-        .ok()
-        .and_then(|v| v.as_str().map(String::from))
-        .unwrap_or_else(|| "fast".into());
-    let (row, inserted) = st
-        .store
-        .insert_job(&NewJob {
-            material_sha256: req.material.clone(),
-            options: norm.options_json.clone(),
-            fit_key: norm.fit_key.clone(),
-            request_hash: norm.request_hash.clone(),
-            preset,
-            pending_models: pending,
-            max_attempts: st.max_attempts,
-        })
-        .await?;
-    let status = if inserted && row.status == JobStatus::Queued {
-        st.runner.wake();
-        tracing::info!(job = row.id, "job queued");
-        StatusCode::ACCEPTED
-    } else {
-        StatusCode::OK
+    let submitted = st.runner.submit(req.into()).await?;
+    let status = match submitted {
+        Submitted::Queued(_) => StatusCode::ACCEPTED,
+        Submitted::Identical(_) | Submitted::AlreadyFitted(_) => StatusCode::OK,
     };
-    Ok((status, job_view(st, row).await?))
+    let job = job_view(&st, submitted.into_job()).await?;
+    Ok(with_location(status, job))
 }
 
 /// A job: status, progress, timings and, once succeeded, its fits.

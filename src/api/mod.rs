@@ -40,7 +40,6 @@ pub struct AppState {
     shutdown: CancellationToken,
     max_upload_bytes: usize,
     upload_idle_timeout: Duration,
-    max_attempts: i64,
     sse_poll: Duration,
     /// Uploads read, parsed, validated and stored at the same time (the others wait unread).
     upload_permits: Arc<tokio::sync::Semaphore>,
@@ -333,7 +332,6 @@ pub async fn serve(
         shutdown: token.clone(),
         max_upload_bytes: cfg.max_upload_bytes,
         upload_idle_timeout: cfg.upload_idle_timeout,
-        max_attempts: cfg.jobs.max_attempts,
         sse_poll: cfg.sse_poll,
         upload_permits: Arc::new(tokio::sync::Semaphore::new(cfg.concurrent_uploads.max(1))),
     };

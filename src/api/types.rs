@@ -88,6 +88,18 @@ pub struct JobRequest {
     pub options: Option<serde_json::Map<String, serde_json::Value>>,
 }
 
+impl From<JobRequest> for crate::jobs::Request {
+    fn from(r: JobRequest) -> Self {
+        crate::jobs::Request {
+            material: r.material,
+            models: r.models,
+            preset: r.preset,
+            seed: r.seed,
+            options: r.options,
+        }
+    }
+}
+
 /// A seed: a JSON integer from 0 to 2⁶⁴ − 1; an integral float such as `7.0` (JSON Schema's
 /// integers include them) is accepted up to 2⁵³, where floats stop being exact.
 fn de_seed<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<u64>, D::Error> {

@@ -1,5 +1,6 @@
-//! The job queue's policy (request normalisation, the identical-request hash, retries, leases)
-//! and the worker pool that runs fits on a dedicated rayon pool, off the async runtime.
+//! The job queue's policy (request normalisation, the identical-request hash, which models a
+//! job fits, retries, leases) and the worker pool that runs fits on a dedicated rayon pool, off
+//! the async runtime.
 //!
 //! Owns: what a job runs and how its state moves (through [`crate::store`]'s atomic
 //! transitions). Must not touch: HTTP, SQL text, fitting internals (it calls
@@ -8,13 +9,13 @@
 mod metrics;
 pub mod priority;
 mod runner;
+mod submit;
 
 pub use metrics::{BUCKETS_S, Histogram, Metrics};
 pub use runner::Runner;
+pub use submit::{JobsError, NormaliseError, Normalised, Request, Submitted, normalise, submit};
 
-use crate::brdf::ModelKind;
-use crate::fit::{FitError, FitOptions, ModelFit, Preset, Progress};
-use sha2::{Digest, Sha256};
+use crate::fit::{FitError, FitOptions, ModelFit, Progress};
 use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
@@ -105,128 +106,6 @@ impl Fitter for Engine {
 /// Size of a MERL file in bytes (the upload limit is set above it).
 pub const MERL_FILE_BYTES: usize = crate::merl::FILE_BYTES;
 
-/// A job request after normalisation: what is stored, hashed and run.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Normalised {
-    /// The options the fit runs with (all requested models).
-    pub options: FitOptions,
-    /// Canonical JSON of `options` (sorted keys, defaults filled in).
-    pub options_json: String,
-    /// Canonical JSON of `options` without the model list: fits are stored per (material,
-    /// model, this key), so a request for more models reuses the ones already fitted.
-    pub fit_key: String,
-    /// sha256 of the material sha256 and `options_json`: the identical-request shortcut.
-    pub request_hash: String,
-    /// The models, sorted and without duplicates.
-    pub models: Vec<ModelKind>,
-}
-
-/// Normalise a job request: fill defaults (all four models, the `fast` preset, seed 0), sort and
-/// dedupe the models, merge `extra` (further [`FitOptions`] fields), round-trip through
-/// `FitOptions` so equal requests have equal JSON, and reject option names `FitOptions` does not
-/// know (they would be silently ignored otherwise).
-pub fn normalise(
-    material_sha256: &str,
-    models: Option<Vec<ModelKind>>,
-    preset: Option<Preset>,
-    seed: Option<u64>,
-    extra: Option<serde_json::Map<String, serde_json::Value>>,
-) -> Result<Normalised, String> {
-    let mut models = models.unwrap_or_else(|| ModelKind::ALL.to_vec());
-    if models.is_empty() {
-        return Err("`models` is empty; name at least one of std, ggx, beckmann, low".into());
-    }
-    models.sort();
-    models.dedup();
-    let mut obj = extra.unwrap_or_default();
-    for key in ["models", "preset", "seed"] {
-        if obj.contains_key(key) {
-            return Err(format!(
-                "`options.{key}` is not allowed: give `{key}` at the top level of the request"
-            ));
-        }
-    }
-    let json_err = |e: serde_json::Error| e.to_string();
-    obj.insert(
-        "models".into(),
-        serde_json::to_value(&models).map_err(json_err)?,
-    );
-    obj.insert(
-        "preset".into(),
-        serde_json::to_value(preset.unwrap_or_default()).map_err(json_err)?,
-    );
-    obj.insert("seed".into(), serde_json::Value::from(seed.unwrap_or(0)));
-    let given = serde_json::Value::Object(obj);
-    let options: FitOptions =
-        serde_json::from_value(given.clone()).map_err(|e| format!("invalid options: {e}"))?;
-    options.validate().map_err(|e| e.to_string())?;
-    // Fill in every preset-dependent choice, so that spelling a default out and omitting it
-    // are the same request.
-    let options = options.resolved();
-    let canonical = serde_json::to_value(&options).map_err(|e| e.to_string())?;
-    if let Some(unknown) = unknown_key(&given, &canonical, "") {
-        let known: Vec<&str> = canonical
-            .as_object()
-            .map(|o| {
-                o.keys()
-                    .map(String::as_str)
-                    .filter(|k| !["models", "preset", "seed"].contains(k))
-                    .collect()
-            })
-            .unwrap_or_default();
-        return Err(format!(
-            "unknown option `{unknown}`; known options: {}",
-            known.join(", ")
-        ));
-    }
-    let serde_json::Value::Object(mut canonical) = canonical else {
-        return Err("FitOptions did not serialise to an object".into());
-    };
-    let options_json = serde_json::to_string(&canonical).map_err(|e| e.to_string())?;
-    canonical.remove("models");
-    let fit_key = serde_json::to_string(&canonical).map_err(|e| e.to_string())?;
-    let mut h = Sha256::new();
-    h.update(material_sha256.as_bytes());
-    h.update(b"\n");
-    h.update(options_json.as_bytes());
-    let request_hash = hex::encode(h.finalize());
-    Ok(Normalised {
-        options,
-        options_json,
-        fit_key,
-        request_hash,
-        models,
-    })
-}
-
-/// The first key path of `given` that `canonical` (the same options after a round trip through
-/// [`FitOptions`]) lacks: a name serde ignored, at any depth.
-fn unknown_key(
-    given: &serde_json::Value,
-    canonical: &serde_json::Value,
-    path: &str,
-) -> Option<String> {
-    let (serde_json::Value::Object(g), serde_json::Value::Object(c)) = (given, canonical) else {
-        return None;
-    };
-    for (k, v) in g {
-        let here = if path.is_empty() {
-            k.clone()
-        } else {
-            format!("{path}.{k}")
-        };
-        match c.get(k) {
-            None => return Some(here),
-            Some(cv) => {
-                if let Some(u) = unknown_key(v, cv, &here) {
-                    return Some(u);
-                }
-            }
-        }
-    }
-    None
-}
-
 /// Every number of a fit result is finite (no NaN or Inf leaves the crate through the store).
 pub(crate) fn check_finite(fit: &ModelFit) -> Result<(), String> {
     let p = &fit.params;
@@ -242,105 +121,5 @@ pub(crate) fn check_finite(fit: &ModelFit) -> Result<(), String> {
             "the {} fit produced a non-finite number; not stored",
             p.model
         ))
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn equal_requests_normalise_equal_and_differ_otherwise() {
-        let sha = "a".repeat(64);
-        let a = normalise(
-            &sha,
-            Some(vec![ModelKind::Low, ModelKind::Ggx, ModelKind::Ggx]),
-            None,
-            Some(7),
-            None,
-        )
-        .unwrap();
-        let b = normalise(
-            &sha,
-            Some(vec![ModelKind::Ggx, ModelKind::Low]),
-            Some(Preset::Fast),
-            Some(7),
-            Some(serde_json::Map::new()),
-        )
-        .unwrap();
-        assert_eq!(a, b);
-        assert_eq!(a.models, vec![ModelKind::Ggx, ModelKind::Low]);
-        let c = normalise(&sha, Some(vec![ModelKind::Ggx]), None, Some(7), None).unwrap();
-        assert_ne!(a.request_hash, c.request_hash);
-        assert_eq!(a.fit_key, c.fit_key, "the fit key ignores the model list");
-        assert!(!a.fit_key.contains("models"));
-        let d = normalise(
-            &"b".repeat(64),
-            Some(vec![ModelKind::Ggx]),
-            None,
-            Some(7),
-            None,
-        )
-        .unwrap();
-        assert_ne!(
-            c.request_hash, d.request_hash,
-            "the material is part of the hash"
-        );
-        let e = normalise(&sha, Some(vec![ModelKind::Ggx]), None, Some(8), None).unwrap();
-        assert_ne!(c.fit_key, e.fit_key);
-        // the hash is sha256(material \n options_json), computed independently here
-        let mut h = Sha256::new();
-        h.update(format!("{sha}\n{}", c.options_json).as_bytes());
-        assert_eq!(c.request_hash, hex::encode(h.finalize()));
-    }
-
-    #[test]
-    fn defaults_and_rejections() {
-        let sha = "a".repeat(64);
-        let n = normalise(&sha, None, None, None, None).unwrap();
-        assert_eq!(n.models, ModelKind::ALL.to_vec());
-        assert_eq!(n.options.preset, Preset::Fast);
-        assert_eq!(n.options.seed, 0);
-        assert!(normalise(&sha, Some(vec![]), None, None, None).is_err());
-        let mut extra = serde_json::Map::new();
-        extra.insert("no_such_option".into(), serde_json::Value::from(1));
-        let err = normalise(&sha, None, None, None, Some(extra)).unwrap_err();
-        assert!(err.contains("unknown option `no_such_option`"), "{err}");
-        let mut extra = serde_json::Map::new();
-        extra.insert("seed".into(), serde_json::Value::from(1));
-        assert!(normalise(&sha, None, None, None, Some(extra)).is_err());
-        let extra = serde_json::json!({"samples": {"n_incidence": 4, "typo": 1}});
-        let err = normalise(&sha, None, None, None, extra.as_object().cloned()).unwrap_err();
-        assert!(err.contains("unknown option `samples.typo`"), "{err}");
-        let extra = serde_json::json!({"population": 0});
-        let err = normalise(&sha, None, None, None, extra.as_object().cloned()).unwrap_err();
-        assert!(err.contains("population"), "{err}");
-    }
-
-    #[test]
-    fn spelled_out_preset_defaults_equal_omitted_ones() {
-        let sha = "a".repeat(64);
-        let omitted = normalise(&sha, None, Some(Preset::Fast), Some(3), None).unwrap();
-        let extra = serde_json::json!({"population": 24, "polish_evals": 300,
-                                       "samples": {"n_incidence": 40}});
-        let spelled = normalise(
-            &sha,
-            None,
-            Some(Preset::Fast),
-            Some(3),
-            extra.as_object().cloned(),
-        )
-        .unwrap();
-        assert_eq!(omitted.request_hash, spelled.request_hash);
-        let other = serde_json::json!({"population": 25});
-        let differs = normalise(
-            &sha,
-            None,
-            Some(Preset::Fast),
-            Some(3),
-            other.as_object().cloned(),
-        )
-        .unwrap();
-        assert_ne!(omitted.fit_key, differs.fit_key);
     }
 }

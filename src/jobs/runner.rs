@@ -5,7 +5,7 @@
 //!
 //! Owns: the lifetime of a claimed job. Must not touch: HTTP.
 
-use super::{Fitter, JobsConfig, Metrics, check_finite};
+use super::{Fitter, JobsConfig, JobsError, Metrics, Request, Submitted, check_finite};
 use crate::brdf::ModelKind;
 use crate::fit::{FitError, FitOptions, ModelFit, Progress};
 use crate::store::{JobRow, JobStatus, NewFit, Store, StoreError};
@@ -123,9 +123,16 @@ impl Runner {
         })
     }
 
-    /// Wake an idle slot (a job was queued).
-    pub fn wake(&self) {
-        self.inner.wake.notify_one();
+    /// Submit a request ([`super::submit`] with this pool's attempt limit), and wake an idle
+    /// slot when it queued a job: the one way a job enters the queue.
+    pub async fn submit(&self, request: Request) -> Result<Submitted, JobsError> {
+        let submitted =
+            super::submit(&self.inner.store, request, self.inner.cfg.max_attempts).await?;
+        if let Submitted::Queued(job) = &submitted {
+            tracing::info!(job = job.id, "job queued");
+            self.inner.wake.notify_one();
+        }
+        Ok(submitted)
     }
 
     /// Raise the cancel flag of job `id` if it runs in this process (the store's
