@@ -105,21 +105,3 @@ impl Fitter for Engine {
 
 /// Size of a MERL file in bytes (the upload limit is set above it).
 pub const MERL_FILE_BYTES: usize = crate::merl::FILE_BYTES;
-
-/// Every number of a fit result is finite (no NaN or Inf leaves the crate through the store).
-pub(crate) fn check_finite(fit: &ModelFit) -> Result<(), String> {
-    let p = &fit.params;
-    let mut values: Vec<f64> = vec![fit.eps, fit.rmse, fit.wall_s, p.ni];
-    values.extend(p.rho);
-    values.extend(p.ks.into_iter().flatten());
-    values.extend(p.a.into_iter().flatten());
-    values.extend([p.sigma, p.gamma, p.b, p.c].into_iter().flatten());
-    if values.iter().all(|v| v.is_finite()) {
-        Ok(())
-    } else {
-        Err(format!(
-            "the {} fit produced a non-finite number; not stored",
-            p.model
-        ))
-    }
-}

@@ -5,7 +5,7 @@
 //!
 //! Owns: the lifetime of a claimed job. Must not touch: HTTP.
 
-use super::{Fitter, JobsConfig, JobsError, Metrics, Request, Submitted, check_finite};
+use super::{Fitter, JobsConfig, JobsError, Metrics, Request, Submitted};
 use crate::brdf::ModelKind;
 use crate::fit::{FitError, FitOptions, ModelFit, Progress};
 use crate::store::{JobRow, JobStatus, NewFit, Store, StoreError};
@@ -44,7 +44,9 @@ impl std::fmt::Debug for Runner {
     }
 }
 
-/// How an attempt ended, for the log and the metrics.
+/// How an attempt ended, for the log and the metrics. Not a [`JobStatus`]: an attempt can
+/// also be retried, released by a shutdown or lose its lease, and each leaves the job in a
+/// state the store decides.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Outcome {
     Succeeded,
@@ -233,7 +235,7 @@ impl Inner {
         let retry_ms = self.cfg.retry_delay.as_millis() as i64;
         let opts = match job_options(job) {
             Ok(o) => o,
-            Err(e) => return self.fail(job, owner, &e, retry_ms).await,
+            Err(e) => return self.fail(job, owner, &e.to_string(), retry_ms).await,
         };
         let bytes = match self.store.read_object(&job.material_sha256).await {
             Ok(b) => b,
@@ -370,7 +372,7 @@ impl Inner {
                         Ok(Outcome::LeaseLost)
                     }
                 }
-                Err(e) => self.fail(job, owner, &e, retry_ms).await,
+                Err(e) => self.fail(job, owner, &e.to_string(), retry_ms).await,
             },
         }
     }
@@ -393,29 +395,67 @@ impl Inner {
     }
 }
 
+/// Why a claimed job cannot run, or its result cannot be stored; the message becomes the
+/// job's `error`.
+#[derive(Debug, thiserror::Error)]
+enum AttemptError {
+    /// The job's stored options are not [`FitOptions`] of this version.
+    #[error("the job's stored options no longer parse ({0}); submit the request again")]
+    StoredOptions(serde_json::Error),
+    /// The job's stored model list is not a list of model names.
+    #[error("the job's stored model list no longer parses ({0}); submit the request again")]
+    StoredModels(serde_json::Error),
+    /// A fit result holds NaN or an infinity.
+    #[error("the {0} fit produced a non-finite number; not stored")]
+    NonFinite(ModelKind),
+    /// A fit result did not serialise (a bug, not the request's fault).
+    #[error("the {model} fit could not be written as JSON: {error}")]
+    Encode {
+        /// The model fitted.
+        model: ModelKind,
+        /// What serde said.
+        error: serde_json::Error,
+    },
+}
+
 /// The options a claimed job runs with: its stored options, restricted to the pending models.
-fn job_options(job: &JobRow) -> Result<FitOptions, String> {
-    let mut opts: FitOptions = serde_json::from_str(&job.options)
-        .map_err(|e| format!("the stored options no longer parse: {e}"))?;
-    let pending: Vec<ModelKind> = serde_json::from_str(&job.pending_models)
-        .map_err(|e| format!("the stored model list no longer parses: {e}"))?;
-    opts.models = pending;
+fn job_options(job: &JobRow) -> Result<FitOptions, AttemptError> {
+    let mut opts: FitOptions =
+        serde_json::from_str(&job.options).map_err(AttemptError::StoredOptions)?;
+    opts.models = serde_json::from_str(&job.pending_models).map_err(AttemptError::StoredModels)?;
     Ok(opts)
 }
 
-fn to_new_fits(fits: &[ModelFit]) -> Result<Vec<NewFit>, String> {
+/// Every number of a fit result is finite (no NaN or Inf leaves the crate through the store).
+fn check_finite(fit: &ModelFit) -> Result<(), AttemptError> {
+    let p = &fit.params;
+    let mut values: Vec<f64> = vec![fit.eps, fit.rmse, fit.wall_s, p.ni];
+    values.extend(p.rho);
+    values.extend(p.ks.into_iter().flatten());
+    values.extend(p.a.into_iter().flatten());
+    values.extend([p.sigma, p.gamma, p.b, p.c].into_iter().flatten());
+    if values.iter().all(|v| v.is_finite()) {
+        Ok(())
+    } else {
+        Err(AttemptError::NonFinite(p.model))
+    }
+}
+
+fn to_new_fits(fits: &[ModelFit]) -> Result<Vec<NewFit>, AttemptError> {
     fits.iter()
         .map(|f| {
             check_finite(f)?;
+            let model = f.params.model;
+            let encode = |error| AttemptError::Encode { model, error };
             Ok(NewFit {
-                model: f.params.model.name().to_string(),
-                params: serde_json::to_string(&f.params).map_err(|e| e.to_string())?,
+                model: model.name().to_string(),
+                params: serde_json::to_string(&f.params).map_err(encode)?,
                 eps: f.eps,
                 rmse: f.rmse,
                 n_pairs: f.n_pairs as i64,
                 wall_s: f.wall_s,
                 evaluations: f.evaluations as i64,
-                warnings: serde_json::to_string(&f.warnings).map_err(|e| e.to_string())?,
+                warnings: serde_json::to_string(&f.warnings).map_err(encode)?,
             })
         })
         .collect()
