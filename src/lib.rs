@@ -15,7 +15,7 @@
 //! | [`merl`] | the MERL file format: parse and validate, write, half/difference coordinates, lookup | fitting, storage |
 //! | [`fit`] | sample sets, metrics, the GA, the fast path, presets (CPU-parallel, rayon) | async runtimes, storage, HTTP |
 //! | [`store`] | the database (sqlx, SQLite) and the content-addressed material bytes | fitting, HTTP |
-//! | [`jobs`] | job submission (normalisation, dedupe, pending models), the queue (lease, heartbeat, retry, cancel, recovery), the worker pool | HTTP |
+//! | [`jobs`] | job submission (normalisation, dedupe, pending models), the queue (lease, heartbeat, retry, cancel, recovery), the worker pool, the demo material | HTTP |
 //! | [`api`] | axum routes, problem+json errors, OpenAPI | fitting internals, SQL |
 //! | [`cli`] | the `facetfit` subcommands (thin: parse arguments, call the library, print) | library logic |
 

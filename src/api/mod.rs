@@ -5,7 +5,6 @@
 //! Owns: request parsing and response shapes. Must not touch: SQL or fitting internals (it calls
 //! [`crate::store`] and [`crate::jobs`]).
 
-mod demo;
 mod drain;
 pub mod error;
 mod fits;
@@ -66,7 +65,8 @@ pub struct ServerConfig {
     pub sse_poll: Duration,
     /// The hard deadline of a shutdown: past it, open connections are dropped.
     pub shutdown_deadline: Duration,
-    /// Store a synthesised material and queue its fit at start-up (`serve --demo`).
+    /// Store the demo material ([`crate::jobs::demo`]) and queue its fit at start-up
+    /// (`serve --demo`).
     pub demo: bool,
 }
 
@@ -337,14 +337,14 @@ pub async fn serve(
     };
     let addr = listener.local_addr()?;
     if cfg.demo {
-        match demo::seed(&state).await {
+        match crate::jobs::demo::seed(&state.store, &state.runner).await {
             Ok((sha, job)) => tracing::info!(
                 material = %sha,
                 job,
                 "demo material queued: curl http://{addr}/v1/jobs/{job}, then \
                  curl 'http://{addr}/v1/fits?material={sha}&format=csv'"
             ),
-            Err(e) => tracing::warn!(detail = %e.detail, "the demo could not be set up"),
+            Err(e) => tracing::warn!(error = %e, "the demo could not be set up"),
         }
     }
     tracing::info!(%addr, data_dir = %cfg.data_dir.display(), "facetfit serving");

@@ -1,11 +1,12 @@
 //! The job queue's policy (request normalisation, the identical-request hash, which models a
-//! job fits, retries, leases) and the worker pool that runs fits on a dedicated rayon pool, off
-//! the async runtime.
+//! job fits, retries, leases), the worker pool that runs fits on a dedicated rayon pool, off
+//! the async runtime, and the demo material of `serve --demo`.
 //!
 //! Owns: what a job runs and how its state moves (through [`crate::store`]'s atomic
 //! transitions). Must not touch: HTTP, SQL text, fitting internals (it calls
 //! [`crate::fit::fit_material`] through the [`Fitter`] trait).
 
+pub mod demo;
 mod metrics;
 pub mod priority;
 mod runner;
