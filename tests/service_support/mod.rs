@@ -1,6 +1,7 @@
 //! Shared helpers of the service integration tests: MERL files written byte by byte, a server
-//! started in-process on port 0 over a tempdir data directory, and a fitter with a chosen
-//! duration for the queue's own behaviour (progress, cancel, shutdown).
+//! started in-process on port 0 over a tempdir data directory, a fitter with a chosen duration
+//! for the queue's own behaviour (progress, cancel, shutdown), request shorthands, and the
+//! three-fit table the read-side tests share.
 #![allow(dead_code)]
 
 use facetfit::api::{ServerConfig, serve};
@@ -159,6 +160,9 @@ impl Fitter for PacedFitter {
     }
 }
 
+/// The albedo of the material of [`TestServer::three_fits`].
+pub const TABLE_RHO: [f64; 3] = [0.5, 0.25, 0.125];
+
 /// A server running in this process.
 pub struct TestServer {
     pub base: String,
@@ -250,6 +254,62 @@ impl TestServer {
             .send()
             .await
             .unwrap()
+    }
+
+    pub async fn get(&self, path: &str) -> reqwest::Response {
+        self.client.get(self.url(path)).send().await.unwrap()
+    }
+
+    pub async fn delete(&self, path: &str) -> reqwest::Response {
+        self.client.delete(self.url(path)).send().await.unwrap()
+    }
+
+    pub async fn get_text(&self, path: &str) -> String {
+        let r = self.client.get(self.url(path)).send().await.unwrap();
+        r.text().await.unwrap()
+    }
+
+    /// Upload a Lambertian material with albedo `rho` (asserting it is new); returns its id.
+    pub async fn upload_lambertian(&self, rho: [f64; 3]) -> String {
+        let bytes = lambertian_merl(rho);
+        let sha = sha256_hex(&bytes);
+        assert_eq!(self.upload(bytes).await.status(), 201);
+        sha
+    }
+
+    /// Post a job request and return the job's JSON (whatever the status code).
+    pub async fn post_job_json(&self, body: serde_json::Value) -> serde_json::Value {
+        self.post_job(body).await.json().await.unwrap()
+    }
+
+    /// Post a job request and wait until the job has succeeded; returns its final JSON.
+    pub async fn fit_to_success(&self, body: serde_json::Value) -> serde_json::Value {
+        let job = self.post_job_json(body).await;
+        let id = job["id"].as_i64().expect("a job id");
+        self.wait_job(id, Duration::from_secs(20), |j| j["status"] == "succeeded")
+            .await
+    }
+
+    /// The three-fit table most read-side tests look at: the Lambertian material
+    /// [`TABLE_RHO`] with a `ggx` job, then a `std, ggx, low` job (which fits only `std` and
+    /// `low`), then a `low, std` job (succeeded at once), all with seed 20. Returns the
+    /// material's id and the first job's id.
+    pub async fn three_fits(&self) -> (String, i64) {
+        let sha = self.upload_lambertian(TABLE_RHO).await;
+        let first = self
+            .fit_to_success(serde_json::json!({"material": sha, "models": ["ggx"], "seed": 20}))
+            .await;
+        self.fit_to_success(
+            serde_json::json!({"material": sha, "models": ["std", "ggx", "low"], "seed": 20}),
+        )
+        .await;
+        let last = self
+            .post_job_json(
+                serde_json::json!({"material": sha, "models": ["low", "std"], "seed": 20}),
+            )
+            .await;
+        assert_eq!(last["status"], "succeeded", "{last}");
+        (sha, first["id"].as_i64().unwrap())
     }
 
     pub async fn get_json(&self, path: &str) -> (u16, serde_json::Value) {

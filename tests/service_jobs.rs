@@ -1,0 +1,406 @@
+//! `/v1/jobs` on a real server (port 0, a real SQLite file in a tempdir, MERL files written by
+//! the project's writer): the lifecycle with progress seen mid-run, server-sent events, the
+//! identical-request shortcut and reuse of fitted models, cancel, retries, shutdown and restart,
+//! the demo, and every refused job request with its message.
+//!
+//! These tests drive the queue with a fitter of known pace (tests/service_support), so what is
+//! checked is the service; the real engine runs in tests/service_engine.rs.
+
+mod service_support;
+
+use futures_util::StreamExt;
+use serde_json::json;
+use service_support::*;
+use std::sync::Arc;
+use std::time::Duration;
+
+/// A server whose fits take 40 ms a generation (a seed-20 fit runs 1 s per model).
+async fn paced_server() -> TestServer {
+    TestServer::start(Arc::new(PacedFitter::new(40)), None, |_| {}).await
+}
+
+/// A server with a fitted `ggx` model (seed 20) of a Lambertian material; returns the server,
+/// the material's id and the job's id.
+async fn server_with_ggx_fit() -> (TestServer, String, i64) {
+    let srv = TestServer::start(Arc::new(PacedFitter::new(5)), None, |_| {}).await;
+    let sha = srv.upload_lambertian(TABLE_RHO).await;
+    let job = srv
+        .fit_to_success(json!({"material": sha, "models": ["ggx"], "seed": 20}))
+        .await;
+    let id = job["id"].as_i64().unwrap();
+    (srv, sha, id)
+}
+
+/// A paced server that has just been asked to fit `ggx` (seed 20) to a Lambertian material;
+/// returns the server and the answer to the job request.
+async fn server_fitting_ggx() -> (TestServer, reqwest::Response) {
+    let srv = paced_server().await;
+    let sha = srv.upload_lambertian(TABLE_RHO).await;
+    let r = srv
+        .post_job(json!({"material": sha, "models": ["ggx"], "seed": 20}))
+        .await;
+    (srv, r)
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_job_reports_progress_while_it_runs_and_its_fit_when_done() {
+    let (srv, r) = server_fitting_ggx().await;
+    assert_eq!(r.status(), 202);
+    let job: serde_json::Value = r.json().await.unwrap();
+    let id = job["id"].as_i64().unwrap();
+    assert_eq!(job["links"]["self"], format!("/v1/jobs/{id}"));
+    assert_eq!(job["links"]["events"], format!("/v1/jobs/{id}/events"));
+    assert_eq!(job["options"]["preset"], "fast");
+
+    let mid = srv
+        .wait_job(id, Duration::from_secs(10), |j| {
+            j["status"] == "running" && j["progress"]["generation"].as_u64().unwrap_or(0) >= 2
+        })
+        .await;
+    assert_eq!(mid["progress"]["model"], "ggx");
+    assert!(mid["progress"]["best_eps"].as_f64().unwrap() > 0.0);
+    assert!(mid["fits"].as_array().unwrap().is_empty());
+    let done = srv
+        .wait_job(id, Duration::from_secs(10), |j| j["status"] == "succeeded")
+        .await;
+    assert_eq!(done["fits"].as_array().unwrap().len(), 1);
+    assert_eq!(done["attempts"], 1);
+    srv.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_event_stream_sends_job_events_then_done() {
+    let (srv, r) = server_fitting_ggx().await;
+    let job: serde_json::Value = r.json().await.unwrap();
+    let id = job["id"].as_i64().unwrap();
+
+    // opened while the job runs
+    let sse = srv.get(&format!("/v1/jobs/{id}/events")).await;
+    assert_eq!(sse.headers()["content-type"], "text/event-stream");
+    let sse_task = tokio::spawn(async move {
+        let mut text = String::new();
+        let mut body = sse.bytes_stream();
+        while let Some(chunk) = body.next().await {
+            text.push_str(std::str::from_utf8(&chunk.unwrap()).unwrap());
+        }
+        text
+    });
+
+    srv.wait_job(id, Duration::from_secs(10), |j| j["status"] == "succeeded")
+        .await;
+    let sse_text = tokio::time::timeout(Duration::from_secs(5), sse_task)
+        .await
+        .expect("the SSE stream did not end after the job finished")
+        .unwrap();
+    let events: Vec<&str> = sse_text
+        .lines()
+        .filter_map(|l| l.strip_prefix("event: "))
+        .collect();
+    assert!(
+        events.iter().filter(|e| **e == "job").count() >= 2,
+        "{sse_text}"
+    );
+    assert_eq!(events.last(), Some(&"done"));
+    let last_data = sse_text
+        .lines()
+        .filter_map(|l| l.strip_prefix("data: "))
+        .next_back()
+        .unwrap();
+    let last: serde_json::Value = serde_json::from_str(last_data).unwrap();
+    assert_eq!(last["status"], "succeeded");
+    assert!(sse_text.contains("\"status\":\"running\""));
+    srv.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_identical_request_returns_the_existing_job() {
+    let (srv, sha, id) = server_with_ggx_fit().await;
+    // models duplicated, defaults spelt out: the same request
+    let r = srv
+        .post_job(
+            json!({"material": sha, "models": ["ggx", "ggx"], "seed": 20,
+                          "preset": "fast", "options": {}}),
+        )
+        .await;
+    assert_eq!(r.status(), 200);
+    let same: serde_json::Value = r.json().await.unwrap();
+    assert_eq!(same["id"], id);
+    assert_eq!(same["status"], "succeeded");
+    srv.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_partly_fitted_request_runs_only_the_missing_models() {
+    let (srv, sha, _) = server_with_ggx_fit().await;
+    let r = srv
+        .post_job(json!({"material": sha, "models": ["std", "ggx", "low"], "seed": 20}))
+        .await;
+    assert_eq!(r.status(), 202);
+    let more: serde_json::Value = r.json().await.unwrap();
+    assert_eq!(more["pending_models"], json!(["std", "low"]));
+    let more_id = more["id"].as_i64().unwrap();
+    let more_done = srv
+        .wait_job(more_id, Duration::from_secs(20), |j| {
+            j["status"] == "succeeded"
+        })
+        .await;
+    assert_eq!(more_done["fits"].as_array().unwrap().len(), 3);
+    srv.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_request_whose_models_are_all_stored_succeeds_at_once() {
+    let (srv, sha, _) = server_with_ggx_fit().await;
+    srv.fit_to_success(json!({"material": sha, "models": ["std", "ggx", "low"], "seed": 20}))
+        .await;
+    let r = srv
+        .post_job(json!({"material": sha, "models": ["low", "std"], "seed": 20}))
+        .await;
+    assert_eq!(r.status(), 200);
+    let instant: serde_json::Value = r.json().await.unwrap();
+    assert_eq!(instant["status"], "succeeded");
+    assert_eq!(instant["fits"].as_array().unwrap().len(), 2);
+    srv.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn cancel_stops_within_a_generation() {
+    // a heartbeat far slower than a generation: the cancel must reach the fit directly
+    let srv = TestServer::start(Arc::new(PacedFitter::new(100)), None, |c| {
+        c.jobs.heartbeat = Duration::from_secs(3)
+    })
+    .await;
+    let sha = srv.upload_lambertian([0.3, 0.3, 0.3]).await;
+    // first job runs (long), second waits in the queue (one concurrent job)
+    let a = srv
+        .post_job_json(json!({"material": sha, "models": ["std"], "seed": 1000}))
+        .await;
+    let b = srv
+        .post_job_json(json!({"material": sha, "models": ["std"], "seed": 1001}))
+        .await;
+    let (a_id, b_id) = (a["id"].as_i64().unwrap(), b["id"].as_i64().unwrap());
+    srv.wait_job(a_id, Duration::from_secs(10), |j| j["status"] == "running")
+        .await;
+    tokio::time::sleep(Duration::from_millis(300)).await;
+
+    // queued: cancelled at once
+    let r = srv.delete(&format!("/v1/jobs/{b_id}")).await;
+    assert_eq!(r.status(), 200);
+    let bj: serde_json::Value = r.json().await.unwrap();
+    assert_eq!(bj["status"], "cancelled");
+
+    // running: 202, then cancelled within a generation (100 ms), well before a heartbeat (3 s)
+    let t0 = std::time::Instant::now();
+    let r = srv.delete(&format!("/v1/jobs/{a_id}")).await;
+    assert_eq!(r.status(), 202);
+    let aj: serde_json::Value = r.json().await.unwrap();
+    assert_eq!(aj["cancel_requested"], true);
+    let end = srv
+        .wait_job(a_id, Duration::from_secs(5), |j| j["status"] == "cancelled")
+        .await;
+    assert!(
+        t0.elapsed() < Duration::from_secs(1),
+        "took {:?}",
+        t0.elapsed()
+    );
+    assert_eq!(end["cancel_requested"], true);
+    let (_, table) = srv.get_json("/v1/fits").await;
+    assert_eq!(table["total"], 0, "a cancelled fit stores nothing");
+
+    // cancelling again is harmless; a cancelled job does not block a new identical request
+    let r = srv.delete(&format!("/v1/jobs/{a_id}")).await;
+    assert_eq!(r.status(), 200);
+    let r = srv
+        .post_job(json!({"material": sha, "models": ["std"], "seed": 1000}))
+        .await;
+    assert_eq!(r.status(), 202);
+    srv.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn cancelling_a_finished_job_is_409() {
+    let (srv, _, id) = server_with_ggx_fit().await;
+    assert_problem(
+        srv.delete(&format!("/v1/jobs/{id}")).await,
+        409,
+        "already succeeded",
+    )
+    .await;
+    srv.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn failed_attempts_retry_then_fail_with_the_error() {
+    let mut fitter = PacedFitter::new(10);
+    fitter.fail_first = 4;
+    let srv = TestServer::start(Arc::new(fitter), None, |c| c.jobs.max_attempts = 3).await;
+    let sha = srv.upload_lambertian([0.2; 3]).await;
+    // first job: 3 attempts, all fail (calls 1-3)
+    let a = srv
+        .post_job_json(json!({"material": sha, "models": ["ggx"]}))
+        .await;
+    let a = srv
+        .wait_job(a["id"].as_i64().unwrap(), Duration::from_secs(10), |j| {
+            j["status"] == "failed"
+        })
+        .await;
+    assert_eq!(a["attempts"], 3);
+    assert_eq!(a["error"], "induced failure 3");
+    // second job: call 4 fails, call 5 succeeds; the job succeeds on its second attempt
+    let b = srv
+        .post_job_json(json!({"material": sha, "models": ["ggx"]}))
+        .await;
+    assert_ne!(
+        b["id"], a["id"],
+        "a failed job does not shortcut a new request"
+    );
+    let b = srv
+        .wait_job(b["id"].as_i64().unwrap(), Duration::from_secs(10), |j| {
+            j["status"] == "succeeded"
+        })
+        .await;
+    assert_eq!(b["attempts"], 2);
+    assert_eq!(
+        b["error"], "induced failure 4",
+        "the earlier error stays on record"
+    );
+    srv.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn shutdown_puts_the_running_job_back_and_a_restart_finishes_it() {
+    let dir = Arc::new(tempfile::tempdir().unwrap());
+    let srv = TestServer::start(Arc::new(PacedFitter::new(50)), Some(dir.clone()), |_| {}).await;
+    let sha = srv.upload_lambertian([0.4; 3]).await;
+    let job = srv
+        .post_job_json(json!({"material": sha, "models": ["beckmann"], "seed": 60}))
+        .await;
+    let id = job["id"].as_i64().unwrap();
+    srv.wait_job(id, Duration::from_secs(10), |j| j["status"] == "running")
+        .await;
+    // an open SSE stream must not hold the shutdown up
+    let sse = srv.get(&format!("/v1/jobs/{id}/events")).await;
+    let took = srv.stop().await;
+    assert!(took < Duration::from_secs(10), "shutdown took {took:?}");
+    drop(sse);
+
+    let srv = TestServer::start(Arc::new(PacedFitter::new(5)), Some(dir), |_| {}).await;
+    let (_, j) = srv.get_json(&format!("/v1/jobs/{id}")).await;
+    assert_ne!(j["status"], "failed");
+    let j = srv
+        .wait_job(id, Duration::from_secs(10), |j| j["status"] == "succeeded")
+        .await;
+    assert_eq!(
+        j["attempts"], 1,
+        "a shutdown does not count as a failed attempt"
+    );
+    let (_, table) = srv.get_json("/v1/fits").await;
+    assert_eq!(table["total"], 1);
+    srv.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn demo_stores_a_synthesised_material_and_fits_it() {
+    let srv = TestServer::start(Arc::new(PacedFitter::new(5)), None, |c| c.demo = true).await;
+    let (_, list) = srv.get_json("/v1/materials").await;
+    assert_eq!(list["total"], 1);
+    let m = &list["items"][0];
+    assert!(m["name"].as_str().unwrap().starts_with("demo"));
+    assert_eq!(m["bytes"], MERL_BYTES);
+    let job = srv
+        .wait_job(1, Duration::from_secs(20), |j| j["status"] == "succeeded")
+        .await;
+    assert_eq!(job["material"], m["id"]);
+    assert_eq!(job["fits"].as_array().unwrap().len(), 4, "all four models");
+    srv.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn unknown_job_ids_are_404() {
+    let srv = paced_server().await;
+    for (path, needle) in [
+        ("/v1/jobs/12345", "no job 12345"),
+        ("/v1/jobs/abc", "positive integers"),
+        ("/v1/jobs/7/events", "no job 7"),
+    ] {
+        assert_problem(srv.get(path).await, 404, needle).await;
+    }
+    assert_problem(srv.delete("/v1/jobs/7").await, 404, "no job 7").await;
+    srv.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_job_on_a_missing_or_malformed_material_id_is_refused() {
+    let srv = paced_server().await;
+    for (material, status, needle) in [
+        (
+            "0".repeat(64),
+            404,
+            "upload it with POST /v1/materials first",
+        ),
+        ("abc".into(), 422, "must be a material id"),
+    ] {
+        let r = srv.post_job(json!({ "material": material })).await;
+        assert_problem(r, status, needle).await;
+    }
+    srv.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_invalid_job_request_is_422_with_the_reason() {
+    let srv = paced_server().await;
+    let sha = srv.upload_lambertian([0.2; 3]).await;
+    for (body, needle) in [
+        (
+            json!({"material": sha, "models": ["phong"]}),
+            "unknown variant `phong`",
+        ),
+        (json!({"material": sha, "models": []}), "`models` is empty"),
+        (
+            json!({"material": sha, "options": {"no_such": 1}}),
+            "unknown option `no_such`",
+        ),
+        (
+            json!({"material": sha, "colour": 1}),
+            "unknown field `colour`",
+        ),
+        (json!({"material": sha, "seed": -1}), "seed"),
+    ] {
+        assert_problem(srv.post_job(body).await, 422, needle).await;
+    }
+    srv.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_job_body_must_be_declared_json_and_parse() {
+    let srv = paced_server().await;
+    let c = &srv.client;
+    let r = c
+        .post(srv.url("/v1/jobs"))
+        .header("content-type", "application/json")
+        .body("{not json")
+        .send()
+        .await
+        .unwrap();
+    assert_problem(r, 400, "").await;
+    let r = c.post(srv.url("/v1/jobs")).body("{}").send().await.unwrap();
+    assert_problem(r, 415, "application/json").await;
+    srv.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_job_body_past_2_mib_is_413() {
+    let srv = paced_server().await;
+    let big = format!("{{\"material\":\"{}\"}}", "a".repeat(3 * 1024 * 1024));
+    let r = srv
+        .client
+        .post(srv.url("/v1/jobs"))
+        .header("content-type", "application/json")
+        .body(big)
+        .send()
+        .await
+        .unwrap();
+    // JSON bodies keep the 2 MiB default limit
+    assert_problem(r, 413, "larger than the 2 MiB allowed for JSON bodies").await;
+    srv.stop().await;
+}
