@@ -11,7 +11,8 @@ use serde::{Deserialize, Serialize};
 /// The two presets (docs/conventions.md, Presets).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
-#[derive(clap::ValueEnum)]
+#[derive(clap::ValueEnum, utoipa::ToSchema)]
+#[schema(description = "A preset name: `fast` (the default) or `paper` (the seed's GA).")]
 pub enum Preset {
     /// The default: reach the paper preset's ε or lower in the least time.
     #[default]
