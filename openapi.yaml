@@ -61,74 +61,62 @@ paths:
       operationId: list_fits
       parameters:
       - name: material
-        in: path
+        in: query
         description: Only this material (its sha256).
-        required: true
+        required: false
         schema:
-          type:
-          - string
-          - 'null'
+          type: string
           pattern: ^[0-9a-f]{64}$
       - name: model
-        in: path
+        in: query
         description: Only this model.
-        required: true
+        required: false
         schema:
-          oneOf:
-          - type: string
-            description: A model name.
-            enum:
-            - std
-            - ggx
-            - beckmann
-            - low
-          - type: 'null'
+          type: string
+          description: A model name.
+          enum:
+          - std
+          - ggx
+          - beckmann
+          - low
       - name: preset
-        in: path
+        in: query
         description: Only this preset.
-        required: true
+        required: false
         schema:
-          oneOf:
-          - type: string
-            description: 'A preset name: `fast` (the default) or `paper` (the seed''s GA).'
-            enum:
-            - fast
-            - paper
-          - type: 'null'
+          type: string
+          description: 'A preset name: `fast` (the default) or `paper` (the seed''s GA).'
+          enum:
+          - fast
+          - paper
       - name: limit
-        in: path
+        in: query
         description: Page size, 1–1000 (default 100).
-        required: true
+        required: false
         schema:
-          type:
-          - integer
-          - 'null'
+          type: integer
           format: int64
           maximum: 1000
           minimum: 1
       - name: offset
-        in: path
+        in: query
         description: Rows to skip (default 0).
-        required: true
+        required: false
         schema:
-          type:
-          - integer
-          - 'null'
+          type: integer
           format: int64
           maximum: 1000000000
           minimum: 0
       - name: format
-        in: path
+        in: query
         description: '`csv` for CSV (same as `Accept: text/csv`), `json` for JSON.'
-        required: true
+        required: false
         schema:
-          oneOf:
-          - type: string
-            description: Response format of the table.
-            enum:
-            - json
-            - csv
-          - type: 'null'
+          type: string
+          description: Response format of the table.
+          enum:
+          - json
+          - csv
       responses:
         '200':
           description: The table
@@ -355,24 +343,20 @@ paths:
       operationId: list_materials
       parameters:
       - name: limit
-        in: path
+        in: query
         description: Page size, 1–1000 (default 100).
-        required: true
+        required: false
         schema:
-          type:
-          - integer
-          - 'null'
+          type: integer
           format: int64
           maximum: 1000
           minimum: 1
       - name: offset
-        in: path
+        in: query
         description: Items to skip (default 0).
-        required: true
+        required: false
         schema:
-          type:
-          - integer
-          - 'null'
+          type: integer
           format: int64
           maximum: 1000000000
           minimum: 0
@@ -396,13 +380,11 @@ paths:
       operationId: upload_material
       parameters:
       - name: name
-        in: path
+        in: query
         description: A human name for the material (kept from the first upload of these bytes).
-        required: true
+        required: false
         schema:
-          type:
-          - string
-          - 'null'
+          type: string
           maxLength: 200
       requestBody:
         description: 'The MERL .binary file: a 12-byte header (int32 90, 90, 180) and 3 × 1,458,000 little-endian doubles, 34,992,012 bytes in all.'

@@ -27,6 +27,7 @@ pub enum Format {
 
 /// Query of `GET /v1/fits`.
 #[derive(Debug, Deserialize, IntoParams)]
+#[into_params(parameter_in = Query)]
 pub struct FitsQuery {
     /// Only this material (its sha256).
     #[param(pattern = "^[0-9a-f]{64}$")]

@@ -17,6 +17,7 @@ use utoipa::IntoParams;
 
 /// Query of `POST /v1/materials`.
 #[derive(Debug, Deserialize, IntoParams)]
+#[into_params(parameter_in = Query)]
 pub struct UploadQuery {
     /// A human name for the material (kept from the first upload of these bytes).
     #[param(max_length = 200)]
@@ -25,6 +26,7 @@ pub struct UploadQuery {
 
 /// Query of the list endpoints.
 #[derive(Debug, Deserialize, IntoParams)]
+#[into_params(parameter_in = Query)]
 pub struct PageQuery {
     /// Page size, 1–1000 (default 100).
     #[param(minimum = 1, maximum = 1000)]
