@@ -127,6 +127,12 @@ paths:
             text/csv:
               schema:
                 type: string
+        '400':
+          description: A query parameter the route does not take, with the ones it takes
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
         '422':
           description: Invalid request, with the reason
           content:
@@ -367,6 +373,12 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/MaterialPage'
+        '400':
+          description: A query parameter the route does not take, with the ones it takes
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
         '422':
           description: Invalid request, with the reason
           content:

@@ -73,3 +73,21 @@ async fn every_response_carries_a_request_id() {
     assert_eq!(r.headers()["x-request-id"], "abc-123");
     srv.stop().await;
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_unknown_query_parameter_is_a_400_naming_the_ones_the_route_takes() {
+    let srv = server().await;
+    assert_problem(
+        srv.get("/v1/fits?materal=x").await,
+        400,
+        "unknown query parameter 'materal': this route takes material, model, preset",
+    )
+    .await;
+    assert_problem(
+        srv.get("/v1/materials?limt=5").await,
+        400,
+        "unknown query parameter 'limt': this route takes limit, offset",
+    )
+    .await;
+    srv.stop().await;
+}

@@ -194,7 +194,9 @@ impl<T: Serialize> IntoResponse for Json<T> {
     }
 }
 
-/// `axum::extract::Query` whose rejections are 422 problems naming the bad parameter.
+/// `axum::extract::Query` whose rejections are problems naming the bad parameter: 400 for a
+/// parameter the route does not take (the query structs `deny_unknown_fields`), with the ones
+/// it takes, and 422 for a bad value.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Query<T>(pub T);
 
@@ -208,7 +210,29 @@ where
     async fn from_request_parts(parts: &mut Parts, state: &S) -> Result<Self, Self::Rejection> {
         match axum::extract::Query::<T>::from_request_parts(parts, state).await {
             Ok(axum::extract::Query(v)) => Ok(Query(v)),
-            Err(rej) => Err(ApiError::unprocessable(rej.body_text())),
+            Err(rej) => {
+                let text = rej.body_text();
+                match unknown_parameter(&text) {
+                    Some(detail) => Err(ApiError::new(StatusCode::BAD_REQUEST, detail)),
+                    None => Err(ApiError::unprocessable(text)),
+                }
+            }
         }
     }
+}
+
+/// The detail of a 400 for serde's "unknown field `x`, expected one of `a`, `b`" (or
+/// "expected `a`", "there are no fields"), naming the parameter and the ones the route takes.
+fn unknown_parameter(text: &str) -> Option<String> {
+    let rest = &text[text.find("unknown field `")? + "unknown field `".len()..];
+    let (name, expected) = rest.split_once('`')?;
+    let takes: Vec<&str> = expected.split('`').skip(1).step_by(2).collect();
+    Some(if takes.is_empty() {
+        format!("unknown query parameter '{name}': this route takes no query parameters")
+    } else {
+        format!(
+            "unknown query parameter '{name}': this route takes {}",
+            takes.join(", ")
+        )
+    })
 }

@@ -28,6 +28,7 @@ pub enum Format {
 /// Query of `GET /v1/fits`.
 #[derive(Debug, Deserialize, IntoParams)]
 #[into_params(parameter_in = Query)]
+#[serde(deny_unknown_fields)]
 pub struct FitsQuery {
     /// Only this material (its sha256).
     #[param(pattern = "^[0-9a-f]{64}$")]
@@ -72,6 +73,7 @@ fn wants_csv(format: Option<Format>, headers: &HeaderMap) -> bool {
             (FitPage = "application/json"),
             (String = "text/csv"),
         )),
+        (status = 400, description = "A query parameter the route does not take, with the ones it takes", body = Problem, content_type = "application/problem+json"),
         (status = 422, description = "Invalid request, with the reason", body = Problem, content_type = "application/problem+json"),
     )
 )]

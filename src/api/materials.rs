@@ -27,6 +27,7 @@ pub struct UploadQuery {
 /// Query of the list endpoints.
 #[derive(Debug, Deserialize, IntoParams)]
 #[into_params(parameter_in = Query)]
+#[serde(deny_unknown_fields)]
 pub struct PageQuery {
     /// Page size, 1–1000 (default 100).
     #[param(minimum = 1, maximum = 1000)]
@@ -186,6 +187,7 @@ pub async fn upload_material(
     params(PageQuery),
     responses(
         (status = 200, description = "OK", body = MaterialPage),
+        (status = 400, description = "A query parameter the route does not take, with the ones it takes", body = Problem, content_type = "application/problem+json"),
         (status = 422, description = "Invalid request, with the reason", body = Problem, content_type = "application/problem+json"),
     )
 )]
