@@ -6,41 +6,14 @@ mod service_support;
 
 use serde_json::json;
 use service_support::*;
-use std::process::Stdio;
 use std::time::{Duration, Instant};
-use tokio::io::{AsyncBufReadExt, BufReader};
 
-/// Start the binary on an ephemeral port; returns the child and its base URL (read from its
-/// start-up log line).
+/// Start the binary on an ephemeral port; returns the child and its base URL.
 async fn spawn_server(data: &std::path::Path) -> (tokio::process::Child, String) {
-    let mut child = tokio::process::Command::new(env!("CARGO_BIN_EXE_facetfit"))
-        .args(["serve", "--listen", "127.0.0.1:0"])
-        .env("FACETFIT_DATA_DIR", data)
-        .env("RUST_LOG", "info")
-        .env("NO_COLOR", "1")
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .kill_on_drop(true)
-        .spawn()
-        .expect("the facetfit binary starts");
-    let stderr = child.stderr.take().unwrap();
-    let mut lines = BufReader::new(stderr).lines();
-    let deadline = Instant::now() + Duration::from_secs(30);
-    let addr = loop {
-        let line = tokio::time::timeout_at(deadline.into(), lines.next_line())
-            .await
-            .expect("the server logs its address within 30 s")
-            .unwrap()
-            .expect("the server exited before listening");
-        if line.contains("facetfit serving")
-            && let Some(rest) = line.split("addr=").nth(1)
-        {
-            break rest.split_whitespace().next().unwrap().to_string();
-        }
-    };
-    // keep draining the log so the child never blocks on a full pipe
-    tokio::spawn(async move { while let Ok(Some(_)) = lines.next_line().await {} });
-    (child, format!("http://{addr}"))
+    match start_binary(data).await {
+        Started::Serving(child, base, _) => (*child, base),
+        Started::Exited(status, log) => panic!("the server exited ({status}): {log:?}"),
+    }
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

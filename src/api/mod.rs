@@ -317,6 +317,10 @@ pub async fn serve(
     fitter: Arc<dyn Fitter>,
     shutdown: impl std::future::Future<Output = ()> + Send + 'static,
 ) -> Result<(), ServeError> {
+    let addr = listener.local_addr()?;
+    // one process per data directory: taken before the migrations and the recovery, held until
+    // this function returns (and released by the kernel if the process dies)
+    let _lock = crate::store::DataDirLock::acquire(&cfg.data_dir, &addr.to_string())?;
     let store = Store::open(&cfg.data_dir).await?;
     let mut cfg = cfg;
     cfg.jobs.node_id = store.node_id()?;
@@ -335,7 +339,6 @@ pub async fn serve(
         sse_poll: cfg.sse_poll,
         upload_permits: Arc::new(tokio::sync::Semaphore::new(cfg.concurrent_uploads.max(1))),
     };
-    let addr = listener.local_addr()?;
     if cfg.demo {
         match crate::jobs::demo::seed(&state.store, &state.runner).await {
             Ok((sha, job)) => tracing::info!(

@@ -5,9 +5,11 @@
 //! stored as the strings and JSON the layers above hand in; this module decides no policy beyond
 //! the job queue's state transitions, which must be atomic and so live next to their SQL.
 
+mod lock;
 mod objects;
 mod queue;
 
+pub use lock::{DataDirLock, LOCK_FILE};
 pub use objects::is_sha256_hex;
 pub use queue::{JobStatus, NewJob, UnknownJobStatus};
 
@@ -36,6 +38,17 @@ pub enum StoreError {
     /// The operation conflicts with the current state (e.g. deleting a material a job runs on).
     #[error("{0}")]
     Conflict(String),
+    /// Another process holds the data directory's lock.
+    #[error(
+        "the data directory {data_dir} is in use by another facetfit process ({holder}); \
+         one process per data directory: stop it or choose another --data-dir"
+    )]
+    InUse {
+        /// The data directory.
+        data_dir: String,
+        /// Who holds it: PID and listen address.
+        holder: String,
+    },
     /// A blocking task panicked or was cancelled.
     #[error("background task failed: {0}")]
     Task(String),

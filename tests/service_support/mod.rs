@@ -13,6 +13,7 @@ use sha2::{Digest, Sha256};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
+use tokio::io::AsyncBufReadExt;
 
 /// Bytes of a MERL file.
 pub const MERL_BYTES: usize = facetfit::merl::FILE_BYTES;
@@ -357,4 +358,47 @@ pub async fn assert_problem(resp: reqwest::Response, status: u16, needle: &str) 
         detail.contains(needle),
         "detail {detail:?} does not mention {needle:?}"
     );
+}
+
+/// What became of a started `serve`.
+pub enum Started {
+    /// It serves at this base URL; the log lines so far.
+    Serving(Box<tokio::process::Child>, String, Vec<String>),
+    /// It exited with this status before serving; its whole log.
+    Exited(std::process::ExitStatus, Vec<String>),
+}
+
+/// Start the real binary on an ephemeral port over `data`; wait until it serves or exits.
+pub async fn start_binary(data: &std::path::Path) -> Started {
+    let mut child = tokio::process::Command::new(env!("CARGO_BIN_EXE_facetfit"))
+        .args(["serve", "--listen", "127.0.0.1:0"])
+        .env("FACETFIT_DATA_DIR", data)
+        .env("RUST_LOG", "info")
+        .env("NO_COLOR", "1")
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .kill_on_drop(true)
+        .spawn()
+        .expect("the facetfit binary starts");
+    let mut lines = tokio::io::BufReader::new(child.stderr.take().unwrap()).lines();
+    let deadline = Instant::now() + Duration::from_secs(60);
+    let mut log = Vec::new();
+    loop {
+        let line = tokio::time::timeout_at(deadline.into(), lines.next_line())
+            .await
+            .expect("the server serves or exits within 60 s")
+            .unwrap();
+        let Some(line) = line else {
+            let status = child.wait().await.unwrap();
+            return Started::Exited(status, log);
+        };
+        log.push(line.clone());
+        if line.contains("facetfit serving")
+            && let Some(rest) = line.split("addr=").nth(1)
+        {
+            let base = format!("http://{}", rest.split_whitespace().next().unwrap());
+            tokio::spawn(async move { while let Ok(Some(_)) = lines.next_line().await {} });
+            return Started::Serving(Box::new(child), base, log);
+        }
+    }
 }
