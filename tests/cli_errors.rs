@@ -3,6 +3,8 @@
 //! that names the parameter and its range. Only cases that tests/brdf_eval.rs and
 //! tests/merl_*.rs do not already cover are here. `info --json` is checked on a file built
 //! byte by byte in this test, whose statistics and lookups are computed here independently.
+//! `eval` and `score` with an STD γ far above its limit (docs/std-math.md §4) give Beckmann's
+//! values.
 
 use std::path::Path;
 use std::process::Command;
@@ -694,4 +696,74 @@ fn io_errors_are_not_printed_twice() {
     let (c, _, err) = run(&["info", d]);
     assert_eq!(c, 1, "{err}");
     assert_eq!(err.matches("os error").count(), 1, "{err}");
+}
+
+/// γ above the limit of docs/std-math.md §4 (1e7) is accepted by `eval` and `score` and gives
+/// Beckmann's values: G1 within 0.15/γ of Beckmann's (here equal), Λ equal to Beckmann's closed
+/// form e^(−z²)/(2√π z) − ½ erfc(z).
+#[test]
+fn eval_and_score_with_a_huge_gamma_give_beckmanns_values() {
+    let at = [
+        "--sigma",
+        "0.3",
+        "--ni",
+        "1.5",
+        "--rho",
+        "0.1",
+        "--ks",
+        "1,0.5,2",
+        "--theta-i",
+        "75",
+        "--theta-o",
+        "60",
+        "--phi-o",
+        "150",
+        "--json",
+    ];
+    let eval = |model: &[&str]| -> serde_json::Value {
+        let mut a = vec!["eval"];
+        a.extend_from_slice(model);
+        a.extend(at);
+        let (c, out, err) = run(&a);
+        assert_eq!(c, 0, "{a:?}: {err}");
+        assert!(!err.contains("panicked"), "{err}");
+        serde_json::from_str(&out).expect("JSON")
+    };
+    let beck = eval(&["--model", "beckmann"]);
+    // Λ(i) against the closed form, z = cot θi / σ
+    let z = 75f64.to_radians().cos() / (0.3 * 75f64.to_radians().sin());
+    let lam = (-z * z).exp() / (2.0 * std::f64::consts::PI.sqrt() * z)
+        - 0.5 * facetfit::brdf::special::erfc(z);
+    let got = beck["lambda_i"].as_f64().unwrap_or(f64::NAN);
+    assert!(((got - lam) / lam).abs() < 1e-12, "{got} vs {lam}");
+    for gamma in ["1e8", "1e10", "1e15", "1e100", "1e300"] {
+        let g: f64 = gamma.parse().expect("a number");
+        let v = eval(&["--model", "std", "--gamma", gamma]);
+        assert_eq!(v["params"]["gamma"].as_f64(), Some(g));
+        for k in ["D", "lambda_i", "lambda_o", "G1_i", "G1_o", "G", "F", "f"] {
+            assert_eq!(v[k], beck[k], "γ = {gamma}: {k}");
+        }
+        for k in ["G1_i", "G1_o"] {
+            let d = (v[k].as_f64().unwrap_or(f64::NAN) - beck[k].as_f64().unwrap_or(0.0)).abs();
+            assert!(d <= 0.15 / g, "γ = {gamma}: {k} differs by {d}");
+        }
+    }
+    // score: the same ε and RMSE as Beckmann's, on a hand-built file
+    let dir = tempfile::tempdir().expect("tempdir");
+    let file = write(dir.path(), "built.binary", &merl_bytes());
+    let score = |params: &str| -> serde_json::Value {
+        let p = write(dir.path(), "p.json", params.as_bytes());
+        let (c, out, err) = run(&["score", &file, "--params", &p, "--json"]);
+        assert_eq!(c, 0, "{params}: {err}");
+        serde_json::from_str(&out).expect("JSON")
+    };
+    let fields = r#""rho":[0.1,0.1,0.1],"ks":[1,0.5,2],"ni":1.5,"sigma":0.3"#;
+    let b = score(&format!(r#"{{"model":"beckmann",{fields}}}"#));
+    for gamma in ["1e8", "1e10", "1e15", "1e100", "1e300"] {
+        let s = score(&format!(r#"{{"model":"std",{fields},"gamma":{gamma}}}"#));
+        for k in ["eps", "rmse", "n_pairs"] {
+            assert_eq!(s[0][k], b[0][k], "γ = {gamma}: {k}");
+        }
+        assert!(s[0]["eps"].as_f64().is_some_and(f64::is_finite), "{s}");
+    }
 }

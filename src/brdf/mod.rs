@@ -19,7 +19,7 @@ mod vec3;
 
 pub use fresnel::{fresnel_dielectric, g_ts};
 pub use model::{CookTorrance, Low, Model, Smith, Terms};
-pub use ndf::{Beckmann, Distribution, Ggx, Std};
+pub use ndf::{Beckmann, Distribution, Ggx, STD_BECKMANN_ABOVE, Std};
 pub use params::{ModelKind, ModelParams, domain};
 pub use sample::pdf_reflected;
 pub use vec3::Vec3;

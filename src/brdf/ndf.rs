@@ -96,13 +96,23 @@ fn g1_from(v: Vec3, m: Vec3, lambda: f64) -> f64 {
     }
 }
 
+/// Above this γ, STD is evaluated by the Beckmann code path ([`Std::beckmann_path`]): D, Λ, G1
+/// and the samplers. Its own formulas hold to γ = 1e7 (G1 to 1.4e-10) but lose digits beyond
+/// about 1e10 (at γ = 1e18 Λ comes out 0.0053 where the true value is 2.3e-18), while Beckmann
+/// is within |ΔG1| ≲ 0.15/γ of STD there, below 1.5e-8. The `fast` preset snaps the same γ to
+/// Beckmann (t = 1/γ < 1e-7), so no fit changes (docs/std-math.md §4).
+pub const STD_BECKMANN_ABOVE: f64 = 1e7;
+
 /// The STD distribution (Student's t-distribution of slopes, Ribardière et al. 2017) with
 /// roughness (σx, σy) and shape γ > 3/2, with its per-γ constants precomputed so that Λ costs
-/// one log1p, one exp, two square roots and one continued fraction.
+/// one log1p, one exp, two square roots and one continued fraction. For γ above
+/// [`STD_BECKMANN_ABOVE`] it evaluates as Beckmann.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Std {
     r: Roughness,
     gamma: f64,
+    /// γ > [`STD_BECKMANN_ABOVE`]: D, Λ and the samplers are Beckmann's.
+    beckmann: bool,
     /// c = a = γ − 1.
     c: f64,
     inv_c: f64,
@@ -121,7 +131,8 @@ impl Std {
     /// normal incidence, so the models ([`crate::brdf::ModelParams::to_model`]) require
     /// γ > 3/2; the user-facing range γ ≤ 50 is
     /// [`crate::brdf::ModelParams::check_user_range`]. The Beckmann limit γ = ∞ is
-    /// [`Beckmann`], never a large γ.
+    /// [`Beckmann`]; a finite γ above [`STD_BECKMANN_ABOVE`] evaluates as Beckmann too, so
+    /// that G1 stays within 0.15/γ of Beckmann's for every finite γ accepted here.
     pub fn new(sigma_x: f64, sigma_y: f64, gamma: f64) -> Result<Self, BrdfError> {
         let r = Roughness::new(sigma_x, sigma_y)?;
         if !(gamma.is_finite() && gamma > 1.0) {
@@ -135,6 +146,7 @@ impl Std {
         Ok(Std {
             r,
             gamma,
+            beckmann: gamma > STD_BECKMANN_ABOVE,
             c,
             inv_c: 1.0 / c,
             k: gamma_half_ratio(gamma) / SQRT_PI,
@@ -165,6 +177,11 @@ impl Std {
     pub fn gamma(&self) -> f64 {
         self.gamma
     }
+    /// The Beckmann distribution of the same roughness when γ > [`STD_BECKMANN_ABOVE`], the
+    /// path this distribution is evaluated by; `None` otherwise.
+    pub fn beckmann_path(&self) -> Option<Beckmann> {
+        self.beckmann.then_some(Beckmann { r: self.r })
+    }
     /// g(γ) = √(γ−1) Γ(γ−3/2)/(2√π Γ(γ−1)): the grazing slope of Λ (Λ ≈ g/z − ½ as z → 0)
     /// and the weight of the VNDF sampler's second proposal.
     pub fn g_const(&self) -> f64 {
@@ -173,6 +190,9 @@ impl Std {
 
     /// The NDF D(m) = (1 + e/c)^(−γ) / (π σx σy m_z⁴), e = (m_x²/σx² + m_y²/σy²)/m_z².
     pub fn d(&self, m: Vec3) -> f64 {
+        if let Some(b) = self.beckmann_path() {
+            return b.d(m);
+        }
         // Lower hemisphere: no microfacet points there.
         if m.z <= 0.0 {
             return 0.0;
@@ -214,8 +234,11 @@ impl Std {
     /// Smith's Λ as a function of z alone (docs/std-math.md §3.3):
     /// Λ = g·x^(γ−3/2)/z − ½·I_x(γ−1, ½), x = c/(c+z²), with I_x from the continued fraction on
     /// whichever side of the switch point converges. Valid for z ∈ (0, ∞]; a fitter that caches
-    /// z per direction calls this directly.
+    /// z per direction calls this directly. Beckmann's Λ above [`STD_BECKMANN_ABOVE`].
     pub fn lambda_from_z(&self, z: f64) -> f64 {
+        if let Some(b) = self.beckmann_path() {
+            return b.lambda_from_z(z);
+        }
         // z ≤ 0 (or NaN) is at/below the horizon: complete masking.
         if z.is_nan() || z <= 0.0 {
             return f64::INFINITY;
@@ -710,6 +733,92 @@ mod tests {
         assert!(Std::new(0.3, 0.3, 1e7).is_ok());
         assert!(Ggx::new(-0.1, 0.3).is_err());
         assert!(Beckmann::new(0.3, f64::NAN).is_err());
+    }
+
+    /// (θ in degrees, the directions of the γ-limit checks): 0 to 89.9°, denser near grazing.
+    fn limit_thetas() -> Vec<f64> {
+        let mut t: Vec<f64> = (0..=85).map(f64::from).collect();
+        t.extend([85.5, 86.0, 87.0, 88.0, 89.0, 89.5, 89.9]);
+        t
+    }
+
+    #[test]
+    fn std_above_the_limit_evaluates_as_beckmann() {
+        // D against the closed form exp(−tan²θ/σ²)/(πσ² cos⁴θ), Λ and G1 against Beckmann's
+        // Λ = e^(−z²)/(2√π z) − ½ erfc(z); |ΔG1| must stay within 0.15/γ, and is 0 here.
+        for sigma in [0.005, 0.1, 0.3, 1.0] {
+            let b = Beckmann::isotropic(sigma).unwrap();
+            for gamma in [1e8, 1e10, 1e15, 1e18, 1e100, 1e300, f64::MAX] {
+                let s = Std::isotropic(sigma, gamma).unwrap();
+                assert!(s.beckmann_path().is_some(), "γ = {gamma:e}");
+                for th in limit_thetas() {
+                    let v = Vec3::from_spherical_deg(th, 0.0);
+                    // tan²θ and cos θ from the components, as D takes them
+                    let (t2, cz) = (v.x * v.x / (v.z * v.z), v.z);
+                    let d = (-t2 / (sigma * sigma)).exp() / (PI * sigma * sigma * cz.powi(4));
+                    // (below 1e-290 the exponential is subnormal: absolute agreement)
+                    let ok = rel(s.d(v), d) < 1e-12 || (d < 1e-290 && s.d(v) < 1e-290);
+                    assert!(
+                        ok,
+                        "σ {sigma} γ {gamma:e} θ {th}: D {:e} against {d:e}",
+                        s.d(v)
+                    );
+                    assert_eq!(s.d(v).to_bits(), b.d(v).to_bits());
+                    let z = cz / (sigma * v.x);
+                    let l = if th == 0.0 {
+                        0.0
+                    } else {
+                        (-z * z).exp() / (2.0 * SQRT_PI * z) - 0.5 * erfc(z)
+                    };
+                    assert!(
+                        (s.lambda(v) - l).abs() <= 1e-12 * l.max(1e-300) || (l < 1e-300),
+                        "σ {sigma} γ {gamma:e} θ {th}: Λ {} against {l}",
+                        s.lambda(v)
+                    );
+                    assert_eq!(s.lambda(v).to_bits(), b.lambda(v).to_bits());
+                    let dg = (s.g1(v, Vec3::N) - b.g1(v, Vec3::N)).abs();
+                    assert!(dg <= 0.15 / gamma, "γ {gamma:e} θ {th}: |ΔG1| {dg:e}");
+                }
+            }
+        }
+        // the limit itself is the last γ on the STD formulas
+        assert!(
+            Std::isotropic(0.3, STD_BECKMANN_ABOVE)
+                .unwrap()
+                .beckmann_path()
+                .is_none()
+        );
+    }
+
+    #[test]
+    fn std_below_the_limit_stays_within_0_15_over_gamma_of_beckmann() {
+        // docs/std-math.md §4: max |G1_STD − G1_B| ≈ 0.15/γ for large γ; the STD formulas (not
+        // Beckmann's) give it up to the limit, and at the switch the two paths meet within
+        // 1.5e-8.
+        let mut worst: f64 = 0.0;
+        for gamma in [1e2, 1e3, 1e4, 1e5, 1e6, 3e6, STD_BECKMANN_ABOVE] {
+            for sigma in [0.005, 0.3, 1.0] {
+                let s = Std::isotropic(sigma, gamma).unwrap();
+                let b = Beckmann::isotropic(sigma).unwrap();
+                assert!(s.beckmann_path().is_none());
+                for th in limit_thetas() {
+                    let v = Vec3::from_spherical_deg(th, 0.0);
+                    let dg = (s.g1(v, Vec3::N) - b.g1(v, Vec3::N)).abs();
+                    worst = worst.max(dg * gamma);
+                    assert!(
+                        dg <= 0.15 / gamma,
+                        "γ {gamma:e} σ {sigma} θ {th}: |ΔG1| {dg:e}"
+                    );
+                }
+            }
+        }
+        eprintln!("max γ·|G1_STD − G1_Beckmann| = {worst:.4}");
+        let above = Std::isotropic(0.3, STD_BECKMANN_ABOVE * (1.0 + f64::EPSILON)).unwrap();
+        let at = Std::isotropic(0.3, STD_BECKMANN_ABOVE).unwrap();
+        for th in limit_thetas() {
+            let v = Vec3::from_spherical_deg(th, 0.0);
+            assert!((at.g1(v, Vec3::N) - above.g1(v, Vec3::N)).abs() < 1.5e-8);
+        }
     }
 
     #[test]

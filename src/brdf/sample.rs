@@ -187,8 +187,12 @@ impl Std {
 
     /// A normal with pdf D(m)·m_z from two uniforms in [0, 1):
     /// r² = c·expm1(−log1p(−u2)/c) (the naive (1−u)^(1/(1−γ)) − 1 loses log10 γ digits),
-    /// (p, q) = (σx r cos 2πu1, σy r sin 2πu1), m = normalize(−p, −q, 1).
+    /// (p, q) = (σx r cos 2πu1, σy r sin 2πu1), m = normalize(−p, −q, 1). Beckmann's sampler
+    /// above [`super::STD_BECKMANN_ABOVE`], as D is.
     pub fn sample_ndf(&self, u1: f64, u2: f64) -> Vec3 {
+        if let Some(b) = self.beckmann_path() {
+            return b.sample_ndf(u1, u2);
+        }
         let c = self.gamma() - 1.0;
         let r2 = c * (-(-u2).ln_1p() / c).exp_m1();
         ndf_from_r2(self.sigma_x(), self.sigma_y(), r2, u1)
@@ -202,8 +206,12 @@ impl Std {
     ///
     /// For 1 < γ ≤ 3/2 (G1 = 0 off normal incidence) the visible distribution does not exist;
     /// the sampler then returns its limit as γ → 3/2⁺ (all mass on the horizon, τ → 0), and
-    /// the NDF sample at normal incidence, where Λ = 0.
+    /// the NDF sample at normal incidence, where Λ = 0. Above [`super::STD_BECKMANN_ABOVE`],
+    /// Beckmann's exact VNDF sampler, as D and Λ are Beckmann's there.
     pub fn sample_visible<R: Rng + ?Sized>(&self, v: Vec3, rng: &mut R) -> Vec3 {
+        if let Some(b) = self.beckmann_path() {
+            return b.sample_visible(v, rng);
+        }
         let (sx, sy) = (self.sigma_x(), self.sigma_y());
         let c = self.gamma() - 1.0;
         let ln_c = c.ln();
@@ -359,6 +367,28 @@ mod tests {
             let se = (k / f64::from(n)).sqrt();
             assert!((mean - k).abs() < 5.0 * se, "k={k}: mean {mean}");
             assert!((var / k - 1.0).abs() < 0.05, "k={k}: var {var}");
+        }
+    }
+
+    #[test]
+    fn std_above_the_limit_samples_as_beckmann() {
+        // the same random stream gives Beckmann's samples and pdfs, bit for bit
+        for gamma in [1e8, 1e15, 1e300] {
+            let s = Std::isotropic(0.2, gamma).unwrap();
+            let b = Beckmann::isotropic(0.2).unwrap();
+            let mut rs = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(3);
+            let mut rb = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(3);
+            for theta in [0.0, 30.0, 80.0, 89.9] {
+                let v = Vec3::from_spherical_deg(theta, 10.0);
+                for _ in 0..50 {
+                    let (ms, mb) = (s.sample_visible(v, &mut rs), b.sample_visible(v, &mut rb));
+                    assert_eq!((ms.x, ms.y, ms.z), (mb.x, mb.y, mb.z), "γ {gamma:e}");
+                    assert_eq!(s.pdf_visible(v, ms), b.pdf_visible(v, mb));
+                    let m = s.sample_ndf(0.3, 0.7);
+                    assert_eq!(m, b.sample_ndf(0.3, 0.7));
+                    assert_eq!(s.pdf_ndf(m), b.pdf_ndf(m));
+                }
+            }
         }
     }
 

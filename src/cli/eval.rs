@@ -6,7 +6,7 @@
 //! [`crate::brdf`]).
 
 use super::args;
-use crate::brdf::{ModelKind, ModelParams, Smith, Terms, Vec3};
+use crate::brdf::{ModelKind, ModelParams, STD_BECKMANN_ABOVE, Smith, Terms, Vec3};
 use crate::fit::SmithForm;
 use anyhow::{Context, bail};
 
@@ -136,7 +136,13 @@ pub fn evaluate(args: &EvalArgs) -> anyhow::Result<String> {
         bail!("the evaluation produced a non-finite value (please report this as a bug)");
     }
     if let Some(w) = &warning {
-        eprintln!("note: {w}; evaluated anyway (the model accepts any finite γ > 1.5)");
+        let how = match p.gamma {
+            Some(g) if g > STD_BECKMANN_ABOVE => {
+                "by the Beckmann path (γ above 1e7, docs/std-math.md §4)"
+            }
+            _ => "(the model accepts any finite γ > 1.5)",
+        };
+        eprintln!("note: {w}; evaluated anyway {how}");
     }
     if args.json {
         Ok(json(args, &p, smith, i, o, &t)?)

@@ -575,16 +575,23 @@ fn ct_into(
         return out.reference(|s| ct_reference(g, dist, ni, smith, lam, s));
     }
     match dist {
-        Distribution::Std(dd) => {
-            let (inv_s2, inv_norm) = iso_consts(dd.sigma_x());
-            let gamma = dd.gamma();
-            let d = StdD {
-                gamma,
-                k: inv_s2 * (1.0 / (gamma - 1.0)),
-                inv_norm,
-            };
-            ct_fast(g, dd, &d, ni, smith, lam, out)
-        }
+        // above the limit STD evaluates as Beckmann (docs/std-math.md §4), here as in the core
+        Distribution::Std(dd) => match dd.beckmann_path() {
+            Some(b) => {
+                let (inv_s2, inv_norm) = iso_consts(b.alpha_x());
+                ct_fast(g, &b, &BeckmannD { inv_s2, inv_norm }, ni, smith, lam, out)
+            }
+            None => {
+                let (inv_s2, inv_norm) = iso_consts(dd.sigma_x());
+                let gamma = dd.gamma();
+                let d = StdD {
+                    gamma,
+                    k: inv_s2 * (1.0 / (gamma - 1.0)),
+                    inv_norm,
+                };
+                ct_fast(g, dd, &d, ni, smith, lam, out)
+            }
+        },
         Distribution::Ggx(dd) => {
             let (inv_s2, inv_norm) = iso_consts(dd.alpha_x());
             ct_fast(g, dd, &GgxD { inv_s2, inv_norm }, ni, smith, lam, out)

@@ -87,7 +87,8 @@ fn cases() -> Vec<ModelParams> {
     let mut v = Vec::new();
     for &sigma in &[0.005, 0.05, 0.3, 1.0] {
         for &ni in &[1.0, 1.0001, 1.5, 3.0] {
-            for g in [1.5001, 1.6, 2.0, 3.0, 10.0, 50.0, 1e3, 1e7] {
+            // (1e8 and 1e300 are above the STD limit: Beckmann's path, docs/std-math.md §4)
+            for g in [1.5001, 1.6, 2.0, 3.0, 10.0, 50.0, 1e3, 1e7, 1e8, 1e300] {
                 v.push(ct(ModelKind::Std, ni, sigma, Some(g)));
             }
             v.push(ct(ModelKind::Ggx, ni, sigma, Some(2.0)));
@@ -201,6 +202,28 @@ fn reference_kernel_matches_the_model_core_to_1e_12() {
                 worst = worst.max(err(s[k], f) / bound(base, f));
             }
             assert!(worst <= 1.0, "{p:?} {smith:?}: {worst:e} of the bound");
+        }
+    }
+}
+
+#[test]
+fn std_above_its_limit_has_the_bits_of_beckmann() {
+    let (g, _) = set();
+    for smith in [Smith::Separable, Smith::HeightCorrelated] {
+        for sigma in [0.005, 0.3] {
+            for fast in [true, false] {
+                let b = shapes(&ct(ModelKind::Beckmann, 1.5, sigma, None), &g, smith, fast);
+                for gamma in [1e8, 1e15, 1e300] {
+                    let s = shapes(
+                        &ct(ModelKind::Std, 1.5, sigma, Some(gamma)),
+                        &g,
+                        smith,
+                        fast,
+                    );
+                    let same = s.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits());
+                    assert!(same, "γ {gamma:e} σ {sigma} {smith:?} fast {fast}");
+                }
+            }
         }
     }
 }
