@@ -219,31 +219,48 @@ pub(crate) struct SortedL1 {
 }
 
 impl SortedL1 {
-    /// Build from residuals r and shape s (s ≥ 0).
+    /// Build from residuals r and shape s (s ≥ 0). Where t = r/s overflows (a large r over a
+    /// tiny s: a spike, or a lobe's far tail) the point sorts first (−∞) or last (+∞) and its
+    /// term s·t of the prefix sums is r itself, its exact value: s·t = ±∞ would make every
+    /// evaluation ∞ or NaN. The finite points are sorted and summed exactly as without them.
     pub(crate) fn new(r: &[f64], s: &[f64]) -> Self {
         let mut zero_part = 0.0;
         let mut pts: Vec<(f64, f64)> = Vec::with_capacity(r.len());
+        // (s, r) of the points whose t is −∞, and of those whose t is +∞
+        let mut low: Vec<(f64, f64)> = Vec::new();
+        let mut high: Vec<(f64, f64)> = Vec::new();
         for (r, s) in r.iter().zip(s) {
             if *s > 0.0 {
-                pts.push((r / s, *s));
+                let t = r / s;
+                match t {
+                    f64::NEG_INFINITY => low.push((*s, *r)),
+                    f64::INFINITY => high.push((*s, *r)),
+                    _ => pts.push((t, *s)),
+                }
             } else {
                 zero_part += r.abs();
             }
         }
         pts.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
-        let mut cum_w = Vec::with_capacity(pts.len() + 1);
-        let mut cum_wt = Vec::with_capacity(pts.len() + 1);
+        let n = low.len() + pts.len() + high.len();
+        let mut t = Vec::with_capacity(n);
+        let mut cum_w = Vec::with_capacity(n + 1);
+        let mut cum_wt = Vec::with_capacity(n + 1);
         let (mut w, mut wt) = (0.0, 0.0);
         cum_w.push(0.0);
         cum_wt.push(0.0);
-        for (t, s) in &pts {
+        let below = low.iter().map(|&(s, r)| (f64::NEG_INFINITY, s, r));
+        let finite = pts.iter().map(|&(t, s)| (t, s, s * t));
+        let above = high.iter().map(|&(s, r)| (f64::INFINITY, s, r));
+        for (ti, s, st) in below.chain(finite).chain(above) {
+            t.push(ti);
             w += s;
-            wt += s * t;
+            wt += st;
             cum_w.push(w);
             cum_wt.push(wt);
         }
         SortedL1 {
-            t: pts.into_iter().map(|p| p.0).collect(),
+            t,
             cum_w,
             cum_wt,
             zero_part,

@@ -373,3 +373,21 @@ fn one_factor_and_sorted_evaluator_agree_with_direct_sums() {
         assert!((sorted.eval(x) - direct(x)).abs() < 1e-10 * direct(x).max(1.0));
     }
 }
+
+#[test]
+fn sorted_evaluator_takes_ratios_that_overflow() {
+    // r/s = ±1e320 overflows: a spike of ±1e160 over a shape value of 1e-160. The sums stay
+    // exact: Σ|r − b s| = 2e160 + the rest, as the direct sum gives it.
+    let (mut m, mut s) = data(500, 7, false);
+    m[3] = 1e160;
+    s[3] = 1e-160;
+    m[11] = -1e160;
+    s[11] = 1e-160;
+    let direct = |b: f64| l1(&m, &s, 0.0, b);
+    let sorted = SortedL1::new(&m, &s);
+    for x in [0.0, 0.3, 1.7, 10.0] {
+        let (got, want) = (sorted.eval(x), direct(x));
+        assert!(got.is_finite(), "{x}: {got}");
+        assert!((got - want).abs() <= 1e-14 * want, "{x}: {got} vs {want}");
+    }
+}
