@@ -54,6 +54,7 @@ pub(crate) fn fit_prepared(
             prep.n_candidates
         )));
     }
+    check_scale(prep, opts)?;
     let mut notes = warnings::data_notes(prep);
     let rho_fixed = fixed_rho(prep, opts, &mut notes);
     let coarse = (opts.preset == Preset::Fast && n >= fast::COARSE_MIN_PAIRS)
@@ -82,6 +83,35 @@ pub(crate) fn fit_prepared(
         .iter()
         .filter_map(|k| done.remove(k).map(|(f, _)| f))
         .collect())
+}
+
+/// Refuse data whose sums the fit cannot form: every sum of absolute deviations the fit takes
+/// (its L1 objective, ε) is at most Σ m plus the model's own sum, so with Σ m ≤ f64::MAX / 4 in
+/// every channel none of them can overflow (docs/conventions.md, Metrics). Beyond that the
+/// data are brighter than any parameter set in the bounds by hundreds of orders of magnitude.
+fn check_scale(prep: &Prepared, opts: &FitOptions) -> Result<(), FitError> {
+    let n = prep.geom.len();
+    for (c, m) in prep.m.iter().enumerate() {
+        let total = super::metrics::fixed_order_sum(n, |k| m[k]);
+        // (a sum of finite values ≥ 0: +∞ when it overflows, never NaN)
+        if total > f64::MAX / 4.0 {
+            let max = m.iter().copied().fold(0.0, f64::max);
+            let bd = &opts.bounds;
+            return Err(FitError::NotFittable(format!(
+                "the {} channel's measured values are too large to fit: they sum to more than \
+                 {:e} (a quarter of the largest double) over the sample set's {n} pairs, beyond \
+                 which the fit's sums of absolute deviations can overflow; the largest is {max:e} \
+                 1/sr. The bounds (rho ≤ {}, ks ≤ {}, A ≤ {}) cannot express data of this scale: \
+                 check the file's units",
+                crate::merl::CHANNELS[c],
+                f64::MAX / 4.0,
+                bd.rho_max,
+                bd.ks_max,
+                bd.a_max
+            )));
+        }
+    }
+    Ok(())
 }
 
 /// The seed's ρ rule when the options ask for it: a = ρ/π per channel from the measured values at

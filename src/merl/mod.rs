@@ -373,9 +373,26 @@ impl Merl {
         if valid == 0 {
             return Err(MerlError::NoValidCells);
         }
+        let chans = [r, g, b];
+        let mean = |c: usize| {
+            let m = sum[c] / valid as f64;
+            if m.is_finite() {
+                return m;
+            }
+            // the sum exceeds the double range (values near f64::MAX): again with every value
+            // scaled by 2^-32 (exact), which keeps a sum of 1,458,000 of them finite
+            let k = 2f64.powi(32);
+            let mut s = 0.0;
+            for cell in 0..CELLS {
+                if chans.iter().all(|ch| ch[cell] >= 0.0) {
+                    s += chans[c][cell] / k;
+                }
+            }
+            s / valid as f64 * k
+        };
         let raw: [ChannelStats; 3] = std::array::from_fn(|c| ChannelStats {
             min: min[c],
-            mean: sum[c] / valid as f64,
+            mean: mean(c),
             max: max[c],
         });
         let stats = MerlStats {
