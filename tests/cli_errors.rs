@@ -767,3 +767,39 @@ fn eval_and_score_with_a_huge_gamma_give_beckmanns_values() {
         assert!(s[0]["eps"].as_f64().is_some_and(f64::is_finite), "{s}");
     }
 }
+
+/// −0.0 typed by a user (or produced by a term) is printed as 0, in the JSON and in the table.
+#[test]
+fn eval_prints_no_negative_zero() {
+    let a = [
+        "eval",
+        "--model",
+        "ggx",
+        "--sigma",
+        "0.3",
+        "--ks",
+        "0",
+        "--rho=-0",
+        "--phi-i=-0",
+        "--phi-o=-0",
+        "--theta-i",
+        "0",
+        "--theta-o",
+        "0",
+        "--ni",
+        "1.5",
+    ];
+    for json in [true, false] {
+        let mut a = a.to_vec();
+        if json {
+            a.push("--json");
+        }
+        let (c, out, err) = run(&a);
+        assert_eq!(c, 0, "{err}");
+        let negative_zero = out
+            .split(|ch: char| ch.is_whitespace() || ",[](){}=°:\"".contains(ch))
+            .filter_map(|w| w.parse::<f64>().ok())
+            .any(|x| x == 0.0 && x.is_sign_negative());
+        assert!(!negative_zero, "{out}");
+    }
+}

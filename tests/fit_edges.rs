@@ -216,3 +216,31 @@ fn data_too_large_to_sum_are_scored_and_refused_by_the_fit_by_name() {
         other => panic!("expected a named error, got {other:?}"),
     }
 }
+
+#[test]
+fn black_and_lambertian_fits_print_no_negative_zero() {
+    // their specular factors solve to zero, which the solver can give as −0.0
+    for p in [
+        ct(ModelKind::Ggx, [0.0; 3], [0.0; 3], 1.5, 0.2, Some(2.0)),
+        ct(
+            ModelKind::Ggx,
+            [0.5, 0.4, 0.3],
+            [0.0; 3],
+            1.5,
+            0.2,
+            Some(2.0),
+        ),
+    ] {
+        let fits = fit(&synth(&p), &FitOptions::default()).expect("fitted");
+        for f in &fits {
+            let json = facetfit::cli::fit::fit_json(f).expect("JSON").to_string();
+            assert!(!json.contains("-0.0"), "{json}");
+            let q = &f.params;
+            let mut all: Vec<f64> = q.rho.to_vec();
+            all.extend(q.ks.or(q.a).into_iter().flatten());
+            all.extend([q.ni, f.eps, f.rmse]);
+            all.extend([q.sigma, q.gamma, q.b, q.c].into_iter().flatten());
+            assert!(all.iter().all(|x| x.is_sign_positive()), "{q:?}");
+        }
+    }
+}

@@ -210,6 +210,24 @@ impl ModelParams {
         }
     }
 
+    /// The same parameters with every −0.0 made +0.0 (x + 0.0 changes no other value, NaN
+    /// included): a factor solved to zero can come out as −0.0, and no output shows one.
+    pub fn without_negative_zeros(self) -> Self {
+        let z = |x: f64| x + 0.0;
+        let z3 = |v: [f64; 3]| v.map(z);
+        ModelParams {
+            model: self.model,
+            rho: z3(self.rho),
+            ks: self.ks.map(z3),
+            a: self.a.map(z3),
+            ni: z(self.ni),
+            sigma: self.sigma.map(z),
+            gamma: self.gamma.map(z),
+            b: self.b.map(z),
+            c: self.c.map(z),
+        }
+    }
+
     /// Validate every parameter against the model domain (docs/conventions.md, Bounds) and build
     /// the evaluable model, with the default separable Smith G.
     ///
@@ -403,6 +421,20 @@ mod tests {
         let mut bad = low;
         bad.sigma = Some(0.3);
         assert!(bad.to_model().unwrap_err().to_string().contains("sigma"));
+    }
+
+    #[test]
+    fn negative_zeros_become_positive_and_nothing_else_changes() {
+        let p = ModelParams::low([-0.0, 0.5, 0.0], [-0.0; 3], 1.5, -0.0, 2.0);
+        let q = p.clone().without_negative_zeros();
+        let s = serde_json::to_string(&q).unwrap();
+        assert!(!s.contains("-0"), "{s}");
+        assert_eq!(q, p, "−0.0 == +0.0, and every other value is unchanged");
+        let p = ct(ModelKind::Std, Some(1.6000000000000003));
+        assert_eq!(
+            serde_json::to_string(&p.clone().without_negative_zeros()).unwrap(),
+            serde_json::to_string(&p).unwrap()
+        );
     }
 
     #[test]

@@ -119,12 +119,13 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
 /// Evaluate and format (table or JSON), separated from printing for tests.
 pub fn evaluate(args: &EvalArgs) -> anyhow::Result<String> {
     let smith: Smith = args.smith.into();
-    let p = params(args)?;
+    // no −0.0 in the output: neither in the echoed inputs nor in the terms
+    let p = params(args)?.without_negative_zeros();
     let model = p.to_model_with(smith).context("invalid model parameters")?;
     let warning = p.check_user_range().err();
     let i = direction("i", args.theta_i, args.phi_i)?;
     let o = direction("o", args.theta_o, args.phi_o)?;
-    let Some(t) = model.eval_terms(i, o) else {
+    let Some(t) = model.eval_terms(i, o).map(positive_zeros) else {
         bail!("a direction is at or below the horizon");
     };
     let finite = t.f.iter().all(|v| v.is_finite())
@@ -151,6 +152,31 @@ pub fn evaluate(args: &EvalArgs) -> anyhow::Result<String> {
     }
 }
 
+/// x + 0.0: −0.0 becomes +0.0, every other value (NaN included) stays.
+fn pz(x: f64) -> f64 {
+    x + 0.0
+}
+
+fn pz3(v: Vec3) -> Vec3 {
+    Vec3::new(pz(v.x), pz(v.y), pz(v.z))
+}
+
+/// The terms with every −0.0 made +0.0.
+fn positive_zeros(t: Terms) -> Terms {
+    Terms {
+        h: pz3(t.h),
+        d: t.d.map(pz),
+        lambda_i: t.lambda_i.map(pz),
+        lambda_o: t.lambda_o.map(pz),
+        g1_i: t.g1_i.map(pz),
+        g1_o: t.g1_o.map(pz),
+        s: t.s.map(pz),
+        g: pz(t.g),
+        f_fresnel: pz(t.f_fresnel),
+        f: t.f.map(pz),
+    }
+}
+
 fn json(
     args: &EvalArgs,
     p: &ModelParams,
@@ -159,15 +185,15 @@ fn json(
     o: Vec3,
     t: &Terms,
 ) -> anyhow::Result<String> {
-    let v3 = |v: Vec3| [v.x, v.y, v.z];
+    let v3 = |v: Vec3| [pz(v.x), pz(v.y), pz(v.z)];
     let mut obj = serde_json::json!({
         "model": p.model.name(),
         "params": p,
         "smith": match smith { Smith::Separable => "separable", Smith::HeightCorrelated => "correlated" },
-        "theta_i": args.theta_i,
-        "phi_i": args.phi_i,
-        "theta_o": args.theta_o,
-        "phi_o": args.phi_o,
+        "theta_i": pz(args.theta_i),
+        "phi_i": pz(args.phi_i),
+        "theta_o": pz(args.theta_o),
+        "phi_o": pz(args.phi_o),
         "i": v3(i),
         "o": v3(o),
         "h": v3(t.h),
@@ -219,7 +245,10 @@ fn table(args: &EvalArgs, p: &ModelParams, smith: Smith, t: &Terms) -> String {
     let _ = writeln!(
         s,
         "i      theta = {}°  phi = {}°\no      theta = {}°  phi = {}°",
-        args.theta_i, args.phi_i, args.theta_o, args.phi_o
+        pz(args.theta_i),
+        pz(args.phi_i),
+        pz(args.theta_o),
+        pz(args.phi_o)
     );
     let _ = writeln!(s, "h      ({:.6}, {:.6}, {:.6})", t.h.x, t.h.y, t.h.z);
     let row = |s: &mut String, k: &str, v: Option<f64>| {

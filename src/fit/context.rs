@@ -276,7 +276,9 @@ impl Ctx<'_> {
         eps
     }
 
-    /// Params and score of a candidate, the score computed from the params as reported.
+    /// Params and score of a candidate, the score computed from the params as reported. This is
+    /// where every fitted parameter leaves the search, so −0.0 (a factor solved to zero) becomes
+    /// +0.0 here.
     pub(super) fn finish(&self, cand: &Candidate) -> Option<(ModelParams, Score)> {
         let bd = &self.opts.bounds;
         let rho: [f64; 3] = std::array::from_fn(|c| (cand.a[c] * PI).clamp(0.0, bd.rho_max));
@@ -295,7 +297,8 @@ impl Ctx<'_> {
                     _ => sh.gamma,
                 },
             ),
-        };
+        }
+        .without_negative_zeros();
         let mut sc = Scratch::default();
         if !sc.fill(cand.kind, sh, &self.prep.geom, self.smith) {
             return None;
