@@ -57,10 +57,6 @@ fn eval_rejects_each_bad_parameter_by_name_and_range() {
             vec!["--sigma", "0.3", "--rho", "0,0,-0.1"],
             vec!["rho (blue)", "[0, 1]"],
         ),
-        (
-            vec!["--sigma", "0.3", "--smith", "weird"],
-            vec!["--smith 'weird'", "separable"],
-        ),
     ];
     for (extra, needles) in cases {
         let mut a = eval_with(&std_);
@@ -68,6 +64,11 @@ fn eval_rejects_each_bad_parameter_by_name_and_range() {
         a.extend(DIRS);
         fails(&a, 1, &needles);
     }
+    // an unknown --smith is clap's usage error (the option is a ValueEnum), with the choices
+    let mut a = eval_with(&std_);
+    a.extend(["--sigma", "0.3", "--smith", "weird"]);
+    a.extend(DIRS);
+    fails(&a, 2, &["'weird'", "--smith", "separable"]);
     // ni, γ and the directions, each alone.
     let ct = ["--model", "std", "--sigma", "0.3", "--ks", "1"];
     let more: Vec<(Vec<&str>, Vec<&str>)> = vec![
