@@ -1,16 +1,18 @@
-//! Numerical edges of the inputs, end to end: a file with spikes of 1e160 is fitted and scored
+//! Numerical edges of the inputs, end to end. Factors beyond their bounds are fitted at the
+//! bounds with a warning that names them, and data far brighter than the bounds allow get the
+//! data-scale warning (docs/conventions.md, Bounds). A file with spikes of 1e160 is fitted and scored
 //! with finite figures (they scale with the spikes, checked against a file whose plain sums are
 //! finite); data near 1e-300 get a true RMSE, not 0; data too large to sum are scored, their
 //! file statistics are finite, and the fit refuses them with an error that says why.
 
 mod fit_common;
 
-use facetfit::brdf::{ModelKind, ModelParams};
+use facetfit::brdf::{CookTorrance, Ggx, Low, Model, ModelKind, ModelParams, Smith};
 use facetfit::fit::score::score_params;
 use facetfit::fit::{
     Comparison, FitError, FitOptions, Lookup, ModelFit, Preset, SampleSpec, SmithForm, fit_material,
 };
-use facetfit::merl::{self, Merl, Vec3};
+use facetfit::merl::{self, Merl, SynthOptions, Vec3};
 use fit_common::{ct, synth};
 use std::sync::atomic::AtomicBool;
 
@@ -242,5 +244,102 @@ fn black_and_lambertian_fits_print_no_negative_zero() {
             all.extend([q.sigma, q.gamma, q.b, q.c].into_iter().flatten());
             assert!(all.iter().all(|x| x.is_sign_positive()), "{q:?}");
         }
+    }
+}
+
+/// A table written from a model built directly (its factors may lie outside the domain).
+fn synth_model(m: Model) -> Merl {
+    Merl::from_fn(|i, o| m.eval(i, o), &SynthOptions::default()).expect("synthesis succeeds")
+}
+
+const SCALE_WARNING: &str = "the data's scale is outside what the bounds can express";
+
+#[test]
+fn factors_beyond_their_bounds_are_fitted_at_them_with_a_warning() {
+    let ct = |rho: f64, ks: f64| {
+        Model::CookTorrance(CookTorrance {
+            rho: [rho; 3],
+            ks: [ks; 3],
+            ni: 1.5,
+            dist: Ggx::isotropic(0.1).expect("valid").into(),
+            smith: Smith::Separable,
+        })
+    };
+    let low = Model::Low(Low {
+        rho: [0.1; 3],
+        a: [300.0; 3],
+        ni: 1.5,
+        b: 500.0,
+        c: 1.0,
+    });
+    // (data, model fitted, parameter at its bound, the bound): ρs = 5 > ks_max = 3,
+    // ρ = 1.2 > rho_max = 1, A = 300 > a_max = 100
+    let cases = [
+        (ct(0.1, 5.0), ModelKind::Ggx, "ks", 3.0),
+        (ct(1.2, 0.5), ModelKind::Ggx, "rho", 1.0),
+        (low, ModelKind::Low, "A", 100.0),
+    ];
+    for (model, kind, name, bound) in cases {
+        let opts = FitOptions {
+            models: vec![kind],
+            ..FitOptions::default()
+        };
+        let f = &fit(&synth_model(model), &opts).expect("fitted")[0];
+        let p = &f.params;
+        let v = match name {
+            "ks" => p.ks,
+            "A" => p.a,
+            _ => Some(p.rho),
+        }
+        .expect("the factor");
+        for (c, ch) in ["red", "green", "blue"].iter().enumerate() {
+            assert!((v[c] - bound).abs() <= 1e-4 * bound, "{name} {ch}: {p:?}");
+            let head = format!("{name} ({ch}) = {} is at its upper bound {bound} ", v[c]);
+            assert!(
+                f.warnings.iter().any(|w| w.starts_with(&head)),
+                "{head}: {:?}",
+                f.warnings
+            );
+        }
+        // a factor a little beyond its bound is not a matter of scale
+        assert!(
+            !f.warnings.iter().any(|w| w.contains(SCALE_WARNING)),
+            "{:?}",
+            f.warnings
+        );
+    }
+}
+
+#[test]
+fn a_file_scaled_by_1e6_gets_the_data_scale_warning() {
+    let base = synth(&glossy());
+    let bright = scaled(&base, 1e6);
+    let fits = fit(&bright, &FitOptions::default()).expect("fitted");
+    for f in &fits {
+        let p = &f.params;
+        assert_eq!(p.rho, [1.0; 3], "{p:?}");
+        let w = &f.warnings;
+        assert!(
+            w.iter()
+                .any(|w| w.starts_with("rho (red) = 1 is at its upper bound")),
+            "{w:?}"
+        );
+        let scale: Vec<&String> = w.iter().filter(|w| w.contains(SCALE_WARNING)).collect();
+        assert_eq!(scale.len(), 1, "{w:?}");
+        for ch in ["red", "green", "blue"] {
+            assert!(scale[0].contains(&format!("{ch}: ")), "{}", scale[0]);
+        }
+    }
+    // the same file unscaled: no factor at a bound, no scale warning (Löw's C may be at 2)
+    let fits = fit(&base, &FitOptions::default()).expect("fitted");
+    for f in &fits {
+        let factor = |w: &String| ["rho (", "ks (", "A ("].iter().any(|p| w.starts_with(p));
+        assert!(
+            !f.warnings
+                .iter()
+                .any(|w| factor(w) || w.contains(SCALE_WARNING)),
+            "{:?}",
+            f.warnings
+        );
     }
 }

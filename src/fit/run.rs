@@ -233,7 +233,7 @@ fn run_model(
         )));
     };
     let fit = ModelFit {
-        warnings: warnings::fit_warnings(ctx, &params, notes),
+        warnings: warnings::fit_warnings(ctx, &cand, &params, notes),
         params,
         eps: score.eps,
         rmse: score.rmse,
