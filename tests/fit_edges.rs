@@ -13,19 +13,8 @@ use facetfit::fit::{
     Comparison, FitError, FitOptions, Lookup, ModelFit, Preset, SampleSpec, SmithForm, fit_material,
 };
 use facetfit::merl::{self, Merl, SynthOptions, Vec3};
-use fit_common::{ct, synth};
+use fit_common::{black, ct, glossy, lambertian, synth};
 use std::sync::atomic::AtomicBool;
-
-fn glossy() -> ModelParams {
-    ct(
-        ModelKind::Std,
-        [0.1, 0.2, 0.05],
-        [1.0, 0.8, 0.6],
-        1.5,
-        0.1,
-        Some(3.0),
-    )
-}
 
 fn fit(merl: &Merl, opts: &FitOptions) -> Result<Vec<ModelFit>, FitError> {
     fit_material(merl, opts, &|_| {}, &AtomicBool::new(false))
@@ -222,17 +211,7 @@ fn data_too_large_to_sum_are_scored_and_refused_by_the_fit_by_name() {
 #[test]
 fn black_and_lambertian_fits_print_no_negative_zero() {
     // their specular factors solve to zero, which the solver can give as −0.0
-    for p in [
-        ct(ModelKind::Ggx, [0.0; 3], [0.0; 3], 1.5, 0.2, Some(2.0)),
-        ct(
-            ModelKind::Ggx,
-            [0.5, 0.4, 0.3],
-            [0.0; 3],
-            1.5,
-            0.2,
-            Some(2.0),
-        ),
-    ] {
+    for p in [black(), lambertian()] {
         let fits = fit(&synth(&p), &FitOptions::default()).expect("fitted");
         for f in &fits {
             let json = facetfit::cli::fit::fit_json(f).expect("JSON").to_string();

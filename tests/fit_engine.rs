@@ -11,7 +11,7 @@ use facetfit::fit::{
     fit_material,
 };
 use facetfit::merl::{self, Merl, SynthOptions};
-use fit_common::{ct, low, synth, synth_with};
+use fit_common::{black, ct, glossy, lambertian, low, synth, synth_with};
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -25,17 +25,6 @@ fn small_set() -> SampleSpec {
 
 fn run(merl: &Merl, opts: &FitOptions) -> Vec<ModelFit> {
     fit_material(merl, opts, &|_| {}, &AtomicBool::new(false)).expect("fit runs")
-}
-
-fn glossy() -> facetfit::brdf::ModelParams {
-    ct(
-        ModelKind::Std,
-        [0.1, 0.2, 0.05],
-        [1.0, 0.8, 0.6],
-        1.5,
-        0.1,
-        Some(3.0),
-    )
 }
 
 #[test]
@@ -305,10 +294,7 @@ fn assert_sane(fits: &[ModelFit], what: &str) {
 fn hard_inputs_give_finite_parameters_with_warnings_or_clear_errors() {
     let opts = FitOptions::default();
     // black
-    let black = synth_with(
-        &ct(ModelKind::Ggx, [0.0; 3], [0.0; 3], 1.5, 0.2, Some(2.0)),
-        &SynthOptions::default(),
-    );
+    let black = synth_with(&black(), &SynthOptions::default());
     let f = run(&black, &opts);
     assert_sane(&f, "black");
     assert!(
@@ -318,17 +304,7 @@ fn hard_inputs_give_finite_parameters_with_warnings_or_clear_errors() {
     );
     drop(black);
     // purely Lambertian
-    let lamb = synth_with(
-        &ct(
-            ModelKind::Ggx,
-            [0.5, 0.4, 0.3],
-            [0.0; 3],
-            1.5,
-            0.2,
-            Some(2.0),
-        ),
-        &SynthOptions::default(),
-    );
+    let lamb = synth_with(&lambertian(), &SynthOptions::default());
     let f = run(&lamb, &opts);
     assert_sane(&f, "lambertian");
     for fit in &f {

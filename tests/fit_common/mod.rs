@@ -18,6 +18,35 @@ pub fn ct(
     ModelParams::cook_torrance(model, rho, ks, ni, sigma, gamma)
 }
 
+/// The glossy STD material several fitting tests use (σ = 0.1, γ = 3, coloured factors).
+pub fn glossy() -> ModelParams {
+    ct(
+        ModelKind::Std,
+        [0.1, 0.2, 0.05],
+        [1.0, 0.8, 0.6],
+        1.5,
+        0.1,
+        Some(3.0),
+    )
+}
+
+/// A black GGX material (every factor 0).
+pub fn black() -> ModelParams {
+    ct(ModelKind::Ggx, [0.0; 3], [0.0; 3], 1.5, 0.2, Some(2.0))
+}
+
+/// A purely Lambertian material (ρ = 0.5, 0.4, 0.3, no specular lobe).
+pub fn lambertian() -> ModelParams {
+    ct(
+        ModelKind::Ggx,
+        [0.5, 0.4, 0.3],
+        [0.0; 3],
+        1.5,
+        0.2,
+        Some(2.0),
+    )
+}
+
 /// Löw parameters.
 pub fn low(rho: [f64; 3], a: [f64; 3], ni: f64, b: f64, c: f64) -> ModelParams {
     ModelParams::low(rho, a, ni, b, c)
