@@ -749,6 +749,16 @@ fn eval_and_score_with_a_huge_gamma_give_beckmanns_values() {
             assert!(d <= 0.15 / g, "γ = {gamma}: {k} differs by {d}");
         }
     }
+    // the table and the note print γ with an exponent and say which path evaluated it
+    let mut a = vec!["eval", "--model", "std", "--gamma", "1e300"];
+    a.extend(&at[..at.len() - 1]);
+    let (c, out, err) = run(&a);
+    assert_eq!(c, 0, "{err}");
+    assert!(out.contains("gamma = 1e300 "), "{out}");
+    assert!(
+        err.contains("gamma = 1e300 ") && err.contains("Beckmann path"),
+        "{err}"
+    );
     // score: the same ε and RMSE as Beckmann's, on a hand-built file
     let dir = tempfile::tempdir().expect("tempdir");
     let file = write(dir.path(), "built.binary", &merl_bytes());

@@ -24,11 +24,22 @@ pub use params::{ModelKind, ModelParams, domain};
 pub use sample::pdf_reflected;
 pub use vec3::Vec3;
 
+/// A number as messages and tables print it: the shortest form that round-trips, with an
+/// exponent from 1e16 on (where the plain form spells out every digit: γ = 1e300 would take
+/// 301 characters).
+pub fn display_number(x: &f64) -> String {
+    if x.is_finite() && x.abs() >= 1e16 {
+        format!("{x:e}")
+    } else {
+        x.to_string()
+    }
+}
+
 /// Why a parameter set or a distribution could not be built.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum BrdfError {
     /// A value outside its allowed range (or not finite).
-    #[error("parameter {name} = {value} is outside the allowed range {range}")]
+    #[error("parameter {name} = {} is outside the allowed range {range}", display_number(.value))]
     OutOfRange {
         /// The parameter, e.g. `sigma` or `rho (green)`.
         name: String,

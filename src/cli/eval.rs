@@ -229,7 +229,7 @@ fn table(args: &EvalArgs, p: &ModelParams, smith: Smith, t: &Terms) -> String {
             p.sigma.unwrap_or_default(),
             match (k, p.gamma) {
                 (ModelKind::Ggx, _) => "2".to_string(),
-                (_, Some(g)) => g.to_string(),
+                (_, Some(g)) => crate::brdf::display_number(&g),
                 (_, None) => "inf (Beckmann)".to_string(),
             },
             p.ni,
