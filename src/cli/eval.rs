@@ -6,7 +6,7 @@
 //! [`crate::brdf`]).
 
 use super::args;
-use crate::brdf::{ModelKind, ModelParams, Smith, Terms, Vec3};
+use crate::brdf::{ModelKind, ModelParams, STD_BECKMANN_ABOVE, Smith, Terms, Vec3};
 use crate::fit::SmithForm;
 use anyhow::{Context, bail};
 
@@ -119,12 +119,13 @@ pub fn run(args: EvalArgs) -> anyhow::Result<()> {
 /// Evaluate and format (table or JSON), separated from printing for tests.
 pub fn evaluate(args: &EvalArgs) -> anyhow::Result<String> {
     let smith: Smith = args.smith.into();
-    let p = params(args)?;
+    // no −0.0 in the output: neither in the echoed inputs nor in the terms
+    let p = params(args)?.without_negative_zeros();
     let model = p.to_model_with(smith).context("invalid model parameters")?;
     let warning = p.check_user_range().err();
     let i = direction("i", args.theta_i, args.phi_i)?;
     let o = direction("o", args.theta_o, args.phi_o)?;
-    let Some(t) = model.eval_terms(i, o) else {
+    let Some(t) = model.eval_terms(i, o).map(positive_zeros) else {
         bail!("a direction is at or below the horizon");
     };
     let finite = t.f.iter().all(|v| v.is_finite())
@@ -136,12 +137,43 @@ pub fn evaluate(args: &EvalArgs) -> anyhow::Result<String> {
         bail!("the evaluation produced a non-finite value (please report this as a bug)");
     }
     if let Some(w) = &warning {
-        eprintln!("note: {w}; evaluated anyway (the model accepts any finite γ > 1.5)");
+        let how = match p.gamma {
+            Some(g) if g > STD_BECKMANN_ABOVE => {
+                "by the Beckmann path (γ above 1e7, docs/std-math.md §4)"
+            }
+            _ => "(the model accepts any finite γ > 1.5)",
+        };
+        eprintln!("note: {w}; evaluated anyway {how}");
     }
     if args.json {
         Ok(json(args, &p, smith, i, o, &t)?)
     } else {
         Ok(table(args, &p, smith, &t))
+    }
+}
+
+/// x + 0.0: −0.0 becomes +0.0, every other value (NaN included) stays.
+fn pz(x: f64) -> f64 {
+    x + 0.0
+}
+
+fn pz3(v: Vec3) -> Vec3 {
+    Vec3::new(pz(v.x), pz(v.y), pz(v.z))
+}
+
+/// The terms with every −0.0 made +0.0.
+fn positive_zeros(t: Terms) -> Terms {
+    Terms {
+        h: pz3(t.h),
+        d: t.d.map(pz),
+        lambda_i: t.lambda_i.map(pz),
+        lambda_o: t.lambda_o.map(pz),
+        g1_i: t.g1_i.map(pz),
+        g1_o: t.g1_o.map(pz),
+        s: t.s.map(pz),
+        g: pz(t.g),
+        f_fresnel: pz(t.f_fresnel),
+        f: t.f.map(pz),
     }
 }
 
@@ -153,15 +185,15 @@ fn json(
     o: Vec3,
     t: &Terms,
 ) -> anyhow::Result<String> {
-    let v3 = |v: Vec3| [v.x, v.y, v.z];
+    let v3 = |v: Vec3| [pz(v.x), pz(v.y), pz(v.z)];
     let mut obj = serde_json::json!({
         "model": p.model.name(),
         "params": p,
         "smith": match smith { Smith::Separable => "separable", Smith::HeightCorrelated => "correlated" },
-        "theta_i": args.theta_i,
-        "phi_i": args.phi_i,
-        "theta_o": args.theta_o,
-        "phi_o": args.phi_o,
+        "theta_i": pz(args.theta_i),
+        "phi_i": pz(args.phi_i),
+        "theta_o": pz(args.theta_o),
+        "phi_o": pz(args.phi_o),
         "i": v3(i),
         "o": v3(o),
         "h": v3(t.h),
@@ -197,7 +229,7 @@ fn table(args: &EvalArgs, p: &ModelParams, smith: Smith, t: &Terms) -> String {
             p.sigma.unwrap_or_default(),
             match (k, p.gamma) {
                 (ModelKind::Ggx, _) => "2".to_string(),
-                (_, Some(g)) => g.to_string(),
+                (_, Some(g)) => crate::brdf::display_number(&g),
                 (_, None) => "inf (Beckmann)".to_string(),
             },
             p.ni,
@@ -213,7 +245,10 @@ fn table(args: &EvalArgs, p: &ModelParams, smith: Smith, t: &Terms) -> String {
     let _ = writeln!(
         s,
         "i      theta = {}°  phi = {}°\no      theta = {}°  phi = {}°",
-        args.theta_i, args.phi_i, args.theta_o, args.phi_o
+        pz(args.theta_i),
+        pz(args.phi_i),
+        pz(args.theta_o),
+        pz(args.phi_o)
     );
     let _ = writeln!(s, "h      ({:.6}, {:.6}, {:.6})", t.h.x, t.h.y, t.h.z);
     let row = |s: &mut String, k: &str, v: Option<f64>| {
