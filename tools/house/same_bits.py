@@ -8,8 +8,9 @@ fits all four models with the `fast` preset and, on three of them, with a reduce
 preset (population 300, 8 generations), with both binaries, and compares every field of
 `fit --json` except the wall time: ε, RMSE, N, evaluations, warnings, options and every
 parameter must be equal as JSON text (serde prints the shortest representation that
-round-trips, so equal text is equal bits). Prints one line per material and preset, then
-'N passed, N failed'; exits 1 on any difference.
+round-trips, so equal text is equal bits). With --ignore FIELD (repeatable) those fields are
+left out too, e.g. --ignore warnings across a change that adds warnings. Prints one line per
+material and preset, then 'N passed, N failed'; exits 1 on any difference.
 """
 import argparse
 import json
@@ -22,12 +23,13 @@ ROOT = pathlib.Path(__file__).resolve().parents[2]
 PAPER = ["chrome", "blue-acrylic", "pvc"]
 
 
-def fits(binary, merl, extra):
+def fits(binary, merl, extra, ignore):
     out = subprocess.run([binary, "fit", str(merl), "--json", *extra],
                          check=True, capture_output=True, text=True).stdout
     rows = json.loads(out)
     for r in rows:
-        r.pop("wall_s", None)
+        for field in ["wall_s", *ignore]:
+            r.pop(field, None)
     return rows
 
 
@@ -36,6 +38,7 @@ def main():
     ap.add_argument("before")
     ap.add_argument("after")
     ap.add_argument("--work", default=None)
+    ap.add_argument("--ignore", action="append", default=[])
     a = ap.parse_args()
     work = pathlib.Path(a.work or tempfile.mkdtemp(prefix="same-bits-"))
     work.mkdir(parents=True, exist_ok=True)
@@ -50,7 +53,7 @@ def main():
             runs.append(("paper", ["--preset", "paper", "--population", "300",
                                    "--generations", "8"]))
         for name, extra in runs:
-            b, c = fits(a.before, merl, extra), fits(a.after, merl, extra)
+            b, c = fits(a.before, merl, extra, a.ignore), fits(a.after, merl, extra, a.ignore)
             same = json.dumps(b, sort_keys=True) == json.dumps(c, sort_keys=True)
             eps = " ".join(f"{r['params']['model'] if 'params' in r else r.get('model')}={r['eps']:.6e}"
                            for r in c)
