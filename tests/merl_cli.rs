@@ -1,33 +1,15 @@
 //! `facetfit synth` and `facetfit info`, run as the real binary on files in a tempdir.
 //! The NBRDF check reads `data/nbrdf/` of this crate (the networks ship with the repository).
 
-use std::path::PathBuf;
+mod merl_common;
+
+use merl_common::nbrdf;
 use std::process::Command;
 
 use sha2::Digest;
 
 fn facetfit() -> Command {
     Command::new(env!("CARGO_BIN_EXE_facetfit"))
-}
-
-/// The NBRDF networks that ship with the crate.
-const NBRDF_DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/data/nbrdf");
-
-/// A network of `data/nbrdf/`; a missing file is a broken checkout, not a reason to skip.
-fn nbrdf(name: &str) -> PathBuf {
-    let dir = PathBuf::from(NBRDF_DIR);
-    assert!(
-        dir.is_dir(),
-        "{} is missing: the NBRDF networks ship with the repository (data/nbrdf/README.md)",
-        dir.display()
-    );
-    let path = dir.join(name);
-    assert!(
-        path.is_file(),
-        "{} is missing from data/nbrdf/",
-        path.display()
-    );
-    path
 }
 
 fn run_ok(cmd: &mut Command) -> String {

@@ -1,29 +1,11 @@
 //! NBRDF networks: the README's check value, and malformed network files refused by name.
 //! The check value reads `data/nbrdf/` of this crate (the networks ship with the repository).
 
-use std::path::PathBuf;
+mod merl_common;
+
+use merl_common::nbrdf;
 
 use facetfit::merl::{Nbrdf, NbrdfError};
-
-/// The NBRDF networks that ship with the crate.
-const NBRDF_DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/data/nbrdf");
-
-/// A network of `data/nbrdf/`; a missing file is a broken checkout, not a reason to skip.
-fn nbrdf(name: &str) -> PathBuf {
-    let dir = PathBuf::from(NBRDF_DIR);
-    assert!(
-        dir.is_dir(),
-        "{} is missing: the NBRDF networks ship with the repository (data/nbrdf/README.md)",
-        dir.display()
-    );
-    let path = dir.join(name);
-    assert!(
-        path.is_file(),
-        "{} is missing from data/nbrdf/",
-        path.display()
-    );
-    path
-}
 
 #[test]
 fn blue_acrylic_gives_the_readme_check_value() {
