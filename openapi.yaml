@@ -56,8 +56,9 @@ paths:
       tags:
       - fits
       summary: |-
-        The fits table: ρ, specular factor (ρs or A), ni, σ, γ (or B, C), ε, RMSE, N, wall time and
-        evaluations per (material, model, preset), as JSON or CSV.
+        The fits table: ρ, specular factor (ρs or A), ni, σ, γ (or B, C), ε, RMSE, N, wall time,
+        evaluations, seed and options key per fit, as JSON or CSV, filtered by material, model,
+        preset, seed, options key and job.
       operationId: list_fits
       parameters:
       - name: material
@@ -89,6 +90,30 @@ paths:
           enum:
           - fast
           - paper
+      - name: seed
+        in: query
+        description: Only fits with this seed.
+        required: false
+        schema:
+          type: integer
+          format: int64
+          maximum: 18446744073709551615
+          minimum: 0
+      - name: options_key
+        in: query
+        description: Only fits that ran with these options (the `options_key` of a row).
+        required: false
+        schema:
+          type: string
+          pattern: ^[0-9a-f]{12}$
+      - name: job
+        in: query
+        description: Only fits stored by this job.
+        required: false
+        schema:
+          type: integer
+          format: int64
+          minimum: 1
       - name: limit
         in: query
         description: Page size, 1–1000 (default 100).
@@ -167,6 +192,69 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
   /v1/jobs:
+    get:
+      tags:
+      - jobs
+      summary: |-
+        Jobs, newest first, filtered by status and material. Pages follow `next_cursor`, so a page
+        boundary does not move when new jobs arrive.
+      operationId: list_jobs
+      parameters:
+      - name: status
+        in: query
+        description: Only jobs in this status.
+        required: false
+        schema:
+          type: string
+          description: 'Status of a job: `queued → running → succeeded | failed | cancelled`, and `running → queued` on a retry, a shutdown or an expired lease.'
+          enum:
+          - queued
+          - running
+          - succeeded
+          - failed
+          - cancelled
+      - name: material
+        in: query
+        description: Only jobs of this material (its sha256).
+        required: false
+        schema:
+          type: string
+          pattern: ^[0-9a-f]{64}$
+      - name: limit
+        in: query
+        description: Page size, 1–1000 (default 100).
+        required: false
+        schema:
+          type: integer
+          format: int64
+          maximum: 1000
+          minimum: 1
+      - name: cursor
+        in: query
+        description: 'Where the page starts: the `next_cursor` of the previous page (omit for the newest).'
+        required: false
+        schema:
+          type: string
+          pattern: ^[0-9]{1,19}$
+      responses:
+        '200':
+          description: OK
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/JobPage'
+        '400':
+          description: A query parameter the route does not take, with the ones it takes
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '422':
+          description: Invalid request, with the reason
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
     post:
       tags:
       - jobs
@@ -450,6 +538,12 @@ paths:
             application/problem+json:
               schema:
                 $ref: '#/components/schemas/Problem'
+        '415':
+          description: A Content-Type other than application/octet-stream
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
         '422':
           description: Not a valid MERL file, with the reason
           content:
@@ -509,6 +603,34 @@ paths:
             application/problem+json:
               schema:
                 $ref: '#/components/schemas/Problem'
+  /v1/options/{key}:
+    get:
+      tags:
+      - fits
+      summary: |-
+        The options a fit ran with, by the fit's `options_key`: every option with its default
+        filled in, without the model list.
+      operationId: get_options
+      parameters:
+      - name: key
+        in: path
+        description: An options key, as in a fit's options_key
+        required: true
+        schema:
+          type: string
+      responses:
+        '200':
+          description: OK
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/OptionsView'
+        '404':
+          description: No such resource
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
 components:
   schemas:
     Fit:
@@ -529,8 +651,11 @@ components:
       - wall_s
       - evaluations
       - warnings
+      - seed
+      - options_key
       - options
       - created_at_ms
+      - links
       properties:
         B:
           type:
@@ -572,6 +697,9 @@ components:
           - 'null'
           format: int64
           description: The job that produced it.
+        links:
+          $ref: '#/components/schemas/FitLinks'
+          description: Related resources.
         material:
           type: string
           description: The material's id.
@@ -589,6 +717,11 @@ components:
         options:
           type: object
           description: The options the fit ran with (without the model list).
+        options_key:
+          type: string
+          description: |-
+            A short name of the options the fit ran with: fits with equal keys ran with equal
+            options (`GET /v1/options/{key}` shows them, `?options_key=` filters by them).
         preset:
           $ref: '#/components/schemas/Preset'
           description: Preset.
@@ -602,6 +735,12 @@ components:
           type: number
           format: double
           description: RMSE (seed eq. 5).
+        seed:
+          type: integer
+          format: int64
+          description: The seed of every random stream of the fit.
+          maximum: 18446744073709551615
+          minimum: 0
         sigma:
           type:
           - number
@@ -626,6 +765,28 @@ components:
           items:
             type: string
           description: Warnings of the fit.
+    FitLinks:
+      type: object
+      description: Links of a fit.
+      required:
+      - self
+      - options
+      - material
+      properties:
+        job:
+          type:
+          - string
+          - 'null'
+          description: The job that stored it (null for a fit without one).
+        material:
+          type: string
+          description: Its material.
+        options:
+          type: string
+          description: Its options, in full.
+        self:
+          type: string
+          description: This fit.
     FitPage:
       type: object
       description: A page of fits.
@@ -681,7 +842,7 @@ components:
         attempts:
           type: integer
           format: int64
-          description: Claims so far.
+          description: Claims so far (each one a run of the fit).
         cancel_requested:
           type: boolean
           description: A cancel was requested and the worker will stop within one generation.
@@ -705,7 +866,9 @@ components:
           items:
             type: integer
             format: int64
-          description: Ids of the stored fits of this request (when succeeded).
+          description: |-
+            Ids of the request's stored fits: those reused from earlier jobs and those this job
+            stored so far.
         id:
           type: integer
           format: int64
@@ -736,7 +899,9 @@ components:
         progress:
           oneOf:
           - $ref: '#/components/schemas/JobProgress'
-            description: Progress of the running fit (persisted every second or so).
+            description: |-
+              Progress of the running fit (persisted every second or so); null once the job has
+              ended, when `summary` says how it ended.
           - type: 'null'
         started_at_ms:
           type:
@@ -747,6 +912,11 @@ components:
         status:
           $ref: '#/components/schemas/JobStatus'
           description: Status.
+        summary:
+          oneOf:
+          - $ref: '#/components/schemas/JobSummary'
+            description: What a finished job did; null while it is queued or running.
+          - type: 'null'
     JobLinks:
       type: object
       description: Links of a job.
@@ -768,6 +938,27 @@ components:
         self:
           type: string
           description: This job.
+    JobPage:
+      type: object
+      description: A page of jobs, newest first.
+      required:
+      - items
+      - limit
+      properties:
+        items:
+          type: array
+          items:
+            $ref: '#/components/schemas/Job'
+          description: The jobs.
+        limit:
+          type: integer
+          format: int64
+          description: Page size used.
+        next_cursor:
+          type:
+          - string
+          - 'null'
+          description: Pass as `cursor` for the next page; null on the last page.
     JobProgress:
       type: object
       description: Progress of a running fit.
@@ -847,6 +1038,44 @@ components:
       - succeeded
       - failed
       - cancelled
+    JobSummary:
+      type: object
+      description: The final account of a finished job (succeeded, failed or cancelled).
+      required:
+      - fitted
+      - unfitted
+      - evaluations
+      properties:
+        best_eps:
+          type:
+          - number
+          - 'null'
+          format: double
+          description: Lowest ε among the request's stored fits (null when none is stored).
+        evaluations:
+          type: integer
+          format: int64
+          description: Model evaluations spent by the fits this job stored.
+        fitted:
+          type: array
+          items:
+            $ref: '#/components/schemas/ModelKind'
+          description: |-
+            Models of the request whose fits are stored under its options (by this job or reused
+            from an earlier one).
+        seconds:
+          type:
+          - number
+          - 'null'
+          format: double
+          description: |-
+            From the first claim to the end, s (null when the job never ran: cancelled while
+            queued, or born succeeded with every model stored).
+        unfitted:
+          type: array
+          items:
+            $ref: '#/components/schemas/ModelKind'
+          description: Models of the request without a stored fit (a failed or cancelled job's remainder).
     Material:
       type: object
       description: A stored material.
@@ -922,6 +1151,43 @@ components:
       - ggx
       - beckmann
       - low
+    OptionsLinks:
+      type: object
+      description: Links of an option set.
+      required:
+      - self
+      - fits
+      properties:
+        fits:
+          type: string
+          description: The fits that ran with it.
+        self:
+          type: string
+          description: This option set.
+    OptionsView:
+      type: object
+      description: '`GET /v1/options/{key}`: an option set by its key.'
+      required:
+      - options_key
+      - seed
+      - options
+      - links
+      properties:
+        links:
+          $ref: '#/components/schemas/OptionsLinks'
+          description: Related resources.
+        options:
+          type: object
+          description: The normalised options (every default filled in), without the model list.
+        options_key:
+          type: string
+          description: The key.
+        seed:
+          type: integer
+          format: int64
+          description: The seed.
+          maximum: 18446744073709551615
+          minimum: 0
     Preset:
       type: string
       description: 'A preset name: `fast` (the default) or `paper` (the seed''s GA).'

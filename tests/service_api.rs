@@ -49,10 +49,19 @@ async fn an_unknown_route_is_a_404_problem() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_wrong_method_is_a_405_problem_naming_the_allowed_ones() {
     let srv = server().await;
+    let r = srv.client.put(srv.url("/v1/jobs")).send().await.unwrap();
+    assert_eq!(r.headers()["allow"], "GET,HEAD,POST");
     assert_problem(
-        srv.client.put(srv.url("/v1/jobs")).send().await.unwrap(),
+        r,
         405,
-        "PUT is not allowed on /v1/jobs",
+        "PUT is not allowed on /v1/jobs; it takes GET, HEAD, POST",
+    )
+    .await;
+    let r = srv.client.post(srv.url("/v1/fits/1")).send().await.unwrap();
+    assert_problem(
+        r,
+        405,
+        "POST is not allowed on /v1/fits/1; it takes GET, HEAD",
     )
     .await;
     srv.stop().await;

@@ -1,5 +1,6 @@
 //! `/v1/fits` on a real server: the results table as JSON (content, one fit, filters and pages)
-//! and as CSV (by `Accept` and by `?format=csv`), and the refused queries with their messages.
+//! and as CSV (by `Accept` and by `?format=csv`), fits told apart by seed and options key, and
+//! the refused queries with their messages.
 //! Each test reads the three-fit table of [`TestServer::three_fits`], fitted by the paced
 //! fitter of tests/service_support, whose ρ is read off the file.
 
@@ -130,6 +131,75 @@ async fn the_csv_table_has_a_header_and_a_row_per_fit() {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn fits_with_other_seeds_are_told_apart_filtered_and_their_options_resolved() {
+    let srv = TestServer::start(Arc::new(PacedFitter::new(5)), None, |_| {}).await;
+    let sha = srv.upload_lambertian(TABLE_RHO).await;
+    let mut jobs = Vec::new();
+    for seed in [1, 2] {
+        let job = srv
+            .fit_to_success(serde_json::json!({"material": sha, "models": ["ggx"], "seed": seed}))
+            .await;
+        jobs.push(job["id"].as_i64().unwrap());
+    }
+    let (_, table) = srv.get_json(&format!("/v1/fits?material={sha}")).await;
+    let rows = table["items"].as_array().unwrap();
+    assert_eq!(rows.len(), 2);
+    assert_eq!(
+        (rows[0]["seed"].as_u64(), rows[1]["seed"].as_u64()),
+        (Some(1), Some(2))
+    );
+    let keys: Vec<&str> = rows
+        .iter()
+        .map(|f| f["options_key"].as_str().unwrap())
+        .collect();
+    assert_ne!(keys[0], keys[1], "other options, other keys");
+    for (row, key) in rows.iter().zip(&keys) {
+        assert_eq!(key.len(), 12);
+        // the key resolves to the very options the row shows
+        let (s, opts) = srv
+            .get_json(row["links"]["options"].as_str().unwrap())
+            .await;
+        assert_eq!(s, 200);
+        assert_eq!(opts["options_key"], *key);
+        assert_eq!(opts["options"], row["options"]);
+        assert_eq!(opts["seed"], row["seed"]);
+        let (_, by_link) = srv.get_json(opts["links"]["fits"].as_str().unwrap()).await;
+        assert_eq!(by_link["items"][0]["id"], row["id"]);
+    }
+    // each filter picks out one row
+    for query in [
+        "seed=2".to_string(),
+        format!("options_key={}", keys[1]),
+        format!("job={}", jobs[1]),
+    ] {
+        let (_, t) = srv.get_json(&format!("/v1/fits?{query}")).await;
+        assert_eq!(t["total"], 1, "{query}");
+        assert_eq!(t["items"][0]["id"], rows[1]["id"], "{query}");
+    }
+    let (_, none) = srv.get_json("/v1/fits?seed=3&model=ggx").await;
+    assert_eq!(none["total"], 0);
+    // the CSV rows differ in the same cells
+    let csv = srv
+        .get_text(&format!("/v1/fits?material={sha}&format=csv"))
+        .await;
+    let lines: Vec<Vec<&str>> = csv.lines().map(|l| l.split(',').collect()).collect();
+    let col = |n: &str| lines[0].iter().position(|h| *h == n).unwrap();
+    for (line, (row, key)) in lines[1..].iter().zip(rows.iter().zip(&keys)) {
+        assert_eq!(line[col("seed")], row["seed"].to_string());
+        assert_eq!(line[col("options_key")], *key);
+        assert_eq!(line[col("job_id")], row["job_id"].to_string());
+    }
+    assert_problem(
+        srv.get("/v1/options/abc").await,
+        404,
+        "12 lowercase hex digits",
+    )
+    .await;
+    assert_problem(srv.get("/v1/options/000000000000").await, 404, "no options").await;
+    srv.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn an_invalid_table_query_is_422_naming_the_parameter() {
     let srv = TestServer::start(Arc::new(PacedFitter::new(100)), None, |_| {}).await;
     for (query, needle) in [
@@ -138,6 +208,12 @@ async fn an_invalid_table_query_is_422_naming_the_parameter() {
         ("model=phong", "model"),
         ("material=zz", "sha256"),
         ("format=xml", "format"),
+        ("seed=-1", "seed"),
+        (
+            "options_key=xyz",
+            "options_key must be 12 lowercase hex digits",
+        ),
+        ("job=0", "job must be a job id"),
     ] {
         let r = srv.get(&format!("/v1/fits?{query}")).await;
         assert_problem(r, 422, needle).await;

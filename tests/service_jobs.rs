@@ -65,6 +65,21 @@ async fn a_job_reports_progress_while_it_runs_and_its_fit_when_done() {
         .await;
     assert_eq!(done["fits"].as_array().unwrap().len(), 1);
     assert_eq!(done["attempts"], 1);
+    // a finished job shows its account, not its last heartbeat
+    assert!(done["progress"].is_null(), "{done}");
+    assert!(mid["summary"].is_null());
+    let summary = &done["summary"];
+    assert_eq!(summary["fitted"], json!(["ggx"]));
+    assert_eq!(summary["unfitted"], json!([]));
+    let (_, fit) = srv.get_json(&format!("/v1/fits/{}", done["fits"][0])).await;
+    assert_eq!(summary["evaluations"], fit["evaluations"]);
+    assert_eq!(
+        summary["evaluations"], 2500,
+        "25 generations of 100 (the paced fitter)"
+    );
+    assert_eq!(summary["best_eps"], fit["eps"]);
+    let ran_ms = done["finished_at_ms"].as_i64().unwrap() - done["started_at_ms"].as_i64().unwrap();
+    assert_eq!(summary["seconds"].as_f64(), Some(ran_ms as f64 / 1000.0));
     srv.stop().await;
 }
 
@@ -188,6 +203,8 @@ async fn cancel_stops_within_a_generation() {
     assert_eq!(r.status(), 200);
     let bj: serde_json::Value = r.json().await.unwrap();
     assert_eq!(bj["status"], "cancelled");
+    assert_eq!(bj["summary"]["unfitted"], json!(["std"]));
+    assert!(bj["summary"]["seconds"].is_null(), "it never ran: {bj}");
 
     // running: 202, then cancelled within a generation (100 ms), well before a heartbeat (3 s)
     let t0 = std::time::Instant::now();
@@ -214,6 +231,85 @@ async fn cancel_stops_within_a_generation() {
         .post_job(json!({"material": sha, "models": ["std"], "seed": 1000}))
         .await;
     assert_eq!(r.status(), 202);
+    srv.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn jobs_are_listed_newest_first_by_status_and_material_in_cursor_pages() {
+    let srv = TestServer::start(Arc::new(PacedFitter::new(5)), None, |_| {}).await;
+    let a = srv.upload_lambertian([0.2; 3]).await;
+    let b = srv.upload_lambertian([0.4; 3]).await;
+    let mut ids = Vec::new();
+    for (sha, seed) in [(&a, 1), (&b, 2), (&a, 3)] {
+        let job = srv
+            .fit_to_success(json!({"material": sha, "models": ["ggx"], "seed": seed}))
+            .await;
+        ids.push(job["id"].as_i64().unwrap());
+    }
+    // a fourth job waits in the queue: cancel it there
+    let q = srv
+        .post_job_json(json!({"material": b, "models": ["ggx"], "seed": 1000}))
+        .await;
+    let q_id = q["id"].as_i64().unwrap();
+    assert_eq!(srv.delete(&format!("/v1/jobs/{q_id}")).await.status(), 202);
+    srv.wait_job(q_id, Duration::from_secs(10), |j| {
+        j["status"] == "cancelled"
+    })
+    .await;
+    ids.push(q_id);
+
+    let ids_of = |page: &serde_json::Value| -> Vec<i64> {
+        page["items"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|j| j["id"].as_i64().unwrap())
+            .collect()
+    };
+    // every job once, newest first, two per page
+    let mut seen = Vec::new();
+    let mut path = "/v1/jobs?limit=2".to_string();
+    loop {
+        let (s, page) = srv.get_json(&path).await;
+        assert_eq!(s, 200, "{page}");
+        seen.extend(ids_of(&page));
+        match page["next_cursor"].as_str() {
+            Some(c) => path = format!("/v1/jobs?limit=2&cursor={c}"),
+            None => break,
+        }
+    }
+    let mut newest_first = ids.clone();
+    newest_first.reverse();
+    assert_eq!(seen, newest_first);
+    let (_, of_a) = srv.get_json(&format!("/v1/jobs?material={a}")).await;
+    assert_eq!(ids_of(&of_a), [ids[2], ids[0]]);
+    let (_, done_b) = srv
+        .get_json(&format!("/v1/jobs?material={b}&status=succeeded"))
+        .await;
+    assert_eq!(ids_of(&done_b), [ids[1]]);
+    let (_, cancelled) = srv.get_json("/v1/jobs?status=cancelled").await;
+    assert_eq!(ids_of(&cancelled), [q_id]);
+    // a listed job is the job as GET /v1/jobs/{id} shows it
+    let (_, one) = srv.get_json(&format!("/v1/jobs/{}", ids[1])).await;
+    assert_eq!(done_b["items"][0], one);
+
+    for (query, status, needle) in [
+        (
+            "cursor=abc",
+            422,
+            "cursor must be the next_cursor of a previous page",
+        ),
+        ("status=done", 422, "status"),
+        ("material=zz", 422, "sha256"),
+        ("limit=0", 422, "limit must be between 1 and 1000"),
+        (
+            "offset=2",
+            400,
+            "this route takes status, material, limit, cursor",
+        ),
+    ] {
+        assert_problem(srv.get(&format!("/v1/jobs?{query}")).await, status, needle).await;
+    }
     srv.stop().await;
 }
 

@@ -79,6 +79,48 @@ async fn an_invalid_upload_is_422_with_the_parsers_reason() {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_upload_is_raw_bytes_octet_stream_or_undeclared_else_415() {
+    let srv = server().await;
+    // refused on the header, before the body is read: these bytes would otherwise be a 422
+    for ct in [
+        "text/plain",
+        "application/x-www-form-urlencoded",
+        "application/json",
+    ] {
+        let r = srv
+            .client
+            .post(srv.url("/v1/materials"))
+            .header("content-type", ct)
+            .body(b"not a MERL file".to_vec())
+            .send()
+            .await
+            .unwrap();
+        assert_problem(r, 415, "Content-Type: application/octet-stream").await;
+    }
+    assert_nothing_stored(&srv).await;
+    // no Content-Type at all is the raw bytes too, and parameters do not matter
+    let bytes = lambertian_merl([0.3; 3]);
+    let r = srv
+        .client
+        .post(srv.url("/v1/materials"))
+        .body(bytes.clone())
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), 201);
+    let r = srv
+        .client
+        .post(srv.url("/v1/materials"))
+        .header("content-type", "Application/Octet-Stream; charset=binary")
+        .body(bytes)
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), 200, "the same bytes again");
+    srv.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn an_upload_declared_past_the_limit_is_413_before_its_body() {
     let srv = server().await;
     // as curl sees it, with `Expect: 100-continue`

@@ -40,7 +40,7 @@ async fn readme_walkthrough_runs_as_written() {
     let curls: Vec<&String> = lines.iter().filter(|l| l.starts_with("curl ")).collect();
     assert_eq!(
         curls.len(),
-        7,
+        8,
         "the walkthrough's curl commands: {curls:#?}"
     );
     let mut script = String::from("set -euo pipefail\n");
@@ -79,7 +79,7 @@ async fn readme_walkthrough_runs_as_written() {
         }
         v
     };
-    assert_eq!(outs.len(), 7, "{stdout}");
+    assert_eq!(outs.len(), 8, "{stdout}");
     let json = |s: &str| -> serde_json::Value {
         serde_json::from_str(s).unwrap_or_else(|e| panic!("{e}: {s}"))
     };
@@ -93,15 +93,18 @@ async fn readme_walkthrough_runs_as_written() {
         (Some(1), Some("queued"))
     );
     assert_eq!(json(&outs[2])["id"], 1);
-    assert!(outs[3].contains("event: done"), "{}", outs[3]);
-    assert!(outs[3].contains("\"status\":\"succeeded\""));
-    let table = json(&outs[4]);
+    let listed = json(&outs[3]);
+    assert_eq!(listed["items"][0]["id"], 1);
+    assert_eq!(listed["items"][0]["material"], sha);
+    assert!(outs[4].contains("event: done"), "{}", outs[4]);
+    assert!(outs[4].contains("\"status\":\"succeeded\""));
+    let table = json(&outs[5]);
     assert_eq!(table["total"], 4);
-    let csv: Vec<&str> = outs[5].lines().collect();
-    assert_eq!(csv.len(), 5, "{}", outs[5]);
+    let csv: Vec<&str> = outs[6].lines().collect();
+    assert_eq!(csv.len(), 5, "{}", outs[6]);
     assert!(csv[0].starts_with("id,material,model,preset,rho_r"));
     assert!(csv[1..].iter().all(|l| l.contains(&sha)));
-    let ggx: Vec<&str> = outs[6].lines().collect();
+    let ggx: Vec<&str> = outs[7].lines().collect();
     assert_eq!(ggx.len(), 2);
     assert!(ggx[1].contains(",ggx,"));
     srv.stop().await;

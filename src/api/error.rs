@@ -141,8 +141,12 @@ pub async fn problem_for_plain_errors(req: Request, next: Next) -> Response {
                 .get(header::ALLOW)
                 .and_then(|v| v.to_str().ok())
                 .unwrap_or("")
-                .to_string();
-            format!("{method} is not allowed on {path}; allowed: {allow}")
+                .split(',')
+                .map(str::trim)
+                .filter(|m| !m.is_empty())
+                .collect::<Vec<_>>()
+                .join(", ");
+            format!("{method} is not allowed on {path}; it takes {allow}")
         }
         StatusCode::PAYLOAD_TOO_LARGE => {
             format!("the request body to {path} is larger than allowed (2 MiB for JSON bodies)")

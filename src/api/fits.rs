@@ -5,7 +5,7 @@
 use super::AppState;
 use super::error::{ApiError, Json, Problem, Query};
 use super::materials::page;
-use super::types::{FITS_CSV_HEADER, Fit, FitPage};
+use super::types::{FITS_CSV_HEADER, Fit, FitPage, OptionsView};
 use crate::brdf::ModelKind;
 use crate::fit::Preset;
 use crate::store::FitFilter;
@@ -39,6 +39,15 @@ pub struct FitsQuery {
     /// Only this preset.
     #[param(inline)]
     pub preset: Option<Preset>,
+    /// Only fits with this seed.
+    #[param(minimum = 0, maximum = 18446744073709551615_u64)]
+    pub seed: Option<u64>,
+    /// Only fits that ran with these options (the `options_key` of a row).
+    #[param(pattern = "^[0-9a-f]{12}$")]
+    pub options_key: Option<String>,
+    /// Only fits stored by this job.
+    #[param(minimum = 1)]
+    pub job: Option<i64>,
     /// Page size, 1–1000 (default 100).
     #[param(minimum = 1, maximum = 1000)]
     pub limit: Option<i64>,
@@ -61,8 +70,9 @@ fn wants_csv(format: Option<Format>, headers: &HeaderMap) -> bool {
     }
 }
 
-/// The fits table: ρ, specular factor (ρs or A), ni, σ, γ (or B, C), ε, RMSE, N, wall time and
-/// evaluations per (material, model, preset), as JSON or CSV.
+/// The fits table: ρ, specular factor (ρs or A), ni, σ, γ (or B, C), ε, RMSE, N, wall time,
+/// evaluations, seed and options key per fit, as JSON or CSV, filtered by material, model,
+/// preset, seed, options key and job.
 #[utoipa::path(
     get,
     path = "/v1/fits",
@@ -90,10 +100,28 @@ pub async fn list_fits(
             "material must be a sha256 (64 lowercase hex digits); got '{m}'"
         )));
     }
+    if let Some(k) = &q.options_key
+        && !crate::store::is_options_key(k)
+    {
+        return Err(ApiError::unprocessable(format!(
+            "options_key must be {} lowercase hex digits, as in a fit's options_key; got '{k}'",
+            crate::store::OPTIONS_KEY_DIGITS
+        )));
+    }
+    if let Some(j) = q.job
+        && j < 1
+    {
+        return Err(ApiError::unprocessable(format!(
+            "job must be a job id (a positive integer); got {j}"
+        )));
+    }
     let filter = FitFilter {
         material: q.material.clone(),
         model: q.model.map(|m| m.name().to_string()),
         preset: q.preset.map(|p| p.name().to_string()),
+        options_key: q.options_key.clone(),
+        seed: q.seed.map(|s| s.to_string()),
+        job: q.job,
     };
     let (rows, total) = st.store.list_fits(&filter, limit, offset).await?;
     let items = rows
@@ -152,4 +180,35 @@ pub async fn get_fit(
         .await?
         .ok_or_else(|| ApiError::not_found(format!("no fit {n}")))?;
     Ok(Json(Fit::from_row(row)?))
+}
+
+/// The options a fit ran with, by the fit's `options_key`: every option with its default
+/// filled in, without the model list.
+#[utoipa::path(
+    get,
+    path = "/v1/options/{key}",
+    tag = "fits",
+    params(("key" = String, Path, description = "An options key, as in a fit's options_key")),
+    responses(
+        (status = 200, description = "OK", body = OptionsView),
+        (status = 404, description = "No such resource", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn get_options(
+    State(st): State<AppState>,
+    Path(key): Path<String>,
+) -> Result<Json<OptionsView>, ApiError> {
+    if !crate::store::is_options_key(&key) {
+        return Err(ApiError::not_found(format!(
+            "no options '{key}': options keys are {} lowercase hex digits, as in a fit's \
+             options_key",
+            crate::store::OPTIONS_KEY_DIGITS
+        )));
+    }
+    let set = st.store.option_set(&key).await?.ok_or_else(|| {
+        ApiError::not_found(format!(
+            "no options {key}; the fits table lists the keys in use"
+        ))
+    })?;
+    Ok(Json(OptionsView::from_set(set)?))
 }

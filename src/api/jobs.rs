@@ -5,31 +5,99 @@
 //! Owns: the HTTP side of jobs. Must not touch: SQL, job policy, the worker pool's internals.
 
 use super::AppState;
-use super::error::{ApiError, Json, Problem};
-use super::types::{Job, JobRequest};
+use super::error::{ApiError, Json, Problem, Query};
+use super::types::{Job, JobPage, JobRequest};
 use crate::jobs::Submitted;
-use crate::store::{JobRow, JobStatus};
+use crate::store::{JobFilter, JobRow, JobStatus};
 use axum::extract::{Path, State};
 use axum::http::{StatusCode, header};
 use axum::response::sse::{Event, KeepAlive, Sse};
 use axum::response::{IntoResponse, Response};
 use futures_util::{Stream, StreamExt};
+use serde::Deserialize;
 use std::convert::Infallible;
 use std::time::Duration;
+use utoipa::IntoParams;
 
-/// The view of a job with its stored fits (when it succeeded).
+/// The view of a job with the stored fits of its request.
 pub(crate) async fn job_view(st: &AppState, row: JobRow) -> Result<Job, ApiError> {
-    let fits = if row.status == JobStatus::Succeeded {
-        st.store
-            .fits_of_job(&row)
-            .await?
-            .into_iter()
-            .map(|f| f.id)
-            .collect()
-    } else {
-        Vec::new()
+    let fits = st.store.fits_of_job(&row).await?;
+    Job::from_row(row, &fits)
+}
+
+/// Query of `GET /v1/jobs`.
+#[derive(Debug, Deserialize, IntoParams)]
+#[into_params(parameter_in = Query)]
+#[serde(deny_unknown_fields)]
+pub struct JobsQuery {
+    /// Only jobs in this status.
+    #[param(inline)]
+    pub status: Option<JobStatus>,
+    /// Only jobs of this material (its sha256).
+    #[param(pattern = "^[0-9a-f]{64}$")]
+    pub material: Option<String>,
+    /// Page size, 1–1000 (default 100).
+    #[param(minimum = 1, maximum = 1000)]
+    pub limit: Option<i64>,
+    /// Where the page starts: the `next_cursor` of the previous page (omit for the newest).
+    #[param(pattern = "^[0-9]{1,19}$")]
+    pub cursor: Option<String>,
+}
+
+/// Jobs, newest first, filtered by status and material. Pages follow `next_cursor`, so a page
+/// boundary does not move when new jobs arrive.
+#[utoipa::path(
+    get,
+    path = "/v1/jobs",
+    tag = "jobs",
+    params(JobsQuery),
+    responses(
+        (status = 200, description = "OK", body = JobPage),
+        (status = 400, description = "A query parameter the route does not take, with the ones it takes", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "Invalid request, with the reason", body = Problem, content_type = "application/problem+json"),
+    )
+)]
+pub async fn list_jobs(
+    State(st): State<AppState>,
+    Query(q): Query<JobsQuery>,
+) -> Result<Json<JobPage>, ApiError> {
+    let (limit, _) = super::materials::page(q.limit, None)?;
+    if let Some(m) = &q.material
+        && !crate::store::is_sha256_hex(m)
+    {
+        return Err(ApiError::unprocessable(format!(
+            "material must be a sha256 (64 lowercase hex digits); got '{m}'"
+        )));
+    }
+    // A cursor is the id the page starts below. Any run of digits is one (an id past every
+    // job's starts at the newest, 0 gives an empty page), so every value the schema allows
+    // is answered with a page.
+    let before = match &q.cursor {
+        None => None,
+        Some(c) if !c.is_empty() && c.len() <= 19 && c.bytes().all(|b| b.is_ascii_digit()) => Some(
+            c.parse::<u64>()
+                .map_or(i64::MAX, |n| i64::try_from(n).unwrap_or(i64::MAX)),
+        ),
+        Some(c) => {
+            return Err(ApiError::unprocessable(format!(
+                "cursor must be the next_cursor of a previous page; got '{c}'"
+            )));
+        }
     };
-    Job::from_row(row, fits)
+    let filter = JobFilter {
+        status: q.status,
+        material: q.material,
+    };
+    let (rows, next) = st.store.list_jobs(&filter, limit, before).await?;
+    let mut items = Vec::with_capacity(rows.len());
+    for row in rows {
+        items.push(job_view(&st, row).await?);
+    }
+    Ok(Json(JobPage {
+        items,
+        limit,
+        next_cursor: next.map(|id| id.to_string()),
+    }))
 }
 
 fn parse_job_id(id: &str) -> Result<i64, ApiError> {

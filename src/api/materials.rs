@@ -65,6 +65,28 @@ fn too_large(limit: usize) -> ApiError {
     )
 }
 
+/// An upload is the file's raw bytes: `application/octet-stream`, or no `Content-Type` at all.
+/// Anything else (a form, `text/plain`, JSON) is a client sending something other than the
+/// file, or the file wrapped in an encoding the server does not undo: 415 with the fix.
+fn check_upload_type(headers: &HeaderMap) -> Result<(), ApiError> {
+    let Some(value) = headers.get(header::CONTENT_TYPE) else {
+        return Ok(());
+    };
+    let text = String::from_utf8_lossy(value.as_bytes());
+    let essence = text.split(';').next().unwrap_or("").trim();
+    if essence.eq_ignore_ascii_case("application/octet-stream") {
+        return Ok(());
+    }
+    Err(ApiError::new(
+        StatusCode::UNSUPPORTED_MEDIA_TYPE,
+        format!(
+            "uploads are the MERL file's raw bytes with Content-Type: application/octet-stream \
+             (or none); got '{text}'. With curl: curl --data-binary @FILE.binary \
+             -H 'Content-Type: application/octet-stream' .../v1/materials"
+        ),
+    ))
+}
+
 /// Upload a MERL `.binary` file as the raw request body.
 #[utoipa::path(
     post,
@@ -85,6 +107,7 @@ fn too_large(limit: usize) -> ApiError {
         (status = 400, description = "The body could not be read", body = Problem, content_type = "application/problem+json"),
         (status = 408, description = "The body stopped arriving (for 30 s by default)", body = Problem, content_type = "application/problem+json"),
         (status = 413, description = "Larger than the limit", body = Problem, content_type = "application/problem+json"),
+        (status = 415, description = "A Content-Type other than application/octet-stream", body = Problem, content_type = "application/problem+json"),
         (status = 422, description = "Not a valid MERL file, with the reason", body = Problem, content_type = "application/problem+json"),
     )
 )]
@@ -95,6 +118,7 @@ pub async fn upload_material(
     body: Body,
 ) -> Result<Response, ApiError> {
     let limit = st.max_upload_bytes;
+    check_upload_type(&headers)?;
     if let Some(name) = &q.name
         && name.chars().count() > 200
     {

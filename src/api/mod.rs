@@ -128,11 +128,12 @@ fn routes() -> (Router<AppState>, utoipa::openapi::OpenApi) {
             materials::upload_material
         ))
         .routes(routes!(materials::get_material, materials::delete_material))
-        .routes(routes!(jobs::create_job))
+        .routes(routes!(jobs::list_jobs, jobs::create_job))
         .routes(routes!(jobs::get_job, jobs::cancel_job))
         .routes(routes!(jobs::job_events))
         .routes(routes!(fits::list_fits))
         .routes(routes!(fits::get_fit))
+        .routes(routes!(fits::get_options))
         .routes(routes!(healthz))
         .routes(routes!(metrics))
         .routes(routes!(openapi_yaml))
@@ -159,8 +160,12 @@ pub fn openapi_json_text() -> String {
 /// The full application with its layers.
 fn app(state: AppState) -> Router {
     let (router, _) = routes();
-    router
-        .fallback(error::not_found_fallback)
+    // The routes are one service inside the layers: a layer on the routing router itself runs
+    // inside each route, before axum adds the `Allow` header of a 405, so the problem
+    // middleware would not see which methods the path takes.
+    let routed = router.fallback(error::not_found_fallback).with_state(state);
+    Router::new()
+        .fallback_service(routed)
         .layer(axum::middleware::from_fn(error::problem_for_plain_errors))
         .layer(axum::middleware::from_fn(drain::drain_unread_body))
         .layer(tower_http::catch_panic::CatchPanicLayer::custom(
@@ -183,7 +188,6 @@ fn app(state: AppState) -> Router {
         )
         .layer(PropagateRequestIdLayer::x_request_id())
         .layer(SetRequestIdLayer::x_request_id(MakeRequestUuid))
-        .with_state(state)
 }
 
 /// Liveness and readiness: the database answers.

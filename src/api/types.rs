@@ -7,7 +7,7 @@
 use super::error::ApiError;
 use crate::brdf::{ModelKind, ModelParams};
 use crate::fit::{Preset, Progress};
-use crate::store::{FitRow, JobRow, JobStatus, MaterialRow};
+use crate::store::{FitRow, JobRow, JobStatus, MaterialRow, OptionSet};
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
@@ -161,14 +161,17 @@ pub struct Job {
     /// The normalised options the fit runs with (defaults filled in).
     #[schema(value_type = Object)]
     pub options: serde_json::Value,
-    /// Claims so far.
+    /// Claims so far (each one a run of the fit).
     pub attempts: i64,
     /// Claims allowed.
     pub max_attempts: i64,
     /// A cancel was requested and the worker will stop within one generation.
     pub cancel_requested: bool,
-    /// Progress of the running fit (persisted every second or so).
+    /// Progress of the running fit (persisted every second or so); null once the job has
+    /// ended, when `summary` says how it ended.
     pub progress: Option<JobProgress>,
+    /// What a finished job did; null while it is queued or running.
+    pub summary: Option<JobSummary>,
     /// The last attempt's error.
     pub error: Option<String>,
     /// Creation time, Unix ms.
@@ -177,10 +180,28 @@ pub struct Job {
     pub started_at_ms: Option<i64>,
     /// End, Unix ms.
     pub finished_at_ms: Option<i64>,
-    /// Ids of the stored fits of this request (when succeeded).
+    /// Ids of the request's stored fits: those reused from earlier jobs and those this job
+    /// stored so far.
     pub fits: Vec<i64>,
     /// Related resources.
     pub links: JobLinks,
+}
+
+/// The final account of a finished job (succeeded, failed or cancelled).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct JobSummary {
+    /// Models of the request whose fits are stored under its options (by this job or reused
+    /// from an earlier one).
+    pub fitted: Vec<ModelKind>,
+    /// Models of the request without a stored fit (a failed or cancelled job's remainder).
+    pub unfitted: Vec<ModelKind>,
+    /// Model evaluations spent by the fits this job stored.
+    pub evaluations: i64,
+    /// Lowest ε among the request's stored fits (null when none is stored).
+    pub best_eps: Option<f64>,
+    /// From the first claim to the end, s (null when the job never ran: cancelled while
+    /// queued, or born succeeded with every model stored).
+    pub seconds: Option<f64>,
 }
 
 /// Links of a job.
@@ -202,19 +223,24 @@ fn models_of(json: &str) -> Vec<ModelKind> {
 }
 
 impl Job {
-    /// Build the view of `row` with the ids of its stored fits.
-    pub fn from_row(row: JobRow, fits: Vec<i64>) -> Result<Self, ApiError> {
+    /// Build the view of `row` with the stored fits of its request (its models under its
+    /// options key).
+    pub fn from_row(row: JobRow, fits: &[FitRow]) -> Result<Self, ApiError> {
         let options: serde_json::Value =
             serde_json::from_str(&row.options).map_err(ApiError::internal)?;
         let models = options
             .get("models")
             .map(|m| models_of(&m.to_string()))
             .unwrap_or_default();
+        let terminal = row.status.is_terminal();
+        // a finished job's last heartbeat is history, not progress
         let progress = row
             .progress
             .as_deref()
+            .filter(|_| !terminal)
             .and_then(|p| serde_json::from_str::<Progress>(p).ok())
             .map(JobProgress::from);
+        let summary = terminal.then(|| JobSummary::of(&row, &models, fits));
         Ok(Job {
             links: JobLinks {
                 self_: format!("/v1/jobs/{}", row.id),
@@ -232,11 +258,12 @@ impl Job {
             max_attempts: row.max_attempts,
             cancel_requested: row.cancel_requested,
             progress,
+            summary,
             error: row.error,
             created_at_ms: row.created_at,
             started_at_ms: row.started_at,
             finished_at_ms: row.finished_at,
-            fits,
+            fits: fits.iter().map(|f| f.id).collect(),
         })
     }
 
@@ -244,6 +271,39 @@ impl Job {
     pub fn is_terminal(&self) -> bool {
         self.status.is_terminal()
     }
+}
+
+impl JobSummary {
+    fn of(row: &JobRow, models: &[ModelKind], fits: &[FitRow]) -> Self {
+        let stored = |m: &ModelKind| fits.iter().any(|f| f.model == m.name());
+        let (fitted, unfitted) = models.iter().partition(|m| stored(m));
+        let seconds = match (row.started_at, row.finished_at) {
+            (Some(start), Some(end)) => Some((end - start).max(0) as f64 / 1000.0),
+            _ => None,
+        };
+        JobSummary {
+            fitted,
+            unfitted,
+            evaluations: fits
+                .iter()
+                .filter(|f| f.job_id == Some(row.id))
+                .map(|f| f.evaluations)
+                .sum(),
+            best_eps: fits.iter().map(|f| f.eps).min_by(f64::total_cmp),
+            seconds,
+        }
+    }
+}
+
+/// A page of jobs, newest first.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct JobPage {
+    /// The jobs.
+    pub items: Vec<Job>,
+    /// Page size used.
+    pub limit: i64,
+    /// Pass as `cursor` for the next page; null on the last page.
+    pub next_cursor: Option<String>,
 }
 
 /// One stored fit: the seed's table row.
@@ -287,6 +347,12 @@ pub struct Fit {
     pub evaluations: i64,
     /// Warnings of the fit.
     pub warnings: Vec<String>,
+    /// The seed of every random stream of the fit.
+    #[schema(minimum = 0, maximum = 18446744073709551615_u64)]
+    pub seed: u64,
+    /// A short name of the options the fit ran with: fits with equal keys ran with equal
+    /// options (`GET /v1/options/{key}` shows them, `?options_key=` filters by them).
+    pub options_key: String,
     /// The options the fit ran with (without the model list).
     #[schema(value_type = Object)]
     pub options: serde_json::Value,
@@ -294,6 +360,22 @@ pub struct Fit {
     pub job_id: Option<i64>,
     /// Time stored, Unix ms.
     pub created_at_ms: i64,
+    /// Related resources.
+    pub links: FitLinks,
+}
+
+/// Links of a fit.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct FitLinks {
+    /// This fit.
+    #[serde(rename = "self")]
+    pub self_: String,
+    /// Its options, in full.
+    pub options: String,
+    /// Its material.
+    pub material: String,
+    /// The job that stored it (null for a fit without one).
+    pub job: Option<String>,
 }
 
 impl Fit {
@@ -309,7 +391,26 @@ impl Fit {
             "paper" => Preset::Paper,
             _ => Preset::Fast,
         };
+        // every query of the fits table joins the option sets; a row that missed it (a set
+        // not yet registered) gets the same names computed here
+        let set = match (r.options_key, r.seed) {
+            (Some(options_key), Some(seed)) => OptionSet {
+                fit_key: String::new(),
+                options_key,
+                seed,
+            },
+            _ => OptionSet::of(&r.fit_key),
+        };
+        let seed = set.seed.parse::<u64>().map_err(ApiError::internal)?;
         Ok(Fit {
+            links: FitLinks {
+                self_: format!("/v1/fits/{}", r.id),
+                options: format!("/v1/options/{}", set.options_key),
+                material: format!("/v1/materials/{}", r.material_sha256),
+                job: r.job_id.map(|j| format!("/v1/jobs/{j}")),
+            },
+            seed,
+            options_key: set.options_key,
             id: r.id,
             material: r.material_sha256,
             model: params.model,
@@ -350,7 +451,8 @@ pub struct FitPage {
 
 /// The CSV header of the fits table.
 pub const FITS_CSV_HEADER: &str = "id,material,model,preset,rho_r,rho_g,rho_b,specular_kind,\
-specular_r,specular_g,specular_b,ni,sigma,gamma,B,C,eps,rmse,n,wall_s,evaluations";
+specular_r,specular_g,specular_b,ni,sigma,gamma,B,C,eps,rmse,n,wall_s,evaluations,seed,\
+options_key,job_id";
 
 fn opt(v: Option<f64>) -> String {
     v.map(|x| x.to_string()).unwrap_or_default()
@@ -382,8 +484,51 @@ impl Fit {
             self.n_pairs.to_string(),
             self.wall_s.to_string(),
             self.evaluations.to_string(),
+            self.seed.to_string(),
+            self.options_key.clone(),
+            self.job_id.map(|j| j.to_string()).unwrap_or_default(),
         ]
         .join(",")
+    }
+}
+
+/// `GET /v1/options/{key}`: an option set by its key.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct OptionsView {
+    /// The key.
+    pub options_key: String,
+    /// The seed.
+    #[schema(minimum = 0, maximum = 18446744073709551615_u64)]
+    pub seed: u64,
+    /// The normalised options (every default filled in), without the model list.
+    #[schema(value_type = Object)]
+    pub options: serde_json::Value,
+    /// Related resources.
+    pub links: OptionsLinks,
+}
+
+/// Links of an option set.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+pub struct OptionsLinks {
+    /// This option set.
+    #[serde(rename = "self")]
+    pub self_: String,
+    /// The fits that ran with it.
+    pub fits: String,
+}
+
+impl OptionsView {
+    /// The view of a stored option set.
+    pub fn from_set(set: OptionSet) -> Result<Self, ApiError> {
+        Ok(OptionsView {
+            links: OptionsLinks {
+                self_: format!("/v1/options/{}", set.options_key),
+                fits: format!("/v1/fits?options_key={}", set.options_key),
+            },
+            seed: set.seed.parse::<u64>().map_err(ApiError::internal)?,
+            options: serde_json::from_str(&set.fit_key).map_err(ApiError::internal)?,
+            options_key: set.options_key,
+        })
     }
 }
 

@@ -5,12 +5,16 @@
 //! stored as the strings and JSON the layers above hand in; this module decides no policy beyond
 //! the job queue's state transitions, which must be atomic and so live next to their SQL.
 
+mod job_list;
 mod lock;
 mod objects;
+mod option_sets;
 mod queue;
 
+pub use job_list::JobFilter;
 pub use lock::{DataDirLock, LOCK_FILE};
 pub use objects::is_sha256_hex;
+pub use option_sets::{OPTIONS_KEY_DIGITS, OptionSet, is_options_key};
 pub use queue::{JobStatus, NewJob, UnknownJobStatus};
 
 use serde::Serialize;
@@ -187,6 +191,32 @@ pub struct FitRow {
     pub warnings: String,
     /// Time stored, Unix ms.
     pub created_at: i64,
+    /// The short key of `fit_key` (see [`OptionSet`]); `None` only where a query does not join
+    /// the option sets.
+    #[sqlx(default)]
+    pub options_key: Option<String>,
+    /// The seed of `fit_key`, decimal; `None` as for `options_key`.
+    #[sqlx(default)]
+    pub seed: Option<String>,
+}
+
+/// The fit columns with the options key and seed of their option set (macros, so `concat!`
+/// builds each query as one static string).
+macro_rules! fit_columns {
+    () => {
+        "SELECT f.*, o.options_key, o.seed FROM fits f \
+         LEFT JOIN option_sets o ON o.fit_key = f.fit_key "
+    };
+}
+
+/// The fits table's filter, shared by the page and its count (bound as ?1 … ?6).
+macro_rules! fit_filter {
+    () => {
+        "WHERE (?1 IS NULL OR f.material_sha256 = ?1) \
+         AND (?2 IS NULL OR f.model = ?2) AND (?3 IS NULL OR f.preset = ?3) \
+         AND (?4 IS NULL OR o.options_key = ?4) AND (?5 IS NULL OR o.seed = ?5) \
+         AND (?6 IS NULL OR f.job_id = ?6) "
+    };
 }
 
 /// Filters of the fits table; `None` matches everything.
@@ -198,6 +228,12 @@ pub struct FitFilter {
     pub model: Option<String>,
     /// Preset name.
     pub preset: Option<String>,
+    /// Options key ([`OptionSet::options_key`]).
+    pub options_key: Option<String>,
+    /// Seed, decimal.
+    pub seed: Option<String>,
+    /// The job that stored the fit.
+    pub job: Option<i64>,
 }
 
 /// The store of one data directory. Cheap to clone (a pool handle and two paths).
@@ -226,11 +262,13 @@ impl Store {
             .connect_with(opts)
             .await?;
         sqlx::migrate!("migrations/sqlite").run(&pool).await?;
-        Ok(Self {
+        let store = Self {
             pool,
             objects,
             data_dir: data_dir.to_path_buf(),
-        })
+        };
+        store.register_unknown_option_sets().await?;
+        Ok(store)
     }
 
     /// The data directory this store lives in.
@@ -398,9 +436,10 @@ impl Store {
         material: &str,
         fit_key: &str,
     ) -> Result<Vec<FitRow>, StoreError> {
-        Ok(sqlx::query_as(
-            "SELECT * FROM fits WHERE material_sha256 = ? AND fit_key = ? ORDER BY id",
-        )
+        Ok(sqlx::query_as(concat!(
+            fit_columns!(),
+            "WHERE f.material_sha256 = ? AND f.fit_key = ? ORDER BY f.id"
+        ))
         .bind(material)
         .bind(fit_key)
         .fetch_all(&self.pool)
@@ -414,25 +453,31 @@ impl Store {
         limit: i64,
         offset: i64,
     ) -> Result<(Vec<FitRow>, i64), StoreError> {
-        let rows = sqlx::query_as(
-            "SELECT * FROM fits WHERE (?1 IS NULL OR material_sha256 = ?1) \
-             AND (?2 IS NULL OR model = ?2) AND (?3 IS NULL OR preset = ?3) \
-             ORDER BY id LIMIT ?4 OFFSET ?5",
-        )
+        let rows = sqlx::query_as(concat!(
+            fit_columns!(),
+            fit_filter!(),
+            "ORDER BY f.id LIMIT ?7 OFFSET ?8"
+        ))
         .bind(&filter.material)
         .bind(&filter.model)
         .bind(&filter.preset)
+        .bind(&filter.options_key)
+        .bind(&filter.seed)
+        .bind(filter.job)
         .bind(limit)
         .bind(offset)
         .fetch_all(&self.pool)
         .await?;
-        let total: i64 = sqlx::query_scalar(
-            "SELECT COUNT(*) FROM fits WHERE (?1 IS NULL OR material_sha256 = ?1) \
-             AND (?2 IS NULL OR model = ?2) AND (?3 IS NULL OR preset = ?3)",
-        )
+        let total: i64 = sqlx::query_scalar(concat!(
+            "SELECT COUNT(*) FROM fits f LEFT JOIN option_sets o ON o.fit_key = f.fit_key ",
+            fit_filter!()
+        ))
         .bind(&filter.material)
         .bind(&filter.model)
         .bind(&filter.preset)
+        .bind(&filter.options_key)
+        .bind(&filter.seed)
+        .bind(filter.job)
         .fetch_one(&self.pool)
         .await?;
         Ok((rows, total))
@@ -440,7 +485,7 @@ impl Store {
 
     /// One fit.
     pub async fn get_fit(&self, id: i64) -> Result<Option<FitRow>, StoreError> {
-        Ok(sqlx::query_as("SELECT * FROM fits WHERE id = ?")
+        Ok(sqlx::query_as(concat!(fit_columns!(), "WHERE f.id = ?"))
             .bind(id)
             .fetch_optional(&self.pool)
             .await?)

@@ -149,6 +149,9 @@ impl Store {
     /// Insert a job unless an identical request is queued, running or succeeded. Returns the
     /// job and whether it was inserted (false: the existing one).
     pub async fn insert_job(&self, job: &NewJob) -> Result<(JobRow, bool), StoreError> {
+        // the fits this job stores carry its options key and seed (a set no job ends up
+        // using is a harmless row)
+        self.register_option_set(&job.fit_key).await?;
         let now = now_ms();
         let (status, finished) = if job.pending_models.is_empty() {
             (JobStatus::Succeeded, Some(now))
