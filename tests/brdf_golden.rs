@@ -2,7 +2,10 @@
 //! Löw models, read from `tests/data/brdf_golden.csv`. The CSV is written by
 //! `tools/golden/gen_brdf_golden.py` with mpmath at 40 digits from the formulas of docs/std-math.md
 //! and docs/conventions.md (nothing there reads src/brdf); regenerate it with
-//! `python3 tools/golden/gen_brdf_golden.py --check` (mpmath in a venv).
+//! `python3 tools/golden/gen_brdf_golden.py --check` (mpmath in a venv). The conductor Fresnel
+//! values are `tests/data/conductor_fresnel.csv`, written by
+//! `tools/golden/gen_conductor_fresnel.py` (mpmath at 50 digits, through the complex refraction
+//! angle rather than the real form the crate uses).
 //!
 //! Tolerances, each from docs/std-math.md or from the conditioning of the inputs, never fitted to
 //! the code under test:
@@ -14,13 +17,14 @@
 //!   plus an absolute 1e-15 for STD and Beckmann, whose Λ = t1 − Q cancels near normal
 //!   incidence (§3.3 caveat, §4). GGX's rationalised form has no cancellation: no floor.
 //! * G1: absolute, from the same table: 2e-14 (γ ≤ 50), 1e-12 (1e3), 2e-12 (1e5), 2e-10 (1e7).
-//! * F: relative 1e-13. G_TS: relative 1e-14.
+//! * F: relative 1e-13 (dielectric and conductor). G_TS: relative 1e-14.
 //! * Löw's S = (1 + B(1 − h_z))^(−C): relative 1e-14 + 4e-16·C·B, the conditioning of 1 − h_z
 //!   under the f64 rounding of h (B up to 1e5).
 //! * Full models: the sum of the term tolerances.
 
 use facetfit::brdf::{
-    Beckmann, CookTorrance, Distribution, Ggx, Low, Smith, Std, Vec3, fresnel_dielectric, g_ts,
+    Beckmann, CookTorrance, Distribution, Ggx, Low, Smith, Std, Vec3, fresnel_conductor,
+    fresnel_dielectric, g_ts,
 };
 use std::collections::BTreeMap;
 use std::f64::consts::PI;
@@ -244,6 +248,61 @@ fn fresnel_matches_the_mpmath_golden_values() {
         t.rel("F", r, fresnel_dielectric(c, n), r.f("F"), 1e-13);
     }
     t.finish("fresnel rows");
+}
+
+#[test]
+fn conductor_fresnel_matches_the_mpmath_golden_values() {
+    let csv = include_str!("data/conductor_fresnel.csv");
+    let mut n = 0;
+    for line in csv.lines().skip(1) {
+        let cells: Vec<&str> = line.split(',').collect();
+        let num = |k: usize| cells[k].parse::<f64>().unwrap();
+        let (eta, kappa, cos, want) = (num(1), num(2), num(4), num(5));
+        let got = fresnel_conductor(cos, eta, kappa);
+        assert!(
+            ((got - want) / want).abs() <= 1e-13,
+            "{line}: got {got:e}, relative error {:e}",
+            (got - want) / want
+        );
+        // either side of the half vector
+        assert_eq!(fresnel_conductor(-cos, eta, kappa), got, "{line}");
+        n += 1;
+    }
+    assert_eq!(n, 72, "the golden table's rows");
+}
+
+#[test]
+fn conductor_fresnel_tends_to_the_dielectric_as_kappa_vanishes_and_stays_in_0_1() {
+    for eta in [0.05, 0.5, 0.99, 1.0001, 1.5, 3.0, 40.0] {
+        for k in 0..=100 {
+            let c = f64::from(k) / 100.0;
+            let dielectric = fresnel_dielectric(c, eta);
+            // the conductor path (kappa ≠ 0) at a vanishing kappa, on both sides of the critical
+            // angle of eta < 1: the dielectric's value (a larger kappa moves F by O(kappa), and by
+            // more near the critical angle, where the derivative diverges)
+            let f = fresnel_conductor(c, eta, 1e-300);
+            assert!(
+                (f - dielectric).abs() <= 1e-13 * dielectric.max(1e-3),
+                "eta {eta}, cos {c}: {f:e} vs dielectric {dielectric:e}"
+            );
+            for kappa in [1e-3, 0.5, 3.0, 1e3] {
+                let f = fresnel_conductor(c, eta, kappa);
+                assert!(
+                    (0.0..=1.0).contains(&f),
+                    "eta {eta}, kappa {kappa}, cos {c}: {f}"
+                );
+            }
+        }
+        // normal incidence: ((eta − 1)² + kappa²) / ((eta + 1)² + kappa²), exactly
+        let kappa = 2.5;
+        let want = ((eta - 1.0).powi(2) + kappa * kappa) / ((eta + 1.0).powi(2) + kappa * kappa);
+        let got = fresnel_conductor(1.0, eta, kappa);
+        assert!(
+            ((got - want) / want).abs() < 1e-14,
+            "eta {eta}: {got} vs {want}"
+        );
+        assert_eq!(fresnel_conductor(0.0, eta, kappa), 1.0, "grazing");
+    }
 }
 
 #[test]

@@ -1,7 +1,8 @@
-//! Exact unpolarised Fresnel reflectance of a dielectric with a real relative index, and the
-//! Torrance–Sparrow V-cavity geometric attenuation (docs/std-math.md §6.1–6.2).
+//! Exact unpolarised Fresnel reflectance of a dielectric with a real relative index and of a
+//! conductor with a complex one, and the Torrance–Sparrow V-cavity geometric attenuation
+//! (docs/std-math.md §6.1–6.2).
 //!
-//! Owns: these two terms. Must not touch: distributions, models, I/O.
+//! Owns: these terms. Must not touch: distributions, models, I/O.
 
 use super::vec3::Vec3;
 
@@ -34,6 +35,45 @@ pub fn fresnel_dielectric(cos: f64, n: f64) -> f64 {
     let a = gmc / (g + c);
     let b = (c * (g + c) - 1.0) / (c * gmc + 1.0);
     0.5 * a * a * (1.0 + b * b)
+}
+
+/// Unpolarised Fresnel reflectance of a conductor with complex relative index η + iκ
+/// (η > 0, κ ≥ 0), for cos θ = c = |i·h| (docs/std-math.md §6.1.1). With a² − b² = η² − κ² − s²
+/// and a² + b² = √((η² − κ² − s²)² + 4η²κ²), s² = 1 − c²,
+/// R_s = ((a − c)² + b²)/((a + c)² + b²),
+/// R_p = R_s ((ac − s²)² + b²c²)/((ac + s²)² + b²c²), F = (R_s + R_p)/2.
+/// κ = 0 is the dielectric formula [`fresnel_dielectric`] (then a = g, b = 0).
+///
+/// Guards: |c| capped at 1, as for the dielectric. Both factors are written as sums of squares
+/// over sums of squares, so neither numerator cancels (the textbook t₁ − t₂ form loses every
+/// digit of R_s near normal incidence for a dielectric-like index, η ≈ 1, κ ≈ 0). Of a² and b²,
+/// the one that would be a difference of nearly equal terms comes from a² b² = η²κ² instead.
+/// a² + b² = 0 (κ = 0 at the critical angle) leaves a = b = 0, and F = 1: total reflection.
+pub fn fresnel_conductor(cos: f64, eta: f64, kappa: f64) -> f64 {
+    if kappa == 0.0 {
+        return fresnel_dielectric(cos, eta);
+    }
+    let c = cos.abs().min(1.0);
+    let s2 = (1.0 - c) * (1.0 + c);
+    // a² − b² = η² − κ² − s² as (η − 1)(η + 1) − κ² + c², the dielectric's g² (which would
+    // cancel for η near 1 at grazing if formed as η² − s²)
+    let t0 = (eta - 1.0) * (eta + 1.0) - kappa * kappa + c * c;
+    let ab = t0.hypot(2.0 * eta * kappa);
+    let eta_kappa2 = 2.0 * (eta * kappa) * (eta * kappa);
+    let (a2, b2) = if t0 >= 0.0 {
+        let sum = ab + t0;
+        (0.5 * sum, if sum > 0.0 { eta_kappa2 / sum } else { 0.0 })
+    } else {
+        let diff = ab - t0;
+        (eta_kappa2 / diff, 0.5 * diff)
+    };
+    let a = a2.sqrt();
+    let rs = ((a - c) * (a - c) + b2) / ((a + c) * (a + c) + b2);
+    let (ac, bc2) = (a * c, b2 * c * c);
+    let rp_over_rs = ((ac - s2) * (ac - s2) + bc2) / ((ac + s2) * (ac + s2) + bc2);
+    let f = 0.5 * rs * (1.0 + rp_over_rs);
+    // 0/0 only where every term vanished: c = 0 (grazing), where F = 1
+    if f.is_finite() { f } else { 1.0 }
 }
 
 /// The Torrance–Sparrow V-cavity term

@@ -17,7 +17,7 @@ mod sample;
 pub mod special;
 mod vec3;
 
-pub use fresnel::{fresnel_dielectric, g_ts};
+pub use fresnel::{fresnel_conductor, fresnel_dielectric, g_ts};
 pub use model::{CookTorrance, Low, Model, Smith, Terms};
 pub use ndf::{Beckmann, Distribution, Ggx, STD_BECKMANN_ABOVE, Std};
 pub use params::{ModelKind, ModelParams, domain};
