@@ -62,5 +62,20 @@ pub fn fit_material(
     progress: &(dyn Fn(&Progress) + Sync),
     cancel: &std::sync::atomic::AtomicBool,
 ) -> Result<Vec<ModelFit>, FitError> {
-    run::fit_material(merl, opts, progress, cancel)
+    run::fit_material(merl, opts, progress, &|_| {}, cancel)
+}
+
+/// [`fit_material`], handing each model asked for to `finished` as soon as its fit is done
+/// (from the fit's own threads, before the call returns; the returned list holds it too), so a
+/// caller can keep what is finished when the rest is interrupted. A model's parameters do not
+/// depend on which other models are fitted or interrupted (a `fast` STD's evaluation count
+/// includes its GGX and Beckmann starts when those were not asked for).
+pub fn fit_material_reporting(
+    merl: &crate::merl::Merl,
+    opts: &FitOptions,
+    progress: &(dyn Fn(&Progress) + Sync),
+    finished: &(dyn Fn(&ModelFit) + Sync),
+    cancel: &std::sync::atomic::AtomicBool,
+) -> Result<Vec<ModelFit>, FitError> {
+    run::fit_material(merl, opts, progress, finished, cancel)
 }

@@ -6,7 +6,8 @@
 //! bit-identical whatever the thread count. A model's `wall_s` is its own span from start to
 //! end; spans overlap, so they do not add up to the material's wall time, and STD's excludes the
 //! GGX and Beckmann fits it starts from (their evaluations are added to STD's count only when
-//! they were not asked for).
+//! they were not asked for). Each model asked for is handed to the caller's `finished` as soon
+//! as it is done, so a caller can keep it when the others are interrupted.
 //!
 //! Owns: the schedule of a material's models. Must not touch: the presets' algorithms, the
 //! formulas, async runtimes.
@@ -31,20 +32,25 @@ pub(crate) fn fit_material(
     table: &Merl,
     opts: &FitOptions,
     progress: &(dyn Fn(&Progress) + Sync),
+    finished: &Finished,
     cancel: &AtomicBool,
 ) -> Result<Vec<ModelFit>, FitError> {
     opts.validate()?;
     let opts = opts.resolved();
     let prep = prepare(table, &opts.samples, opts.comparison, opts.lookup);
-    fit_prepared(&prep, &opts, progress, cancel)
+    fit_prepared(&prep, &opts, progress, finished, cancel)
 }
 
+/// Called with each model asked for as soon as its fit is done, from the thread that fitted it.
+pub(crate) type Finished<'a> = dyn Fn(&ModelFit) + Sync + 'a;
+
 /// Fit a prepared sample set (`opts` resolved): the data's notes and the ρ rule once, then every
-/// model in its own context on the schedule of the preset.
+/// model in its own context on the schedule of the preset, each handed to `finished` when done.
 pub(crate) fn fit_prepared(
     prep: &Prepared,
     opts: &FitOptions,
     progress: &(dyn Fn(&Progress) + Sync),
+    finished: &Finished,
     cancel: &AtomicBool,
 ) -> Result<Vec<ModelFit>, FitError> {
     let n = prep.geom.len();
@@ -71,13 +77,14 @@ pub(crate) fn fit_prepared(
         evals: AtomicU64::new(0),
         best_bits: AtomicU64::new(f64::INFINITY.to_bits()),
     };
-    let mut done = schedule(opts, &|kind, deps| {
-        run_model(&ctx_for(), kind, deps, &notes)
-    })?;
+    let mut done = schedule(
+        opts,
+        &|kind, deps| run_model(&ctx_for(), kind, deps, &notes),
+        finished,
+    )?;
     if cancel.load(Ordering::Relaxed) {
         return Err(FitError::Cancelled);
     }
-    count_dependencies(opts, &mut done);
     Ok(opts
         .models
         .iter()
@@ -139,22 +146,41 @@ type Fitted = (ModelFit, Candidate);
 /// Fits one model, given the candidates it starts from.
 type RunModel<'a> = dyn Fn(ModelKind, &[&Candidate]) -> Result<Fitted, FitError> + Sync + 'a;
 
-/// Run the models of `opts` on the preset's schedule. With `fast`, STD's search starts from the
-/// GGX and Beckmann optima: those two are fitted whenever STD is asked for, and STD waits for
-/// them; Löw runs alongside. With `paper` no model needs another, so all four run side by side
-/// (one GA's sequential steps overlap the others' evaluations). The first error is returned.
-fn schedule(opts: &FitOptions, run: &RunModel) -> Result<HashMap<ModelKind, Fitted>, FitError> {
+/// Run the models of `opts` on the preset's schedule, handing each model asked for to
+/// `finished` as soon as it is done. With `fast`, STD's search starts from the GGX and Beckmann
+/// optima: those two are fitted whenever STD is asked for, and STD waits for them; Löw runs
+/// alongside. With `paper` no model needs another, so all four run side by side (one GA's
+/// sequential steps overlap the others' evaluations). The first error is returned.
+fn schedule(
+    opts: &FitOptions,
+    run: &RunModel,
+    finished: &Finished,
+) -> Result<HashMap<ModelKind, Fitted>, FitError> {
     let wants = |k: ModelKind| opts.models.contains(&k);
     let fast = opts.preset == Preset::Fast;
     let need_ct = |k: ModelKind| wants(k) || (fast && wants(ModelKind::Std));
-    let fit_opt = |k: ModelKind| need_ct(k).then(|| run(k, &[]));
-    let low_fit = || wants(ModelKind::Low).then(|| run(ModelKind::Low, &[]));
+    // a model asked for is reported when done; GGX and Beckmann fitted only as STD's starts
+    // are not
+    let report = |k: ModelKind, r: Result<Fitted, FitError>| {
+        if let Ok(f) = &r
+            && wants(k)
+        {
+            finished(&f.0);
+        }
+        r
+    };
+    let fit_opt = |k: ModelKind| need_ct(k).then(|| report(k, run(k, &[])));
+    let low_fit =
+        || wants(ModelKind::Low).then(|| report(ModelKind::Low, run(ModelKind::Low, &[])));
     let ((ggx, beckmann, std), low) = if !fast {
         let ((g, b), (std, low)) = rayon::join(
             || rayon::join(|| fit_opt(ModelKind::Ggx), || fit_opt(ModelKind::Beckmann)),
             || {
                 rayon::join(
-                    || wants(ModelKind::Std).then(|| run(ModelKind::Std, &[])),
+                    || {
+                        wants(ModelKind::Std)
+                            .then(|| report(ModelKind::Std, run(ModelKind::Std, &[])))
+                    },
                     low_fit,
                 )
             },
@@ -174,7 +200,12 @@ fn schedule(opts: &FitOptions, run: &RunModel) -> Result<HashMap<ModelKind, Fitt
                         .filter_map(|d| d.as_ref().and_then(|r| r.as_ref().ok()))
                         .map(|f| &f.1)
                         .collect();
-                    run(ModelKind::Std, &deps)
+                    let extra = dependency_evaluations(opts, [&g, &b]);
+                    let std = run(ModelKind::Std, &deps).map(|mut f| {
+                        f.0.evaluations += extra;
+                        f
+                    });
+                    report(ModelKind::Std, std)
                 });
                 (g, b, std)
             },
@@ -195,20 +226,16 @@ fn schedule(opts: &FitOptions, run: &RunModel) -> Result<HashMap<ModelKind, Fitt
     Ok(done)
 }
 
-/// STD's evaluation count includes the GGX and Beckmann fits it needed when those were not asked
-/// for (they are not reported on their own).
-fn count_dependencies(opts: &FitOptions, done: &mut HashMap<ModelKind, Fitted>) {
-    let mut extra = 0;
-    for k in [ModelKind::Ggx, ModelKind::Beckmann] {
-        if !opts.models.contains(&k)
-            && let Some(f) = done.get(&k)
-        {
-            extra += f.0.evaluations;
-        }
-    }
-    if let Some(f) = done.get_mut(&ModelKind::Std) {
-        f.0.evaluations += extra;
-    }
+/// The evaluations STD's count includes for its starts: those of the GGX and Beckmann fits
+/// that were not asked for (they are not reported on their own).
+fn dependency_evaluations(opts: &FitOptions, deps: [&Option<Result<Fitted, FitError>>; 2]) -> u64 {
+    [ModelKind::Ggx, ModelKind::Beckmann]
+        .into_iter()
+        .zip(deps)
+        .filter(|(k, _)| !opts.models.contains(k))
+        .filter_map(|(_, d)| d.as_ref().and_then(|r| r.as_ref().ok()))
+        .map(|f| f.0.evaluations)
+        .sum()
 }
 
 /// Fit one model in its own context; `deps` are the GGX and Beckmann candidates STD starts from
