@@ -673,6 +673,7 @@ components:
       - options
       - attempts
       - max_attempts
+      - interruptions
       - cancel_requested
       - created_at_ms
       - fits
@@ -681,7 +682,7 @@ components:
         attempts:
           type: integer
           format: int64
-          description: Claims so far.
+          description: 'Attempts so far: claims by a worker, less those interrupted by the server stopping.'
         cancel_requested:
           type: boolean
           description: A cancel was requested and the worker will stop within one generation.
@@ -710,6 +711,12 @@ components:
           type: integer
           format: int64
           description: Job id.
+        interruptions:
+          type: integer
+          format: int64
+          description: |-
+            Attempts interrupted by the server stopping (a crash, a shutdown, an expired lease);
+            the models finished before are kept. A job that sees too many crashes fails.
         links:
           $ref: '#/components/schemas/JobLinks'
           description: Related resources.
@@ -719,7 +726,7 @@ components:
         max_attempts:
           type: integer
           format: int64
-          description: Claims allowed.
+          description: Attempts allowed (an error of the fit uses one; an interruption does not).
         models:
           type: array
           items:
@@ -840,7 +847,7 @@ components:
       additionalProperties: false
     JobStatus:
       type: string
-      description: 'Status of a job: `queued → running → succeeded | failed | cancelled`, and `running → queued` on a retry, a shutdown or an expired lease.'
+      description: 'Status of a job: `queued → running → succeeded | failed | cancelled`, and `running → queued` on a retry or an interruption (a shutdown, a crash, an expired lease).'
       enum:
       - queued
       - running

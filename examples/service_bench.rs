@@ -33,6 +33,7 @@ impl Fitter for Burn {
         _material: &[u8],
         opts: &FitOptions,
         progress: &(dyn Fn(&Progress) + Sync),
+        _finished: &(dyn Fn(&ModelFit) + Sync),
         cancel: &AtomicBool,
     ) -> Result<Vec<ModelFit>, FitError> {
         let mut g = 0;

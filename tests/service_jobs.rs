@@ -294,6 +294,7 @@ async fn shutdown_puts_the_running_job_back_and_a_restart_finishes_it() {
         j["attempts"], 1,
         "a shutdown does not count as a failed attempt"
     );
+    assert_eq!(j["interruptions"], 1, "it counts as an interruption");
     let (_, table) = srv.get_json("/v1/fits").await;
     assert_eq!(table["total"], 1);
     srv.stop().await;

@@ -115,6 +115,7 @@ impl facetfit::jobs::Fitter for NiceProbe {
         _material: &[u8],
         _opts: &facetfit::fit::FitOptions,
         _progress: &(dyn Fn(&facetfit::fit::Progress) + Sync),
+        _finished: &(dyn Fn(&facetfit::fit::ModelFit) + Sync),
         _cancel: &std::sync::atomic::AtomicBool,
     ) -> Result<Vec<facetfit::fit::ModelFit>, facetfit::fit::FitError> {
         let seen = rayon::broadcast(|_| {

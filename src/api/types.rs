@@ -161,10 +161,13 @@ pub struct Job {
     /// The normalised options the fit runs with (defaults filled in).
     #[schema(value_type = Object)]
     pub options: serde_json::Value,
-    /// Claims so far.
+    /// Attempts so far: claims by a worker, less those interrupted by the server stopping.
     pub attempts: i64,
-    /// Claims allowed.
+    /// Attempts allowed (an error of the fit uses one; an interruption does not).
     pub max_attempts: i64,
+    /// Attempts interrupted by the server stopping (a crash, a shutdown, an expired lease);
+    /// the models finished before are kept. A job that sees too many crashes fails.
+    pub interruptions: i64,
     /// A cancel was requested and the worker will stop within one generation.
     pub cancel_requested: bool,
     /// Progress of the running fit (persisted every second or so).
@@ -230,6 +233,7 @@ impl Job {
             options,
             attempts: row.attempts,
             max_attempts: row.max_attempts,
+            interruptions: row.interruptions,
             cancel_requested: row.cancel_requested,
             progress,
             error: row.error,

@@ -36,8 +36,12 @@ pub struct JobsConfig {
     pub lease: Duration,
     /// Heartbeat (and progress persistence) period.
     pub heartbeat: Duration,
-    /// Claims allowed per job before it fails for good.
+    /// Attempts allowed per job before it fails for good. An attempt the server's stopping
+    /// interrupted (a crash, a shutdown) is not counted.
     pub max_attempts: i64,
+    /// Crashes a job may see before it fails for good: a job whose fit keeps taking the
+    /// process down would otherwise come back for ever.
+    pub max_interruptions: i64,
     /// Back-off before a failed attempt is retried.
     pub retry_delay: Duration,
     /// How often an idle slot looks for work when nothing woke it.
@@ -59,6 +63,7 @@ impl Default for JobsConfig {
             lease: Duration::from_secs(30),
             heartbeat: Duration::from_secs(1),
             max_attempts: 3,
+            max_interruptions: MAX_INTERRUPTIONS,
             retry_delay: Duration::from_secs(2),
             poll: Duration::from_millis(500),
             stop_grace: Duration::from_secs(5),
@@ -66,6 +71,10 @@ impl Default for JobsConfig {
         }
     }
 }
+
+/// The default of [`JobsConfig::max_interruptions`]: far more server stops than one job sees
+/// unless it is the cause.
+pub const MAX_INTERRUPTIONS: i64 = 20;
 
 /// The default of [`JobsConfig::fit_nice`]: with the runtime at 0 and the fits at 10, the kernel
 /// weighs a runtime worker about ten times a fit thread (CFS weights 1024 and 110).
@@ -75,18 +84,21 @@ pub const DEFAULT_FIT_NICE: i32 = 10;
 /// queue's own behaviour (retries, cancel, shutdown) can be exercised with fits of a chosen
 /// duration and outcome.
 pub trait Fitter: Send + Sync + 'static {
-    /// Fit `opts.models` to the MERL bytes `material`, reporting progress and stopping within a
+    /// Fit `opts.models` to the MERL bytes `material`, reporting progress, handing each model
+    /// to `finished` as soon as its fit is done (so the queue stores it before the others end;
+    /// a model not handed over is stored from the returned list) and stopping within a
     /// generation of `cancel` becoming true.
     fn fit(
         &self,
         material: &[u8],
         opts: &FitOptions,
         progress: &(dyn Fn(&Progress) + Sync),
+        finished: &(dyn Fn(&ModelFit) + Sync),
         cancel: &AtomicBool,
     ) -> Result<Vec<ModelFit>, FitError>;
 }
 
-/// The real fitting engine: parse the bytes, then [`crate::fit::fit_material`].
+/// The real fitting engine: parse the bytes, then [`crate::fit::fit_material_reporting`].
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Engine;
 
@@ -96,11 +108,12 @@ impl Fitter for Engine {
         material: &[u8],
         opts: &FitOptions,
         progress: &(dyn Fn(&Progress) + Sync),
+        finished: &(dyn Fn(&ModelFit) + Sync),
         cancel: &AtomicBool,
     ) -> Result<Vec<ModelFit>, FitError> {
         let merl = crate::merl::Merl::from_bytes(material)
             .map_err(|e| FitError::NotFittable(e.to_string()))?;
-        crate::fit::fit_material(&merl, opts, progress, cancel)
+        crate::fit::fit_material_reporting(&merl, opts, progress, finished, cancel)
     }
 }
 

@@ -1,18 +1,20 @@
 //! The worker pool: N slots, each claiming a job with a lease, running its fit on a dedicated
-//! rayon pool (a oneshot channel brings the result back to tokio), heartbeating every second or
-//! so (lease extension, progress persistence, the cancel flag), and settling the job: stored,
-//! retried, failed, cancelled or — on shutdown — put back in the queue.
+//! rayon pool (a oneshot channel brings the result back to tokio, an mpsc channel each model
+//! as soon as it is done), heartbeating every second or so (lease extension, progress
+//! persistence, the cancel flag), storing each finished model at once (so a crash keeps it),
+//! and settling the job: stored, retried, failed, cancelled or — on shutdown — put back in the
+//! queue.
 //!
 //! Owns: the lifetime of a claimed job. Must not touch: HTTP.
 
 use super::{Fitter, JobsConfig, JobsError, Metrics, Request, Submitted};
 use crate::brdf::ModelKind;
 use crate::fit::{FitError, FitOptions, ModelFit, Progress};
-use crate::store::{JobRow, JobStatus, NewFit, Store, StoreError};
+use crate::store::{Interrupted, JobRow, JobStatus, NewFit, Store, StoreError};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
-use tokio::sync::{Notify, oneshot, watch};
+use tokio::sync::{Notify, mpsc, oneshot, watch};
 use tokio_util::sync::CancellationToken;
 use tracing::Instrument;
 
@@ -148,10 +150,16 @@ impl Runner {
     }
 
     /// Put back every job a dead process of this node (or anyone, if the lease expired) left
-    /// `running`. Call before [`Runner::start`].
+    /// `running`, without counting the interrupted attempt (a job interrupted
+    /// [`JobsConfig::max_interruptions`] times fails instead). Returns (requeued, failed). Call
+    /// before [`Runner::start`].
     pub async fn recover(&self) -> Result<(u64, u64), StoreError> {
         let prefix = format!("{}:", self.inner.cfg.node_id);
-        let (requeued, failed) = self.inner.store.recover_leases(&prefix).await?;
+        let Interrupted { requeued, failed } = self
+            .inner
+            .store
+            .recover_leases(&prefix, self.inner.cfg.max_interruptions)
+            .await?;
         if requeued + failed > 0 {
             tracing::info!(
                 requeued,
@@ -180,7 +188,11 @@ impl Inner {
         let owner = format!("{}:{slot}", self.owner_base);
         let lease_ms = self.cfg.lease.as_millis() as i64;
         while !shutdown.is_cancelled() {
-            match self.store.claim_job(&owner, lease_ms).await {
+            let claimed = self
+                .store
+                .claim_job(&owner, lease_ms, self.cfg.max_interruptions)
+                .await;
+            match claimed {
                 Ok(Some(job)) => self.run_job(job, &owner, &shutdown).await,
                 Ok(None) => {
                     tokio::select! {
@@ -271,6 +283,7 @@ impl Inner {
         let retry_ms = self.cfg.retry_delay.as_millis() as i64;
         let (progress_tx, progress_rx) = watch::channel::<Option<Progress>>(None);
         let (done_tx, mut done_rx) = oneshot::channel();
+        let (finished_tx, mut finished_rx) = mpsc::unbounded_channel::<ModelFit>();
         {
             let fitter = self.fitter.clone();
             let cancel = cancel.clone();
@@ -278,8 +291,12 @@ impl Inner {
                 let report = |p: &Progress| {
                     progress_tx.send_replace(Some(p.clone()));
                 };
+                // the receiver is gone only if the slot gave the job up
+                let finished = |f: &ModelFit| {
+                    let _ = finished_tx.send(f.clone());
+                };
                 let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                    fitter.fit(&bytes, &opts, &report, &cancel)
+                    fitter.fit(&bytes, &opts, &report, &finished, &cancel)
                 }));
                 // The receiver is gone only if the slot gave the job up; nothing to do then.
                 let _ = done_tx.send(result);
@@ -292,9 +309,17 @@ impl Inner {
         let mut stopping = false;
         let mut user_cancel = false;
         let mut last_sent: Option<Progress> = None;
+        // the models stored as they finished
+        let mut stored: Vec<ModelKind> = Vec::new();
         let result = loop {
             tokio::select! {
                 r = &mut done_rx => break r.ok(),
+                Some(fit) = finished_rx.recv() => {
+                    if !self.store_finished(job, owner, &fit, &mut stored).await {
+                        cancel.store(true, Ordering::Relaxed);
+                        return Ok(Outcome::LeaseLost);
+                    }
+                }
                 _ = beat.tick() => {
                     let current = progress_rx.borrow().clone();
                     let json = if current != last_sent {
@@ -326,6 +351,7 @@ impl Inner {
                         Ok(r) => break r.ok(),
                         Err(_) => {
                             tracing::warn!("the fit did not stop in time; putting the job back");
+                            self.store_rest(job, owner, &mut finished_rx, &mut stored).await;
                             self.store.release_job(job.id, owner).await?;
                             return Ok(Outcome::Released);
                         }
@@ -334,6 +360,9 @@ impl Inner {
             }
         };
 
+        // a model finished just before the fit ended is kept whatever happens to the job
+        self.store_rest(job, owner, &mut finished_rx, &mut stored)
+            .await;
         match result {
             None => {
                 self.fail(job, owner, "the fit's worker thread vanished", retry_ms)
@@ -361,19 +390,82 @@ impl Inner {
                 Ok(Outcome::Cancelled)
             }
             Some(Ok(Err(e))) => self.fail(job, owner, &e.to_string(), retry_ms).await,
-            Some(Ok(Ok(fits))) => match to_new_fits(&fits) {
-                Ok(new) => {
-                    if self.store.complete_job(job.id, owner, &new).await? {
-                        for f in &fits {
-                            self.metrics.observe_fit(f.params.model.name(), f.wall_s);
+            Some(Ok(Ok(fits))) => {
+                let rest: Vec<ModelFit> = fits
+                    .into_iter()
+                    .filter(|f| !stored.contains(&f.params.model))
+                    .collect();
+                match to_new_fits(&rest) {
+                    Ok(new) => match self.store.complete_job(job.id, owner, &new).await? {
+                        Some(models) => {
+                            for f in rest.iter().filter(|f| {
+                                models.iter().any(|m| m.as_str() == f.params.model.name())
+                            }) {
+                                self.metrics.observe_fit(f.params.model.name(), f.wall_s);
+                            }
+                            Ok(Outcome::Succeeded)
                         }
-                        Ok(Outcome::Succeeded)
-                    } else {
-                        Ok(Outcome::LeaseLost)
-                    }
+                        None => Ok(Outcome::LeaseLost),
+                    },
+                    Err(e) => self.fail(job, owner, &e.to_string(), retry_ms).await,
                 }
-                Err(e) => self.fail(job, owner, &e.to_string(), retry_ms).await,
+            }
+        }
+    }
+
+    /// Store one model the fit finished, and remove it from the job's pending models. Returns
+    /// false when the lease is lost. A fit that cannot be stored (non-finite, a store error) is
+    /// left pending: the job's end stores it or fails with the reason.
+    async fn store_finished(
+        &self,
+        job: &JobRow,
+        owner: &str,
+        fit: &ModelFit,
+        stored: &mut Vec<ModelKind>,
+    ) -> bool {
+        let model = fit.params.model;
+        let new = match to_new_fits(std::slice::from_ref(fit)) {
+            Ok(mut new) => match new.pop() {
+                Some(new) => new,
+                None => return true,
             },
+            Err(e) => {
+                tracing::warn!(error = %e, "a finished model is not stored");
+                return true;
+            }
+        };
+        match self.store.store_model_fit(job.id, owner, &new).await {
+            Ok(Some(written)) => {
+                stored.push(model);
+                if written {
+                    self.metrics.observe_fit(model.name(), fit.wall_s);
+                }
+                tracing::info!(model = %model, written, "model finished and stored");
+                true
+            }
+            Ok(None) => {
+                tracing::warn!(model = %model, "lease lost; the finished model is not stored");
+                false
+            }
+            Err(e) => {
+                tracing::warn!(error = %e, model = %model, "storing a finished model failed");
+                true
+            }
+        }
+    }
+
+    /// Store the finished models still in the channel (the fit has ended or been given up).
+    async fn store_rest(
+        &self,
+        job: &JobRow,
+        owner: &str,
+        finished_rx: &mut mpsc::UnboundedReceiver<ModelFit>,
+        stored: &mut Vec<ModelKind>,
+    ) {
+        while let Ok(fit) = finished_rx.try_recv() {
+            if !self.store_finished(job, owner, &fit, stored).await {
+                return;
+            }
         }
     }
 

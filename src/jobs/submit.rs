@@ -410,24 +410,26 @@ mod tests {
         let same = submit(&store, req(&[Ggx, Ggx]), 3).await.unwrap();
         assert_eq!(same, Submitted::Identical(first.clone()));
 
-        store.claim_job("w", 60_000).await.unwrap().unwrap();
+        store.claim_job("w", 60_000, 20).await.unwrap().unwrap();
         assert!(
             store
                 .complete_job(first.id, "w", &[crate::store::NewFit::for_test("ggx")])
                 .await
                 .unwrap()
+                .is_some()
         );
         let Submitted::Queued(more) = submit(&store, req(&[Std, Ggx]), 3).await.unwrap() else {
             panic!("a request with a model not stored yet is queued");
         };
         assert_eq!(more.pending_models, r#"["std"]"#, "ggx is stored already");
 
-        store.claim_job("w", 60_000).await.unwrap().unwrap();
+        store.claim_job("w", 60_000, 20).await.unwrap().unwrap();
         assert!(
             store
                 .complete_job(more.id, "w", &[crate::store::NewFit::for_test("std")])
                 .await
                 .unwrap()
+                .is_some()
         );
         let Submitted::AlreadyFitted(done) = submit(&store, req(&[Std]), 3).await.unwrap() else {
             panic!("a request whose models are all stored needs no fit");

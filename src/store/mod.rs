@@ -5,10 +5,12 @@
 //! stored as the strings and JSON the layers above hand in; this module decides no policy beyond
 //! the job queue's state transitions, which must be atomic and so live next to their SQL.
 
+mod leases;
 mod lock;
 mod objects;
 mod queue;
 
+pub use leases::Interrupted;
 pub use lock::{DataDirLock, LOCK_FILE};
 pub use objects::is_sha256_hex;
 pub use queue::{JobStatus, NewJob, UnknownJobStatus};
@@ -94,7 +96,7 @@ pub struct JobRow {
     pub pending_models: String,
     /// Status, stored as its name.
     pub status: JobStatus,
-    /// Claims so far.
+    /// Attempts so far: claims, less those the server's stopping interrupted.
     pub attempts: i64,
     /// Claims allowed before the job fails for good.
     pub max_attempts: i64,
@@ -116,6 +118,9 @@ pub struct JobRow {
     pub started_at: Option<i64>,
     /// Terminal time, Unix ms.
     pub finished_at: Option<i64>,
+    /// Attempts ended by the server stopping (crash or shutdown) rather than by the fit; they
+    /// are not counted in `attempts`.
+    pub interruptions: i64,
 }
 
 /// A fit to store (one model of one job).

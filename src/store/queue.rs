@@ -1,10 +1,9 @@
-//! The lease-based job queue in SQLite: insert (with the identical-request dedupe index), claim
-//! (one `UPDATE … WHERE id = (SELECT … LIMIT 1)` inside `BEGIN IMMEDIATE`), heartbeat (extends
-//! the lease, persists progress, returns the cancel flag), completion (fits and the status in
-//! one transaction, so a fit is stored exactly once), bounded retries, release on shutdown and
-//! recovery of expired leases at start-up.
+//! The job queue in SQLite: the status enum, insert (with the identical-request dedupe index),
+//! each finished model's fit (stored in the transaction that removes it from the job's pending
+//! models), completion (the rest and the status in one transaction, so a fit is stored exactly
+//! once), bounded retries and cancel. Claims, heartbeats and interruptions are in `leases`.
 //!
-//! Owns: every job state transition. Must not touch: what a job computes.
+//! Owns: every job state transition but the leases'. Must not touch: what a job computes.
 
 use super::{FitRow, JobRow, NewFit, Store, StoreError, now_ms};
 use sqlx::encode::IsNull;
@@ -12,7 +11,7 @@ use sqlx::error::BoxDynError;
 use sqlx::sqlite::{Sqlite, SqliteArgumentsBuffer, SqliteTypeInfo, SqliteValueRef};
 
 /// The states of a job. `queued → running → succeeded | failed | cancelled`, with
-/// `running → queued` on a retry, a shutdown or an expired lease.
+/// `running → queued` on a retry or an interruption (a shutdown, a crash, an expired lease).
 ///
 /// The database stores a status as its name ([`JobStatus::as_str`]); rows are decoded into
 /// this type here, so no layer above compares status strings. The API shows the same names.
@@ -22,7 +21,8 @@ use sqlx::sqlite::{Sqlite, SqliteArgumentsBuffer, SqliteTypeInfo, SqliteValueRef
 #[serde(rename_all = "lowercase")]
 #[schema(
     description = "Status of a job: `queued → running → succeeded | failed | cancelled`, and \
-                   `running → queued` on a retry, a shutdown or an expired lease."
+                   `running → queued` on a retry or an interruption (a shutdown, a crash, \
+                   an expired lease)."
 )]
 pub enum JobStatus {
     /// Waiting for a worker.
@@ -194,103 +194,61 @@ impl Store {
             .await?)
     }
 
-    /// Claim the next runnable job for `owner` with a lease of `lease_ms`: a queued job whose
-    /// back-off has passed, or a running one whose lease expired with attempts left. The claim
-    /// counts as an attempt.
-    pub async fn claim_job(
-        &self,
-        owner: &str,
-        lease_ms: i64,
-    ) -> Result<Option<JobRow>, StoreError> {
-        let now = now_ms();
-        let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await?;
-        let row: Option<JobRow> = sqlx::query_as(
-            "UPDATE jobs SET status = ?4, lease_owner = ?1, lease_expires_at = ?2, \
-             attempts = attempts + 1, cancel_requested = 0, \
-             started_at = COALESCE(started_at, ?3) \
-             WHERE id = (SELECT id FROM jobs WHERE \
-               (status = ?5 AND run_after <= ?3) OR \
-               (status = ?4 AND lease_expires_at < ?3 AND attempts < max_attempts) \
-               ORDER BY run_after, id LIMIT 1) \
-             RETURNING *",
-        )
-        .bind(owner)
-        .bind(now + lease_ms)
-        .bind(now)
-        .bind(JobStatus::Running)
-        .bind(JobStatus::Queued)
-        .fetch_optional(&mut *tx)
-        .await?;
-        tx.commit().await?;
-        Ok(row)
-    }
-
-    /// Extend `owner`'s lease on job `id` and persist `progress` (JSON). Returns
-    /// `Some(cancel_requested)`, or `None` when the lease is lost (the job is no longer this
-    /// worker's: stop working on it).
-    pub async fn heartbeat(
+    /// Store the fit of one finished model of job `id` and remove the model from its pending
+    /// models, in one transaction, if `owner` still holds the job. A fit of the same
+    /// (material, model, options key) stored earlier is kept and not duplicated. Returns
+    /// `Some(true)` when the fit is stored now, `Some(false)` when nothing was written (the
+    /// model was no longer pending, or another job stored the same fit), `None` when the lease
+    /// was lost.
+    pub async fn store_model_fit(
         &self,
         id: i64,
         owner: &str,
-        lease_ms: i64,
-        progress: Option<&str>,
+        fit: &NewFit,
     ) -> Result<Option<bool>, StoreError> {
-        Ok(sqlx::query_scalar(
-            "UPDATE jobs SET lease_expires_at = ?1, progress = COALESCE(?2, progress) \
-             WHERE id = ?3 AND lease_owner = ?4 AND status = ?5 \
-             RETURNING cancel_requested",
-        )
-        .bind(now_ms() + lease_ms)
-        .bind(progress)
-        .bind(id)
-        .bind(owner)
-        .bind(JobStatus::Running)
-        .fetch_optional(&self.pool)
-        .await?)
+        let now = now_ms();
+        let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await?;
+        let Some(job) = held_job(&mut tx, id, owner).await? else {
+            return Ok(None);
+        };
+        let mut pending = pending_of(&job)?;
+        let Some(at) = pending.iter().position(|m| *m == fit.model) else {
+            return Ok(Some(false));
+        };
+        pending.remove(at);
+        let stored = insert_fit(&mut tx, &job, fit, now).await?;
+        let pending =
+            serde_json::to_string(&pending).map_err(|e| StoreError::Conflict(e.to_string()))?;
+        sqlx::query("UPDATE jobs SET pending_models = ? WHERE id = ?")
+            .bind(pending)
+            .bind(id)
+            .execute(&mut *tx)
+            .await?;
+        tx.commit().await?;
+        Ok(Some(stored))
     }
 
-    /// Store `fits` and mark the job succeeded, atomically, if `owner` still holds it. A fit of
-    /// the same (material, model, options key) stored earlier is kept and not duplicated.
-    /// Returns false when the lease was lost (nothing is written).
+    /// Store those of `fits` whose model is still pending and mark the job succeeded,
+    /// atomically, if `owner` still holds it. A fit of the same (material, model, options key)
+    /// stored earlier is kept and not duplicated. Returns the models stored now (the others
+    /// were stored model by model), or `None` when the lease was lost (nothing is written).
     pub async fn complete_job(
         &self,
         id: i64,
         owner: &str,
         fits: &[NewFit],
-    ) -> Result<bool, StoreError> {
+    ) -> Result<Option<Vec<String>>, StoreError> {
         let now = now_ms();
         let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await?;
-        let job: Option<JobRow> =
-            sqlx::query_as("SELECT * FROM jobs WHERE id = ? AND lease_owner = ? AND status = ?")
-                .bind(id)
-                .bind(owner)
-                .bind(JobStatus::Running)
-                .fetch_optional(&mut *tx)
-                .await?;
-        let Some(job) = job else {
-            return Ok(false);
+        let Some(job) = held_job(&mut tx, id, owner).await? else {
+            return Ok(None);
         };
-        for fit in fits {
-            sqlx::query(
-                "INSERT INTO fits (material_sha256, model, preset, fit_key, job_id, params, eps, \
-                 rmse, n_pairs, wall_s, evaluations, warnings, created_at) \
-                 VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) ON CONFLICT DO NOTHING",
-            )
-            .bind(&job.material_sha256)
-            .bind(&fit.model)
-            .bind(&job.preset)
-            .bind(&job.fit_key)
-            .bind(id)
-            .bind(&fit.params)
-            .bind(fit.eps)
-            .bind(fit.rmse)
-            .bind(fit.n_pairs)
-            .bind(fit.wall_s)
-            .bind(fit.evaluations)
-            .bind(&fit.warnings)
-            .bind(now)
-            .execute(&mut *tx)
-            .await?;
+        let pending = pending_of(&job)?;
+        let mut stored = Vec::new();
+        for fit in fits.iter().filter(|f| pending.contains(&f.model)) {
+            if insert_fit(&mut tx, &job, fit, now).await? {
+                stored.push(fit.model.clone());
+            }
         }
         sqlx::query(
             "UPDATE jobs SET status = ?, lease_owner = NULL, lease_expires_at = NULL, \
@@ -302,7 +260,7 @@ impl Store {
         .execute(&mut *tx)
         .await?;
         tx.commit().await?;
-        Ok(true)
+        Ok(Some(stored))
     }
 
     /// Record a failed attempt: back to `queued` after `retry_delay_ms` while attempts remain,
@@ -351,25 +309,6 @@ impl Store {
             == 1)
     }
 
-    /// Put a running job back in the queue without counting the attempt (a shutdown, not the
-    /// job's fault).
-    pub async fn release_job(&self, id: i64, owner: &str) -> Result<bool, StoreError> {
-        Ok(sqlx::query(
-            "UPDATE jobs SET status = ?, lease_owner = NULL, lease_expires_at = NULL, \
-             attempts = MAX(attempts - 1, 0), run_after = ? \
-             WHERE id = ? AND lease_owner = ? AND status = ?",
-        )
-        .bind(JobStatus::Queued)
-        .bind(now_ms())
-        .bind(id)
-        .bind(owner)
-        .bind(JobStatus::Running)
-        .execute(&self.pool)
-        .await?
-        .rows_affected()
-            == 1)
-    }
-
     /// Ask for a job to stop: a queued job is cancelled at once, a running one gets the cancel
     /// flag its worker reads on the next heartbeat. Returns the job after the change (`None`:
     /// no such job); terminal jobs are returned unchanged.
@@ -396,43 +335,6 @@ impl Store {
             .await?;
         tx.commit().await?;
         Ok(row)
-    }
-
-    /// Start-up recovery: every running job whose lease expired, or whose lease belongs to an
-    /// earlier process of this node (`owner_prefix`, which crashed), goes back to `queued`
-    /// while attempts remain, else to `failed` with the reason. Returns (requeued, failed).
-    pub async fn recover_leases(&self, owner_prefix: &str) -> Result<(u64, u64), StoreError> {
-        let now = now_ms();
-        let pattern = format!("{owner_prefix}%");
-        let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await?;
-        let failed = sqlx::query(
-            "UPDATE jobs SET status = ?3, lease_owner = NULL, lease_expires_at = NULL, \
-             finished_at = ?1, error = COALESCE(error || '; ', '') || \
-               'the worker stopped during attempt ' || attempts || ' of ' || max_attempts \
-             WHERE status = ?4 AND (lease_expires_at < ?1 OR lease_owner LIKE ?2) \
-             AND attempts >= max_attempts",
-        )
-        .bind(now)
-        .bind(&pattern)
-        .bind(JobStatus::Failed)
-        .bind(JobStatus::Running)
-        .execute(&mut *tx)
-        .await?
-        .rows_affected();
-        let requeued = sqlx::query(
-            "UPDATE jobs SET status = ?3, lease_owner = NULL, lease_expires_at = NULL, \
-             run_after = ?1 \
-             WHERE status = ?4 AND (lease_expires_at < ?1 OR lease_owner LIKE ?2)",
-        )
-        .bind(now)
-        .bind(&pattern)
-        .bind(JobStatus::Queued)
-        .bind(JobStatus::Running)
-        .execute(&mut *tx)
-        .await?
-        .rows_affected();
-        tx.commit().await?;
-        Ok((requeued, failed))
     }
 
     /// Jobs per status (every status present, zero included).
@@ -467,11 +369,69 @@ impl Store {
     }
 }
 
+/// Job `id` if `owner` holds its lease and it runs.
+async fn held_job(
+    conn: &mut sqlx::SqliteConnection,
+    id: i64,
+    owner: &str,
+) -> Result<Option<JobRow>, StoreError> {
+    Ok(
+        sqlx::query_as("SELECT * FROM jobs WHERE id = ? AND lease_owner = ? AND status = ?")
+            .bind(id)
+            .bind(owner)
+            .bind(JobStatus::Running)
+            .fetch_optional(&mut *conn)
+            .await?,
+    )
+}
+
+/// The models job `job` still has to fit.
+fn pending_of(job: &JobRow) -> Result<Vec<String>, StoreError> {
+    serde_json::from_str(&job.pending_models).map_err(|e| {
+        StoreError::Conflict(format!(
+            "job {}'s pending models are not a list of names ({e})",
+            job.id
+        ))
+    })
+}
+
+/// Insert `fit` as a fit of `job`; a fit of the same (material, model, options key) stored
+/// earlier is kept. Returns whether a row was written.
+async fn insert_fit(
+    conn: &mut sqlx::SqliteConnection,
+    job: &JobRow,
+    fit: &NewFit,
+    now: i64,
+) -> Result<bool, StoreError> {
+    Ok(sqlx::query(
+        "INSERT INTO fits (material_sha256, model, preset, fit_key, job_id, params, eps, \
+         rmse, n_pairs, wall_s, evaluations, warnings, created_at) \
+         VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) ON CONFLICT DO NOTHING",
+    )
+    .bind(&job.material_sha256)
+    .bind(&fit.model)
+    .bind(&job.preset)
+    .bind(&job.fit_key)
+    .bind(job.id)
+    .bind(&fit.params)
+    .bind(fit.eps)
+    .bind(fit.rmse)
+    .bind(fit.n_pairs)
+    .bind(fit.wall_s)
+    .bind(fit.evaluations)
+    .bind(&fit.warnings)
+    .bind(now)
+    .execute(&mut *conn)
+    .await?
+    .rows_affected()
+        == 1)
+}
+
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
 
-    async fn store_with_material() -> (tempfile::TempDir, Store, String) {
+    pub(crate) async fn store_with_material() -> (tempfile::TempDir, Store, String) {
         let dir = tempfile::tempdir().unwrap();
         let store = Store::open(dir.path()).await.unwrap();
         let sha = "ef".repeat(32);
@@ -479,7 +439,7 @@ mod tests {
         (dir, store, sha)
     }
 
-    fn job(sha: &str, hash: &str, models: &[&str], max_attempts: i64) -> NewJob {
+    pub(crate) fn job(sha: &str, hash: &str, models: &[&str], max_attempts: i64) -> NewJob {
         NewJob {
             material_sha256: sha.into(),
             options: format!(
@@ -507,7 +467,7 @@ mod tests {
             .unwrap();
         assert!(new_a && !new_b);
         assert_eq!(a.id, b.id);
-        let claimed = store.claim_job("w1", 60_000).await.unwrap().unwrap();
+        let claimed = store.claim_job("w1", 60_000, 20).await.unwrap().unwrap();
         assert_eq!(claimed.id, a.id);
         let st = store.fail_job(a.id, "w1", "boom", 0).await.unwrap();
         assert_eq!(
@@ -533,9 +493,9 @@ mod tests {
             .insert_job(&job(&sha, "h", &["ggx", "std"], 3))
             .await
             .unwrap();
-        assert!(store.claim_job("w2", 60_000).await.unwrap().is_some());
+        assert!(store.claim_job("w2", 60_000, 20).await.unwrap().is_some());
         assert!(
-            store.claim_job("w3", 60_000).await.unwrap().is_none(),
+            store.claim_job("w3", 60_000, 20).await.unwrap().is_none(),
             "one claim per job"
         );
         assert_eq!(
@@ -551,7 +511,7 @@ mod tests {
         );
         let row = store.get_job(j.id).await.unwrap().unwrap();
         assert_eq!(row.progress.as_deref(), Some(r#"{"generation":3}"#));
-        assert!(
+        assert_eq!(
             store
                 .complete_job(
                     j.id,
@@ -559,13 +519,15 @@ mod tests {
                     &[NewFit::for_test("ggx"), NewFit::for_test("std")]
                 )
                 .await
-                .unwrap()
+                .unwrap(),
+            Some(vec!["ggx".to_string(), "std".to_string()])
         );
-        assert!(
-            !store
+        assert_eq!(
+            store
                 .complete_job(j.id, "w2", &[NewFit::for_test("ggx")])
                 .await
                 .unwrap(),
+            None,
             "no lease"
         );
         let row = store.get_job(j.id).await.unwrap().unwrap();
@@ -576,8 +538,8 @@ mod tests {
             .insert_job(&job(&sha, "h2", &["ggx", "low"], 3))
             .await
             .unwrap();
-        store.claim_job("w2", 60_000).await.unwrap().unwrap();
-        assert!(
+        store.claim_job("w2", 60_000, 20).await.unwrap().unwrap();
+        assert_eq!(
             store
                 .complete_job(
                     k.id,
@@ -585,10 +547,105 @@ mod tests {
                     &[NewFit::for_test("ggx"), NewFit::for_test("low")]
                 )
                 .await
-                .unwrap()
+                .unwrap(),
+            Some(vec!["low".to_string()]),
+            "the GGX fit of the same key is kept"
         );
         let models = store.fitted_models(&sha, &row.fit_key).await.unwrap();
         assert_eq!(models, vec!["ggx", "low", "std"]);
+    }
+
+    #[tokio::test]
+    async fn each_model_is_stored_with_its_removal_from_pending_by_the_lease_owner_only() {
+        let (_d, store, sha) = store_with_material().await;
+        let (j, _) = store
+            .insert_job(&job(&sha, "h", &["ggx", "std", "low"], 3))
+            .await
+            .unwrap();
+        store.claim_job("w", 60_000, 20).await.unwrap().unwrap();
+        let pending = |store: Store| async move {
+            store.get_job(j.id).await.unwrap().unwrap().pending_models
+        };
+        assert_eq!(
+            store
+                .store_model_fit(j.id, "other", &NewFit::for_test("std"))
+                .await
+                .unwrap(),
+            None,
+            "not its lease"
+        );
+        assert_eq!(pending(store.clone()).await, r#"["ggx","std","low"]"#);
+        assert!(
+            store
+                .fitted_models(&sha, &j.fit_key)
+                .await
+                .unwrap()
+                .is_empty()
+        );
+        assert_eq!(
+            store
+                .store_model_fit(j.id, "w", &NewFit::for_test("std"))
+                .await
+                .unwrap(),
+            Some(true)
+        );
+        assert_eq!(pending(store.clone()).await, r#"["ggx","low"]"#);
+        assert_eq!(
+            store
+                .store_model_fit(j.id, "w", &NewFit::for_test("std"))
+                .await
+                .unwrap(),
+            Some(false),
+            "stored once"
+        );
+        // the lease is lost (a takeover): the old owner stores nothing
+        sqlx::query("UPDATE jobs SET lease_expires_at = 0")
+            .execute(&store.pool)
+            .await
+            .unwrap();
+        let again = store.claim_job("w2", 60_000, 20).await.unwrap().unwrap();
+        assert_eq!(
+            again.pending_models, r#"["ggx","low"]"#,
+            "a resumed job fits the rest"
+        );
+        assert_eq!(
+            store
+                .store_model_fit(j.id, "w", &NewFit::for_test("low"))
+                .await
+                .unwrap(),
+            None
+        );
+        assert_eq!(
+            store
+                .store_model_fit(j.id, "w2", &NewFit::for_test("low"))
+                .await
+                .unwrap(),
+            Some(true)
+        );
+        // completion stores what is left, and nothing twice
+        assert_eq!(
+            store
+                .complete_job(
+                    j.id,
+                    "w2",
+                    &[
+                        NewFit::for_test("ggx"),
+                        NewFit::for_test("std"),
+                        NewFit::for_test("low")
+                    ]
+                )
+                .await
+                .unwrap(),
+            Some(vec!["ggx".to_string()])
+        );
+        let row = store.get_job(j.id).await.unwrap().unwrap();
+        assert_eq!(
+            (row.status, row.pending_models.as_str()),
+            (JobStatus::Succeeded, "[]")
+        );
+        let fits = store.fits_of_job(&row).await.unwrap();
+        assert_eq!(fits.len(), 3);
+        assert!(fits.iter().all(|f| f.job_id == Some(j.id)));
     }
 
     #[tokio::test]
@@ -598,95 +655,25 @@ mod tests {
             .insert_job(&job(&sha, "h", &["ggx"], 2))
             .await
             .unwrap();
-        store.claim_job("w", 60_000).await.unwrap().unwrap();
+        store.claim_job("w", 60_000, 20).await.unwrap().unwrap();
         let st = store.fail_job(j.id, "w", "first", 60_000).await.unwrap();
         assert_eq!(st, Some(JobStatus::Queued));
         assert!(
-            store.claim_job("w", 60_000).await.unwrap().is_none(),
+            store.claim_job("w", 60_000, 20).await.unwrap().is_none(),
             "not claimable during the back-off"
         );
         sqlx::query("UPDATE jobs SET run_after = 0")
             .execute(&store.pool)
             .await
             .unwrap();
-        let again = store.claim_job("w", 60_000).await.unwrap().unwrap();
+        let again = store.claim_job("w", 60_000, 20).await.unwrap().unwrap();
         assert_eq!(again.attempts, 2);
         let st = store.fail_job(j.id, "w", "second", 0).await.unwrap();
         assert_eq!(st, Some(JobStatus::Failed));
-        assert!(store.claim_job("w", 60_000).await.unwrap().is_none());
+        assert!(store.claim_job("w", 60_000, 20).await.unwrap().is_none());
         let row = store.get_job(j.id).await.unwrap().unwrap();
         assert_eq!(row.error.as_deref(), Some("second"));
         assert!(row.finished_at.is_some());
-    }
-
-    #[tokio::test]
-    async fn expired_leases_are_reclaimed_and_recovered() {
-        let (_d, store, sha) = store_with_material().await;
-        let (a, _) = store
-            .insert_job(&job(&sha, "ha", &["ggx"], 3))
-            .await
-            .unwrap();
-        let (b, _) = store
-            .insert_job(&job(&sha, "hb", &["std"], 1))
-            .await
-            .unwrap();
-        let (c, _) = store
-            .insert_job(&job(&sha, "hc", &["low"], 3))
-            .await
-            .unwrap();
-        assert_eq!(
-            store.claim_job("dead:1", 60_000).await.unwrap().unwrap().id,
-            a.id
-        );
-        // b: this node's previous process, no attempts left
-        assert_eq!(
-            store
-                .claim_job("node-x:9", 60_000)
-                .await
-                .unwrap()
-                .unwrap()
-                .id,
-            b.id
-        );
-        // c: a live lease of another node: must be left alone
-        assert_eq!(
-            store
-                .claim_job("node-y:1", 60_000)
-                .await
-                .unwrap()
-                .unwrap()
-                .id,
-            c.id
-        );
-        // a: its lease expires (a dead worker elsewhere)
-        sqlx::query("UPDATE jobs SET lease_expires_at = 0 WHERE id = ?")
-            .bind(a.id)
-            .execute(&store.pool)
-            .await
-            .unwrap();
-        // an expired lease with attempts left is claimable by anyone
-        let stolen = store.claim_job("w", 60_000).await.unwrap().unwrap();
-        assert_eq!(stolen.id, a.id);
-        assert_eq!(stolen.attempts, 2);
-        assert_eq!(
-            store.heartbeat(a.id, "dead:1", 1000, None).await.unwrap(),
-            None
-        );
-        assert!(store.release_job(a.id, "w").await.unwrap());
-        let (requeued, failed) = store.recover_leases("node-x:").await.unwrap();
-        assert_eq!((requeued, failed), (0, 1));
-        let b_row = store.get_job(b.id).await.unwrap().unwrap();
-        assert_eq!(b_row.status, JobStatus::Failed);
-        assert!(b_row.error.unwrap().contains("attempt 1 of 1"));
-        assert_eq!(
-            store.get_job(c.id).await.unwrap().unwrap().status,
-            JobStatus::Running
-        );
-        let a_row = store.get_job(a.id).await.unwrap().unwrap();
-        assert_eq!((a_row.status, a_row.attempts), (JobStatus::Queued, 1));
-        // recovery of a crashed process of this node with attempts left
-        store.claim_job("node-x:10", 60_000).await.unwrap().unwrap();
-        assert_eq!(store.recover_leases("node-x:").await.unwrap(), (1, 0));
     }
 
     #[tokio::test]
@@ -700,7 +687,7 @@ mod tests {
             .insert_job(&job(&sha, "hb", &["std"], 3))
             .await
             .unwrap();
-        store.claim_job("w", 60_000).await.unwrap().unwrap();
+        store.claim_job("w", 60_000, 20).await.unwrap().unwrap();
         let b_row = store.request_cancel(b.id).await.unwrap().unwrap();
         assert_eq!(b_row.status, JobStatus::Cancelled);
         let a_row = store.request_cancel(a.id).await.unwrap().unwrap();
@@ -753,6 +740,6 @@ mod tests {
         let (j, new) = store.insert_job(&job(&sha, "h", &[], 3)).await.unwrap();
         assert!(new);
         assert_eq!(j.status, JobStatus::Succeeded);
-        assert!(store.claim_job("w", 60_000).await.unwrap().is_none());
+        assert!(store.claim_job("w", 60_000, 20).await.unwrap().is_none());
     }
 }

@@ -53,8 +53,8 @@ pub fn sha256_hex(bytes: &[u8]) -> String {
 }
 
 /// A fitter for the queue's behaviour: `5 + seed` generations of `gen_ms` each per model,
-/// reporting progress every generation and honouring the cancel flag between generations. Its
-/// result is a Lambertian fit read straight off the first cell of each channel, so a test can
+/// reporting progress every generation, handing each model over as it finishes and honouring
+/// the cancel flag between generations. Its result is a Lambertian fit read straight off the first cell of each channel, so a test can
 /// check the stored numbers against the file it wrote.
 pub struct PacedFitter {
     pub gen_ms: u64,
@@ -83,6 +83,7 @@ impl Fitter for PacedFitter {
         material: &[u8],
         opts: &FitOptions,
         progress: &(dyn Fn(&Progress) + Sync),
+        finished: &(dyn Fn(&ModelFit) + Sync),
         cancel: &AtomicBool,
     ) -> Result<Vec<ModelFit>, FitError> {
         let call = self.calls.fetch_add(1, Ordering::SeqCst);
@@ -129,7 +130,7 @@ impl Fitter for PacedFitter {
                 });
             }
             let low = model == ModelKind::Low;
-            fits.push(ModelFit {
+            let fit = ModelFit {
                 params: ModelParams {
                     model,
                     rho,
@@ -155,7 +156,9 @@ impl Fitter for PacedFitter {
                     models: vec![model],
                     ..opts.clone()
                 },
-            });
+            };
+            finished(&fit);
+            fits.push(fit);
         }
         Ok(fits)
     }
