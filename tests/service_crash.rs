@@ -92,8 +92,9 @@ async fn kill_9_during_a_fit_loses_nothing() {
                 .unwrap();
             if j["status"] == "succeeded" {
                 if *id == jobs[0].0 {
-                    // it was running when killed: that claim counted, the recovery claimed again
-                    assert_eq!(j["attempts"], 2, "job {id}: {j}");
+                    // it was running when killed: the crash is an interruption, not an attempt
+                    assert_eq!(j["attempts"], 1, "job {id}: {j}");
+                    assert_eq!(j["interruptions"], 1, "job {id}: {j}");
                 }
                 break;
             }

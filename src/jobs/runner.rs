@@ -257,6 +257,9 @@ impl Inner {
             }
         };
 
+        // the models the fit runs: the job's pending ones (those stored before are not refitted)
+        let models = serde_json::to_string(&opts.models).unwrap_or_default();
+        tracing::info!(models = %models, interruptions = job.interruptions, "fit started");
         let cancel = Arc::new(AtomicBool::new(false));
         if let Ok(mut running) = self.running.lock() {
             running.insert(job.id, cancel.clone());
