@@ -1,6 +1,7 @@
 //! The fitting engine end to end on analytic files: the fast kernel against the reference
-//! scorer, reproducibility across thread counts, the paper preset on a reduced budget, hard
-//! inputs, cancellation and progress, the binning floor, and the options contract.
+//! scorer, reproducibility across thread counts, each model handed over as it finishes, the
+//! paper preset on a reduced budget, hard inputs, cancellation and progress, the binning floor,
+//! and the options contract.
 
 mod fit_common;
 
@@ -8,7 +9,7 @@ use facetfit::brdf::{ModelKind, Vec3};
 use facetfit::fit::score::score_params;
 use facetfit::fit::{
     Comparison, FitError, FitOptions, ModelFit, Preset, Progress, SampleSpec, SmithForm,
-    fit_material,
+    fit_material, fit_material_reporting,
 };
 use facetfit::merl::{self, Merl, SynthOptions};
 use fit_common::{black, ct, glossy, lambertian, low, synth, synth_with};
@@ -104,6 +105,60 @@ fn one_and_two_threads_give_bit_identical_fits() {
                 ..opts.clone()
             };
             assert_ne!(strip_wall(&run(&merl, &other)), one);
+        }
+    }
+}
+
+/// What the job queue relies on to keep finished models across a crash: every model asked for
+/// is handed over once, before the call returns, exactly as returned; and a `fast` STD fitted
+/// alone (a resumed job whose GGX and Beckmann are stored) has the parameters of one fitted with
+/// them, its evaluations counting theirs.
+#[test]
+fn each_model_is_handed_over_once_as_returned_and_a_lone_std_matches() {
+    let merl = synth(&glossy());
+    for preset in [Preset::Fast, Preset::Paper] {
+        let opts = FitOptions {
+            preset,
+            seed: 5,
+            samples: small_set(),
+            population: (preset == Preset::Paper).then_some(60),
+            generations: (preset == Preset::Paper).then_some(3),
+            ..FitOptions::default()
+        };
+        let handed = Mutex::new(Vec::new());
+        let fits = fit_material_reporting(
+            &merl,
+            &opts,
+            &|_| {},
+            &|f| handed.lock().unwrap().push(f.clone()),
+            &AtomicBool::new(false),
+        )
+        .expect("fit runs");
+        let mut handed = handed.into_inner().unwrap();
+        handed.sort_by_key(|f| opts.models.iter().position(|m| *m == f.params.model));
+        assert_eq!(strip_wall(&handed), strip_wall(&fits), "{preset:?}");
+
+        let std_alone = FitOptions {
+            models: vec![ModelKind::Std],
+            ..opts.clone()
+        };
+        let alone = run(&merl, &std_alone);
+        let with = fits
+            .iter()
+            .find(|f| f.params.model == ModelKind::Std)
+            .expect("STD was asked for");
+        assert_eq!(alone.len(), 1);
+        assert_eq!(alone[0].params, with.params, "{preset:?}");
+        assert_eq!(alone[0].eps.to_bits(), with.eps.to_bits(), "{preset:?}");
+        if preset == Preset::Fast {
+            let starts: u64 = fits
+                .iter()
+                .filter(|f| matches!(f.params.model, ModelKind::Ggx | ModelKind::Beckmann))
+                .map(|f| f.evaluations)
+                .sum();
+            assert_eq!(alone[0].evaluations, with.evaluations + starts);
+        } else {
+            assert_eq!(alone[0].evaluations, with.evaluations);
         }
     }
 }
