@@ -301,6 +301,70 @@ async fn shutdown_puts_the_running_job_back_and_a_restart_finishes_it() {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn models_finished_before_a_shutdown_are_kept_and_not_fitted_again() {
+    let dir = Arc::new(tempfile::tempdir().unwrap());
+    let srv = TestServer::start(Arc::new(PacedFitter::new(60)), Some(dir.clone()), |_| {}).await;
+    let sha = srv.upload_lambertian([0.4; 3]).await;
+    let job = srv
+        .post_job_json(json!({"material": sha, "models": ["ggx", "low", "std"], "seed": 0}))
+        .await;
+    let id = job["id"].as_i64().unwrap();
+    // each model takes 5 generations of 60 ms: stop once the first is stored
+    let t0 = std::time::Instant::now();
+    loop {
+        let (_, table) = srv.get_json("/v1/fits").await;
+        if table["total"] == 1 {
+            break;
+        }
+        assert!(t0.elapsed() < Duration::from_secs(10), "{table}");
+        tokio::time::sleep(Duration::from_millis(10)).await;
+    }
+    let (_, mid) = srv.get_json(&format!("/v1/jobs/{id}")).await;
+    assert_eq!(mid["status"], "running", "{mid}");
+    let (_, table) = srv.get_json("/v1/fits").await;
+    let first = table["items"][0].clone();
+    srv.stop().await;
+    // (a second model may have finished before the shutdown reached the fit)
+    let restart_ms = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_millis() as i64;
+
+    let fitter = Arc::new(PacedFitter::new(5));
+    let srv = TestServer::start(fitter.clone(), Some(dir), |_| {}).await;
+    let j = srv
+        .wait_job(id, Duration::from_secs(10), |j| j["status"] == "succeeded")
+        .await;
+    assert_eq!(
+        (j["attempts"].as_i64(), j["interruptions"].as_i64()),
+        (Some(1), Some(1)),
+        "{j}"
+    );
+    let (_, table) = srv.get_json("/v1/fits").await;
+    assert_eq!(table["total"], 3, "{table}");
+    assert_eq!(
+        table["items"][0], first,
+        "the first model is kept as stored before"
+    );
+    let left: Vec<&str> = table["items"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|f| f["created_at_ms"].as_i64().unwrap() >= restart_ms)
+        .map(|f| f["model"].as_str().unwrap())
+        .collect();
+    let asked = fitter.asked.lock().unwrap().clone();
+    assert_eq!(asked.len(), 1, "{asked:?}");
+    let mut asked: Vec<&str> = asked[0].iter().map(|m| m.name()).collect();
+    asked.sort();
+    let mut left = left;
+    left.sort();
+    assert!(left.len() < 3 && !left.is_empty(), "{table}");
+    assert_eq!(asked, left, "only the models left are fitted");
+    srv.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn demo_stores_a_synthesised_material_and_fits_it() {
     let srv = TestServer::start(Arc::new(PacedFitter::new(5)), None, |c| c.demo = true).await;
     let (_, list) = srv.get_json("/v1/materials").await;

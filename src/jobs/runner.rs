@@ -427,11 +427,8 @@ impl Inner {
         stored: &mut Vec<ModelKind>,
     ) -> bool {
         let model = fit.params.model;
-        let new = match to_new_fits(std::slice::from_ref(fit)) {
-            Ok(mut new) => match new.pop() {
-                Some(new) => new,
-                None => return true,
-            },
+        let new = match to_new_fit(fit) {
+            Ok(new) => new,
             Err(e) => {
                 tracing::warn!(error = %e, "a finished model is not stored");
                 return true;
@@ -537,21 +534,21 @@ fn check_finite(fit: &ModelFit) -> Result<(), AttemptError> {
 }
 
 fn to_new_fits(fits: &[ModelFit]) -> Result<Vec<NewFit>, AttemptError> {
-    fits.iter()
-        .map(|f| {
-            check_finite(f)?;
-            let model = f.params.model;
-            let encode = |error| AttemptError::Encode { model, error };
-            Ok(NewFit {
-                model: model.name().to_string(),
-                params: serde_json::to_string(&f.params).map_err(encode)?,
-                eps: f.eps,
-                rmse: f.rmse,
-                n_pairs: f.n_pairs as i64,
-                wall_s: f.wall_s,
-                evaluations: f.evaluations as i64,
-                warnings: serde_json::to_string(&f.warnings).map_err(encode)?,
-            })
-        })
-        .collect()
+    fits.iter().map(to_new_fit).collect()
+}
+
+fn to_new_fit(f: &ModelFit) -> Result<NewFit, AttemptError> {
+    check_finite(f)?;
+    let model = f.params.model;
+    let encode = |error| AttemptError::Encode { model, error };
+    Ok(NewFit {
+        model: model.name().to_string(),
+        params: serde_json::to_string(&f.params).map_err(encode)?,
+        eps: f.eps,
+        rmse: f.rmse,
+        n_pairs: f.n_pairs as i64,
+        wall_s: f.wall_s,
+        evaluations: f.evaluations as i64,
+        warnings: serde_json::to_string(&f.warnings).map_err(encode)?,
+    })
 }

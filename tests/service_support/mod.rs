@@ -64,6 +64,8 @@ pub struct PacedFitter {
     /// Keep every thread of the fit pool busy during each generation instead of sleeping, as
     /// a real fit does.
     pub burn: bool,
+    /// The models of each call, in call order.
+    pub asked: std::sync::Mutex<Vec<Vec<ModelKind>>>,
 }
 
 impl PacedFitter {
@@ -73,6 +75,7 @@ impl PacedFitter {
             calls: AtomicUsize::new(0),
             fail_first: 0,
             burn: false,
+            asked: Default::default(),
         }
     }
 }
@@ -87,6 +90,9 @@ impl Fitter for PacedFitter {
         cancel: &AtomicBool,
     ) -> Result<Vec<ModelFit>, FitError> {
         let call = self.calls.fetch_add(1, Ordering::SeqCst);
+        if let Ok(mut asked) = self.asked.lock() {
+            asked.push(opts.models.clone());
+        }
         if call < self.fail_first {
             return Err(FitError::NotFittable(format!(
                 "induced failure {}",
