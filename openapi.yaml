@@ -206,7 +206,7 @@ paths:
         required: false
         schema:
           type: string
-          description: 'Status of a job: `queued → running → succeeded | failed | cancelled`, and `running → queued` on a retry, a shutdown or an expired lease.'
+          description: 'Status of a job: `queued → running → succeeded | failed | cancelled`, and `running → queued` on a retry or an interruption (a shutdown, a crash, an expired lease).'
           enum:
           - queued
           - running
@@ -336,7 +336,7 @@ paths:
     get:
       tags:
       - jobs
-      summary: 'A job: status, progress, timings and, once succeeded, its fits.'
+      summary: 'A job: status, progress, timings, the fits stored so far and, once ended, its summary.'
       operationId: get_job
       parameters:
       - name: id
@@ -834,6 +834,7 @@ components:
       - options
       - attempts
       - max_attempts
+      - interruptions
       - cancel_requested
       - created_at_ms
       - fits
@@ -842,7 +843,7 @@ components:
         attempts:
           type: integer
           format: int64
-          description: Claims so far (each one a run of the fit).
+          description: 'Attempts so far: claims by a worker, less those interrupted by the server stopping.'
         cancel_requested:
           type: boolean
           description: A cancel was requested and the worker will stop within one generation.
@@ -873,6 +874,12 @@ components:
           type: integer
           format: int64
           description: Job id.
+        interruptions:
+          type: integer
+          format: int64
+          description: |-
+            Attempts interrupted by the server stopping (a crash, a shutdown, an expired lease);
+            the models finished before are kept. A job that sees too many crashes fails.
         links:
           $ref: '#/components/schemas/JobLinks'
           description: Related resources.
@@ -882,7 +889,7 @@ components:
         max_attempts:
           type: integer
           format: int64
-          description: Claims allowed.
+          description: Attempts allowed (an error of the fit uses one; an interruption does not).
         models:
           type: array
           items:
@@ -1031,7 +1038,7 @@ components:
       additionalProperties: false
     JobStatus:
       type: string
-      description: 'Status of a job: `queued → running → succeeded | failed | cancelled`, and `running → queued` on a retry, a shutdown or an expired lease.'
+      description: 'Status of a job: `queued → running → succeeded | failed | cancelled`, and `running → queued` on a retry or an interruption (a shutdown, a crash, an expired lease).'
       enum:
       - queued
       - running

@@ -160,7 +160,7 @@ pub async fn create_job(
     Ok(with_location(status, job))
 }
 
-/// A job: status, progress, timings and, once succeeded, its fits.
+/// A job: status, progress, timings, the fits stored so far and, once ended, its summary.
 #[utoipa::path(
     get,
     path = "/v1/jobs/{id}",
