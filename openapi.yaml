@@ -226,6 +226,12 @@ paths:
             application/problem+json:
               schema:
                 $ref: '#/components/schemas/Problem'
+        '408':
+          description: The body arrived too slowly (by default, fewer than 1024 bytes in 10 s)
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
         '413':
           description: The body is larger than 2 MiB
           content:
@@ -439,7 +445,7 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
         '408':
-          description: The body stopped arriving (for 30 s by default)
+          description: The body arrived too slowly (by default, fewer than 1024 bytes in 10 s) or not within the upload deadline (120 s by default)
           content:
             application/problem+json:
               schema:

@@ -156,7 +156,7 @@ async fn oversize_bodies_are_drained_and_stalled_uploads_time_out() {
     let limit = 1024 * 1024;
     let srv = TestServer::start(Arc::new(PacedFitter::new(100)), None, |c| {
         c.max_upload_bytes = limit;
-        c.upload_idle_timeout = Duration::from_millis(300);
+        c.body_rate_window = Duration::from_millis(300);
     })
     .await;
     let addr = srv.base.trim_start_matches("http://").to_string();
@@ -248,10 +248,7 @@ async fn oversize_bodies_are_drained_and_stalled_uploads_time_out() {
     let (h, body) = read_response(&mut s, Duration::from_secs(10)).await;
     assert!(h.starts_with("http/1.1 408"), "{h}");
     assert!(h.contains("content-type: application/problem+json"), "{h}");
-    assert!(
-        body.contains("no part of the upload body arrived for 0.3 s"),
-        "{body}"
-    );
+    assert!(body.contains("fewer than 1024 bytes in 0.3 s"), "{body}");
 
     // none of it was committed, and no temporary file is left
     assert_nothing_stored(&srv).await;

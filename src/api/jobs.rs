@@ -73,6 +73,7 @@ fn with_location(status: StatusCode, job: Job) -> Response {
         (status = 200, description = "An identical request exists, or every model is fitted already", body = Job,
             links(("GetJob" = (operation_id = "get_job", parameters(("id" = "$response.body#/id")))))),
         (status = 400, description = "The body is not JSON", body = Problem, content_type = "application/problem+json"),
+        (status = 408, description = "The body arrived too slowly (by default, fewer than 1024 bytes in 10 s)", body = Problem, content_type = "application/problem+json"),
         (status = 413, description = "The body is larger than 2 MiB", body = Problem, content_type = "application/problem+json"),
         (status = 415, description = "The body is not declared application/json", body = Problem, content_type = "application/problem+json"),
         (status = 404, description = "No such material", body = Problem, content_type = "application/problem+json"),

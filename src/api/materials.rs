@@ -1,7 +1,7 @@
-//! `/v1/materials`: upload (raw MERL bytes, streamed, hashed and validated before anything is
-//! committed), list, get, delete.
+//! `/v1/materials`: upload (raw MERL bytes, streamed to a temporary file, then hashed and
+//! validated before anything is committed), list, get, delete.
 //!
-//! Owns: the upload's size limit and status codes. Must not touch: SQL (calls the store).
+//! Owns: the upload's size limit, deadline and status codes. Must not touch: SQL (calls the store).
 
 use super::AppState;
 use super::error::{ApiError, Json, Problem, Query};
@@ -12,7 +12,6 @@ use axum::http::{HeaderMap, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use futures_util::StreamExt;
 use serde::Deserialize;
-use std::sync::Arc;
 use utoipa::IntoParams;
 
 /// Query of `POST /v1/materials`.
@@ -83,7 +82,7 @@ fn too_large(limit: usize) -> ApiError {
         (status = 200, description = "The same bytes were uploaded before", body = Material,
             links(("GetMaterial" = (operation_id = "get_material", parameters(("id" = "$response.body#/id")))))),
         (status = 400, description = "The body could not be read", body = Problem, content_type = "application/problem+json"),
-        (status = 408, description = "The body stopped arriving (for 30 s by default)", body = Problem, content_type = "application/problem+json"),
+        (status = 408, description = "The body arrived too slowly (by default, fewer than 1024 bytes in 10 s) or not within the upload deadline (120 s by default)", body = Problem, content_type = "application/problem+json"),
         (status = 413, description = "Larger than the limit", body = Problem, content_type = "application/problem+json"),
         (status = 422, description = "Not a valid MERL file, with the reason", body = Problem, content_type = "application/problem+json"),
     )
@@ -110,56 +109,62 @@ pub async fn upload_material(
     if declared.is_some_and(|n| n > limit as u64) {
         return Err(too_large(limit));
     }
-    // At most `upload_permits` uploads are read and parsed at a time; the others wait
-    // here with their bodies unread (TCP holds their senders back), so a burst of uploads
-    // cannot fill the runtime's workers with body copying and make GETs queue behind it.
+    // The body streams to a temporary file in the data directory without any permit, so a
+    // slow client holds only its own connection and file; memory stays at a chunk per upload.
+    let mut temp = st.store.object_temp().await?;
+    let deadline = st.upload_deadline;
+    let read = async {
+        let mut stream = body.into_data_stream();
+        while let Some(chunk) = stream.next().await {
+            let chunk = chunk.map_err(|e| {
+                ApiError::new(
+                    StatusCode::BAD_REQUEST,
+                    format!("the upload body could not be read: {e}"),
+                )
+            })?;
+            if temp.len() + chunk.len() as u64 > limit as u64 {
+                // Dropping the temporary file discards the upload. The rest of the body is read
+                // and discarded after this answer (see `super::drain`), so the client reads the
+                // 413 instead of a reset.
+                return Err(too_large(limit));
+            }
+            temp.write(&chunk).await?;
+        }
+        Ok(())
+    };
+    match tokio::time::timeout(deadline, read).await {
+        Ok(r) => r?,
+        Err(_) => {
+            return Err(ApiError::new(
+                StatusCode::REQUEST_TIMEOUT,
+                format!(
+                    "the upload did not arrive within the {:.0} s the server allows for one; \
+                     send it again over a faster connection",
+                    deadline.as_secs_f64()
+                ),
+            ));
+        }
+    }
+    // At most `upload_permits` uploads are parsed, validated and hashed at a time (the CPU
+    // step, and the only time a whole file is in memory), so a burst of uploads cannot fill the
+    // runtime's workers and make GETs queue behind it.
     let permit = st
         .upload_permits
         .clone()
         .acquire_owned()
         .await
         .map_err(ApiError::internal)?;
-    let mut buf: Vec<u8> =
-        Vec::with_capacity(declared.map_or(crate::jobs::MERL_FILE_BYTES, |n| n as usize));
-    let mut stream = body.into_data_stream();
-    loop {
-        let Ok(next) = tokio::time::timeout(st.upload_idle_timeout, stream.next()).await else {
-            return Err(ApiError::new(
-                StatusCode::REQUEST_TIMEOUT,
-                format!(
-                    "no part of the upload body arrived for {:.1} s; send the file again",
-                    st.upload_idle_timeout.as_secs_f64()
-                ),
-            ));
-        };
-        let Some(chunk) = next else { break };
-        let chunk = chunk.map_err(|e| {
-            ApiError::new(
-                StatusCode::BAD_REQUEST,
-                format!("the upload body could not be read: {e}"),
-            )
-        })?;
-        if buf.len() + chunk.len() > limit {
-            // Nothing was written anywhere yet: dropping the buffer discards the upload. The
-            // rest of the body is read and discarded after this answer (see `super::drain`),
-            // so the client reads the 413 instead of a reset.
-            return Err(too_large(limit));
-        }
-        buf.extend_from_slice(&chunk);
-    }
-    // Parse, validate and hash (one pass over the bytes) off the async runtime.
-    let buf = Arc::new(buf);
-    let check = buf.clone();
+    let bytes = temp.read_back().await?;
+    let len = bytes.len() as i64;
     let sha = tokio::task::spawn_blocking(move || {
-        crate::merl::Merl::from_bytes(&check).map(|m| m.sha256_hex())
+        crate::merl::Merl::from_bytes(&bytes).map(|m| m.sha256_hex())
     })
     .await
     .map_err(ApiError::internal)?
     .map_err(|reason| ApiError::unprocessable(reason.to_string()))?;
-    // Writing and fsyncing the object is I/O, not CPU: let the next upload be read meanwhile.
+    // Renaming and fsyncing the object is I/O, not CPU: let the next upload be parsed meanwhile.
     drop(permit);
-    let len = buf.len() as i64;
-    st.store.put_object(&sha, buf).await?;
+    st.store.put_object_temp(&sha, temp).await?;
     let (row, created) = st
         .store
         .insert_material(&sha, q.name.as_deref(), len)

@@ -5,10 +5,12 @@
 //! Owns: request parsing and response shapes. Must not touch: SQL or fitting internals (it calls
 //! [`crate::store`] and [`crate::jobs`]).
 
+mod body_rate;
 mod drain;
 pub mod error;
 mod fits;
 mod jobs;
+mod listen;
 mod materials;
 pub mod types;
 
@@ -38,9 +40,10 @@ pub struct AppState {
     metrics: Arc<Metrics>,
     shutdown: CancellationToken,
     max_upload_bytes: usize,
-    upload_idle_timeout: Duration,
+    upload_deadline: Duration,
     sse_poll: Duration,
-    /// Uploads read, parsed, validated and stored at the same time (the others wait unread).
+    /// Uploads parsed, validated and hashed at the same time (the CPU step; the bodies of all
+    /// uploads stream to their temporary files meanwhile).
     upload_permits: Arc<tokio::sync::Semaphore>,
 }
 
@@ -53,14 +56,29 @@ pub struct ServerConfig {
     pub jobs: JobsConfig,
     /// Upload size limit (default 36 MiB: one MERL file and some slack).
     pub max_upload_bytes: usize,
-    /// Uploads read, validated and stored at the same time (default: half the cores, at least
-    /// one); the others wait with their bodies unread, so a burst of uploads leaves cores to
-    /// the runtime that answers GETs (on 2 cores, 1 at a time halved GET p99 against 2 in
-    /// `examples/service_bench.rs`).
+    /// Uploads parsed, validated and hashed at the same time (default: half the cores, at
+    /// least one); the others wait with their bodies already in temporary files, so a burst
+    /// of uploads leaves cores to the runtime that answers GETs (on 2 cores, 1 at a time halved
+    /// GET p99 against 2 in `examples/service_bench.rs`). Reading a body takes no permit, so a
+    /// slow client never holds back another upload.
     pub concurrent_uploads: usize,
-    /// An upload whose body sends nothing for this long is refused with 408 (default 30 s), so
-    /// a stalled client cannot hold one of the few upload permits.
-    pub upload_idle_timeout: Duration,
+    /// An upload whose body has not fully arrived this long after its head is refused with
+    /// 408 (default 120 s).
+    pub upload_deadline: Duration,
+    /// Every request body must deliver at least `body_min_bytes` in each window of
+    /// `body_rate_window` until it ends, or the request is answered 408 (default 1024 bytes in
+    /// 10 s).
+    pub body_min_bytes: u64,
+    /// See `body_min_bytes`.
+    pub body_rate_window: Duration,
+    /// A request head must be complete within this long of the connection's accept or of the
+    /// next request's first byte, or the connection is closed (default 10 s).
+    pub header_timeout: Duration,
+    /// A connection idle between requests for this long is closed (default 60 s).
+    pub keep_alive_idle: Duration,
+    /// Connections served at a time; one past it is answered 503 with `Retry-After`
+    /// (default `None`: derived from the descriptor limit, see `listen::Limits`).
+    pub max_connections: Option<usize>,
     /// How often an SSE stream looks at its job.
     pub sse_poll: Duration,
     /// The hard deadline of a shutdown: past it, open connections are dropped.
@@ -77,7 +95,12 @@ impl ServerConfig {
             data_dir: data_dir.into(),
             jobs: JobsConfig::default(),
             max_upload_bytes: 36 * 1024 * 1024,
-            upload_idle_timeout: Duration::from_secs(30),
+            upload_deadline: Duration::from_secs(120),
+            body_min_bytes: 1024,
+            body_rate_window: Duration::from_secs(10),
+            header_timeout: Duration::from_secs(10),
+            keep_alive_idle: Duration::from_secs(60),
+            max_connections: None,
             concurrent_uploads: std::thread::available_parallelism()
                 .map_or(1, |n| (n.get() / 2).max(1)),
             sse_poll: Duration::from_millis(250),
@@ -157,10 +180,14 @@ pub fn openapi_json_text() -> String {
 }
 
 /// The full application with its layers.
-fn app(state: AppState) -> Router {
+fn app(state: AppState, rate: body_rate::BodyRate) -> Router {
     let (router, _) = routes();
     router
         .fallback(error::not_found_fallback)
+        .layer(axum::middleware::from_fn_with_state(
+            rate,
+            body_rate::enforce_body_rate,
+        ))
         .layer(axum::middleware::from_fn(error::problem_for_plain_errors))
         .layer(axum::middleware::from_fn(drain::drain_unread_body))
         .layer(tower_http::catch_panic::CatchPanicLayer::custom(
@@ -335,7 +362,7 @@ pub async fn serve(
         metrics,
         shutdown: token.clone(),
         max_upload_bytes: cfg.max_upload_bytes,
-        upload_idle_timeout: cfg.upload_idle_timeout,
+        upload_deadline: cfg.upload_deadline,
         sse_poll: cfg.sse_poll,
         upload_permits: Arc::new(tokio::sync::Semaphore::new(cfg.concurrent_uploads.max(1))),
     };
@@ -350,13 +377,36 @@ pub async fn serve(
             Err(e) => tracing::warn!(error = %e, "the demo could not be set up"),
         }
     }
+    let nofile = listen::nofile_limit();
+    let limits = listen::Limits {
+        header_timeout: cfg.header_timeout,
+        keep_alive_idle: cfg.keep_alive_idle,
+        max_connections: cfg
+            .max_connections
+            .unwrap_or_else(|| listen::Limits::default_max_connections(nofile)),
+    };
+    let rate = body_rate::BodyRate {
+        min_bytes: cfg.body_min_bytes,
+        window: cfg.body_rate_window,
+    };
+    tracing::info!(
+        max_connections = limits.max_connections,
+        nofile,
+        header_timeout_s = limits.header_timeout.as_secs_f64(),
+        keep_alive_idle_s = limits.keep_alive_idle.as_secs_f64(),
+        body_min_bytes = rate.min_bytes,
+        body_rate_window_s = rate.window.as_secs_f64(),
+        upload_deadline_s = cfg.upload_deadline.as_secs_f64(),
+        "connection limits"
+    );
     tracing::info!(%addr, data_dir = %cfg.data_dir.display(), "facetfit serving");
     let signal_token = token.clone();
-    let server = axum::serve(listener, app(state)).with_graceful_shutdown(async move {
+    let watcher = tokio::spawn(async move {
         shutdown.await;
         tracing::info!("shutting down: no new claims, running jobs go back to the queue");
         signal_token.cancel();
     });
+    let server = listen::run(listener, app(state, rate), limits, token.clone());
     let deadline_token = token.clone();
     let deadline = cfg.shutdown_deadline;
     tokio::select! {
@@ -366,6 +416,7 @@ pub async fn serve(
             tokio::time::sleep(deadline).await;
         } => tracing::warn!("connections still open at the shutdown deadline; dropping them"),
     }
+    watcher.abort();
     token.cancel();
     let grace = cfg.jobs.stop_grace + Duration::from_secs(1);
     if tokio::time::timeout(grace, workers).await.is_err() {

@@ -7,6 +7,7 @@
 use anyhow::Context;
 use std::path::PathBuf;
 use std::sync::Arc;
+use std::time::Duration;
 
 /// Arguments of `facetfit serve`.
 #[derive(Debug, clap::Args)]
@@ -31,6 +32,27 @@ pub struct ServeArgs {
     /// Synthesise one material, upload it and fit it, so a newcomer sees a result at once.
     #[arg(long, env = "FACETFIT_DEMO", default_value_t = false)]
     pub demo: bool,
+    /// Seconds a connection has to send a complete request head (from its accept, or from the
+    /// first byte of its next request); past it the connection is closed.
+    #[arg(long, env = "FACETFIT_HEADER_TIMEOUT", default_value_t = 10.0, value_parser = seconds)]
+    pub header_timeout: f64,
+    /// Seconds a connection may stay idle between requests before it is closed.
+    #[arg(long, env = "FACETFIT_KEEP_ALIVE_TIMEOUT", default_value_t = 60.0, value_parser = seconds)]
+    pub keep_alive_timeout: f64,
+    /// Minimum request-body rate: a body that delivers fewer than this many bytes in a window
+    /// of --body-rate-window seconds (before it ends) is answered 408.
+    #[arg(long, env = "FACETFIT_BODY_MIN_BYTES", default_value_t = 1024)]
+    pub body_min_bytes: u64,
+    /// The window of --body-min-bytes, in seconds.
+    #[arg(long, env = "FACETFIT_BODY_RATE_WINDOW", default_value_t = 10.0, value_parser = seconds)]
+    pub body_rate_window: f64,
+    /// Seconds an upload's body may take in all before it is answered 408.
+    #[arg(long, env = "FACETFIT_UPLOAD_DEADLINE", default_value_t = 120.0, value_parser = seconds)]
+    pub upload_deadline: f64,
+    /// Connections served at a time; past it a connection is answered 503 with Retry-After
+    /// (0: min(10000, descriptor limit − a reserve of 64 + a quarter of it)).
+    #[arg(long, env = "FACETFIT_MAX_CONNECTIONS", default_value_t = 0)]
+    pub max_connections: usize,
     /// Log as JSON lines instead of text.
     #[arg(long, env = "FACETFIT_LOG_JSON", default_value_t = false)]
     pub log_json: bool,
@@ -49,6 +71,7 @@ pub fn run(args: ServeArgs) -> anyhow::Result<()> {
     if args.concurrent_jobs == 0 {
         anyhow::bail!("--concurrent-jobs must be at least 1");
     }
+    raise_nofile_limit();
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()
@@ -63,6 +86,12 @@ pub fn run(args: ServeArgs) -> anyhow::Result<()> {
         cfg.jobs.fit_threads = args.fit_threads;
         cfg.jobs.fit_nice = args.fit_nice;
         cfg.demo = args.demo;
+        cfg.header_timeout = Duration::from_secs_f64(args.header_timeout);
+        cfg.keep_alive_idle = Duration::from_secs_f64(args.keep_alive_timeout);
+        cfg.body_min_bytes = args.body_min_bytes;
+        cfg.body_rate_window = Duration::from_secs_f64(args.body_rate_window);
+        cfg.upload_deadline = Duration::from_secs_f64(args.upload_deadline);
+        cfg.max_connections = (args.max_connections > 0).then_some(args.max_connections);
         crate::api::serve(
             listener,
             cfg,
@@ -72,6 +101,46 @@ pub fn run(args: ServeArgs) -> anyhow::Result<()> {
         .await
         .context("the server failed")
     })
+}
+
+/// A number of seconds, above 0 and at most a day.
+fn seconds(s: &str) -> Result<f64, String> {
+    let v: f64 = s
+        .parse()
+        .map_err(|_| format!("'{s}' is not a number of seconds"))?;
+    if v > 0.0 && v <= 86_400.0 {
+        Ok(v)
+    } else {
+        Err(format!(
+            "{s} is out of range: give seconds above 0 and at most 86400"
+        ))
+    }
+}
+
+/// Raise the soft descriptor limit to the hard one (Linux), so the connection bound derived
+/// from it is as high as the system allows; log what was done.
+fn raise_nofile_limit() {
+    #[cfg(target_os = "linux")]
+    {
+        use rustix::process::{Resource, Rlimit, getrlimit, setrlimit};
+        let old = getrlimit(Resource::Nofile);
+        if old.current != old.maximum {
+            let new = Rlimit {
+                current: old.maximum,
+                maximum: old.maximum,
+            };
+            match setrlimit(Resource::Nofile, new) {
+                Ok(()) => tracing::info!(
+                    from = old.current,
+                    to = old.maximum,
+                    "raised the soft descriptor limit to the hard limit"
+                ),
+                Err(e) => {
+                    tracing::warn!(error = %e, soft = old.current, "could not raise the descriptor limit")
+                }
+            }
+        }
+    }
 }
 
 fn init_logging(json: bool) {

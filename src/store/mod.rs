@@ -10,7 +10,7 @@ mod objects;
 mod queue;
 
 pub use lock::{DataDirLock, LOCK_FILE};
-pub use objects::is_sha256_hex;
+pub use objects::{ObjectTemp, is_sha256_hex};
 pub use queue::{JobStatus, NewJob, UnknownJobStatus};
 
 use serde::Serialize;
@@ -276,6 +276,25 @@ impl Store {
         let objects = self.objects.clone();
         let sha = sha.to_string();
         tokio::task::spawn_blocking(move || objects.put_blocking(&sha, &bytes))
+            .await
+            .map_err(|e| StoreError::Task(e.to_string()))?
+    }
+
+    /// A temporary file for bytes that arrive in pieces; [`Store::put_object_temp`] makes it
+    /// an object once the caller has hashed and validated what it holds.
+    pub async fn object_temp(&self) -> Result<ObjectTemp, StoreError> {
+        let objects = self.objects.clone();
+        tokio::task::spawn_blocking(move || objects.temp_blocking())
+            .await
+            .map_err(|e| StoreError::Task(e.to_string()))?
+    }
+
+    /// Make `temp` the object `sha` (the caller computed the hash): fsync and rename, no copy.
+    pub async fn put_object_temp(&self, sha: &str, temp: ObjectTemp) -> Result<(), StoreError> {
+        let (file, path) = temp.into_parts().await?;
+        let objects = self.objects.clone();
+        let sha = sha.to_string();
+        tokio::task::spawn_blocking(move || objects.persist_blocking(&sha, file, path))
             .await
             .map_err(|e| StoreError::Task(e.to_string()))?
     }
