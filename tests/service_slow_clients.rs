@@ -2,8 +2,9 @@
 //! limits set through `serve`'s flags: a drip-fed upload does not hold back a normal one and is
 //! answered 408; an upload past its total deadline is answered 408; idle connections and
 //! half-sent heads are closed after their timeouts while `/healthz` keeps answering; past
-//! `--max-connections` a connection is answered 503 with `Retry-After`; a stalled `/v1/jobs`
-//! body is answered 408. Durations are printed; assertions are on order and outcome, with
+//! `--max-connections` a connection is answered 503 with `Retry-After`; with a descriptor limit
+//! of 256, 300 held connections end in 503s, not in accept errors; a stalled `/v1/jobs` body is
+//! answered 408. Durations are printed; assertions are on order and outcome, with
 //! upper bounds only where the limit itself is the point (the limit plus [`SLACK`]).
 
 mod service_support;
@@ -27,8 +28,22 @@ struct Server {
 
 impl Server {
     async fn start(args: &[&str]) -> Server {
+        Self::start_with_nofile(None, args).await
+    }
+
+    /// Start it under a shell's `ulimit -n` (soft and hard) when `nofile` is given.
+    async fn start_with_nofile(nofile: Option<u32>, args: &[&str]) -> Server {
         let data = tempfile::tempdir().unwrap();
-        let mut child = tokio::process::Command::new(env!("CARGO_BIN_EXE_facetfit"))
+        let bin = env!("CARGO_BIN_EXE_facetfit");
+        let mut cmd = match nofile {
+            Some(n) => {
+                let mut c = tokio::process::Command::new("sh");
+                c.args(["-c", &format!("ulimit -n {n} && exec \"$0\" \"$@\""), bin]);
+                c
+            }
+            None => tokio::process::Command::new(bin),
+        };
+        let mut child = cmd
             .args(["serve", "--listen", "127.0.0.1:0"])
             .args(args)
             .env("FACETFIT_DATA_DIR", data.path())
@@ -465,4 +480,49 @@ async fn a_stalled_jobs_body_is_answered_not_left_hanging() {
     }
     assert!(head.contains("connection: close"), "{head}");
     assert!(closed_within(&mut s, SLACK).await.is_some());
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn with_256_descriptors_300_connections_get_503s_not_emfile() {
+    // the setup: a descriptor limit of 256 and 300 connections held open
+    let srv = Server::start_with_nofile(Some(256), &[]).await;
+    let log = srv.log_text();
+    assert!(log.contains("nofile=256"), "{log}");
+    assert!(log.contains("max_connections=128"), "{log}");
+    let get = b"GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n";
+    let (mut held, mut refused) = (Vec::new(), 0);
+    for _ in 0..300 {
+        let mut s = TcpStream::connect(&srv.addr).await.unwrap();
+        s.write_all(get).await.unwrap();
+        let (head, body) = tokio::time::timeout(SLACK, read_response(&mut s))
+            .await
+            .expect("every connection is answered promptly")
+            .expect("answered, not dropped");
+        if head.starts_with("http/1.1 200") {
+            held.push(s);
+        } else {
+            assert_problem(&head, &body, 503, "retry after");
+            refused += 1;
+        }
+    }
+    println!("{} served and held, {refused} answered 503", held.len());
+    assert_eq!((held.len(), refused), (128, 172));
+    // the held ones are still served; once they close, new connections are served again
+    held[0].write_all(get).await.unwrap();
+    let (head, _) = read_response(&mut held[0]).await.expect("an answer");
+    assert!(head.starts_with("http/1.1 200"), "{head}");
+    drop(held);
+    let t0 = Instant::now();
+    loop {
+        let r = reqwest::get(srv.url("/healthz")).await.unwrap();
+        if r.status() == 200 {
+            break;
+        }
+        assert!(t0.elapsed() < SLACK, "still refused: {}", r.status());
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    let log = srv.log_text();
+    for bad in ["Too many open files", "accept failed"] {
+        assert!(!log.contains(bad), "the server log has {bad:?}:\n{log}");
+    }
 }
