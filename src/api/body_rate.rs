@@ -6,6 +6,8 @@
 //!
 //! Time only counts against the client while the handler is waiting for data: a window that
 //! ends while the handler was busy elsewhere (writing to disk) starts over instead of failing.
+//! A window that ends while the handler waits fails even when a byte arrives before the task
+//! wakes up: on a loaded machine the wake-up comes late, and a drip's next byte often beats it.
 //!
 //! Owns: the body's rate limit and its 408. Must not touch: what handlers answer otherwise.
 
@@ -51,6 +53,8 @@ struct RateLimited {
     timer: Option<Pin<Box<Sleep>>>,
     /// Set when the body was cut off, so the middleware answers 408.
     too_slow: Arc<AtomicBool>,
+    /// The last poll returned `Pending`: the handler is waiting for data.
+    waiting: bool,
 }
 
 impl RateLimited {
@@ -66,6 +70,16 @@ impl RateLimited {
     fn window_over(&self, now: Instant) -> bool {
         self.timer.as_ref().is_some_and(|t| t.deadline() <= now)
     }
+
+    /// Mark the body cut off and make the error its reader gets.
+    fn cut_off(&mut self) -> axum::Error {
+        self.waiting = false;
+        self.too_slow.store(true, Ordering::Relaxed);
+        axum::Error::new(TooSlow {
+            min_bytes: self.rate.min_bytes,
+            window_s: self.rate.window.as_secs_f64(),
+        })
+    }
 }
 
 impl Stream for RateLimited {
@@ -76,39 +90,43 @@ impl Stream for RateLimited {
         if this.too_slow.load(Ordering::Relaxed) {
             return Poll::Ready(None);
         }
-        if this.timer.is_none() {
-            this.restart(Instant::now());
+        let now = Instant::now();
+        if this.timer.is_none() || (!this.waiting && this.window_over(now)) {
+            // the first poll, or the window ended while the handler was not waiting: start over
+            this.restart(now);
         }
         loop {
             match this.inner.poll_next_unpin(cx) {
                 Poll::Ready(Some(Ok(chunk))) => {
-                    let now = Instant::now();
-                    if this.window_over(now) {
-                        // the window ended while the handler was not waiting: start over
-                        this.restart(now);
+                    if this.window_over(Instant::now()) {
+                        // the window ended while the handler waited (a window that reaches
+                        // `min_bytes` restarts at once, so this one fell short)
+                        return Poll::Ready(Some(Err(this.cut_off())));
                     }
+                    this.waiting = false;
                     this.got += chunk.len() as u64;
                     if this.got >= this.rate.min_bytes {
-                        this.restart(now);
+                        this.restart(Instant::now());
                     }
                     return Poll::Ready(Some(Ok(chunk)));
                 }
-                Poll::Ready(other) => return Poll::Ready(other),
+                Poll::Ready(other) => {
+                    this.waiting = false;
+                    return Poll::Ready(other);
+                }
                 Poll::Pending => {}
             }
             let Some(timer) = this.timer.as_mut() else {
+                this.waiting = true;
                 return Poll::Pending;
             };
             if timer.as_mut().poll(cx).is_pending() {
+                this.waiting = true;
                 return Poll::Pending;
             }
             // the window ended while the handler waited for data that did not come
             if this.got < this.rate.min_bytes {
-                this.too_slow.store(true, Ordering::Relaxed);
-                return Poll::Ready(Some(Err(axum::Error::new(TooSlow {
-                    min_bytes: this.rate.min_bytes,
-                    window_s: this.rate.window.as_secs_f64(),
-                }))));
+                return Poll::Ready(Some(Err(this.cut_off())));
             }
             this.restart(Instant::now());
         }
@@ -132,6 +150,7 @@ pub(crate) async fn enforce_body_rate(
         got: 0,
         timer: None,
         too_slow: too_slow.clone(),
+        waiting: false,
     };
     let resp = next
         .run(Request::from_parts(parts, Body::from_stream(limited)))
@@ -151,4 +170,73 @@ pub(crate) async fn enforce_body_rate(
     out.headers_mut()
         .insert(header::CONNECTION, HeaderValue::from_static("close"));
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use futures_util::poll;
+    use tokio::sync::mpsc;
+
+    const WINDOW: Duration = Duration::from_secs(8);
+
+    /// A rate-limited body fed through a channel, on paused time.
+    fn limited() -> (mpsc::Sender<Result<Bytes, std::io::Error>>, RateLimited) {
+        let (tx, rx) = mpsc::channel(8);
+        let body = Body::from_stream(tokio_stream::wrappers::ReceiverStream::new(rx));
+        let limited = RateLimited {
+            inner: body.into_data_stream(),
+            rate: BodyRate {
+                min_bytes: 1024,
+                window: WINDOW,
+            },
+            got: 0,
+            timer: None,
+            too_slow: Arc::new(AtomicBool::new(false)),
+            waiting: false,
+        };
+        (tx, limited)
+    }
+
+    #[tokio::test(start_paused = true)]
+    async fn a_byte_that_beats_the_late_wake_up_does_not_save_a_slow_window() {
+        let (tx, mut body) = limited();
+        assert!(poll!(body.next()).is_pending(), "the handler waits");
+        tokio::time::advance(WINDOW + Duration::from_millis(50)).await;
+        // the timer has fired, but before the task runs a byte arrives
+        tx.send(Ok(Bytes::from_static(b"x"))).await.unwrap();
+        let got = body.next().await;
+        assert!(matches!(got, Some(Err(_))), "{got:?}");
+        assert!(body.too_slow.load(Ordering::Relaxed));
+        assert!(body.next().await.is_none(), "the body ends once cut off");
+    }
+
+    #[tokio::test(start_paused = true)]
+    async fn a_window_that_ends_while_the_handler_is_busy_starts_over() {
+        let (tx, mut body) = limited();
+        tx.send(Ok(Bytes::from_static(b"x"))).await.unwrap();
+        assert!(matches!(body.next().await, Some(Ok(_))));
+        // the handler is elsewhere (writing to disk) past the window's end
+        tokio::time::advance(WINDOW * 2).await;
+        tx.send(Ok(Bytes::from_static(b"y"))).await.unwrap();
+        assert!(matches!(body.next().await, Some(Ok(_))));
+        // the new window runs from that poll: waiting through all of it fails
+        let t0 = Instant::now();
+        assert!(matches!(body.next().await, Some(Err(_))));
+        assert_eq!(Instant::now() - t0, WINDOW);
+    }
+
+    #[tokio::test(start_paused = true)]
+    async fn a_body_at_the_minimum_rate_is_never_cut_off() {
+        let (tx, mut body) = limited();
+        let chunk = Bytes::from(vec![0u8; 1024]);
+        for _ in 0..10 {
+            tx.send(Ok(chunk.clone())).await.unwrap();
+            assert!(matches!(body.next().await, Some(Ok(_))));
+            tokio::time::sleep(WINDOW - Duration::from_millis(1)).await;
+        }
+        drop(tx);
+        assert!(body.next().await.is_none());
+        assert!(!body.too_slow.load(Ordering::Relaxed));
+    }
 }
