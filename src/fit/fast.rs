@@ -6,11 +6,12 @@
 //!
 //! The search runs in the unit cube of a search space: ni linear, σ logarithmic, t = 1/γ ∈
 //! [0, 1/γmin) linear with t = 0 exactly Beckmann (so STD contains GGX at t = ½ and Beckmann),
-//! Löw's B on a log1p scale. Random points are screened on a coarse set (every
-//! [`COARSE_STEP`]-th pair), Nelder–Mead runs from the best few on that set side by side, a run
-//! stopping as soon as its best point comes within [`MERGE_DIST`] of a better run's (both are
-//! descending into one basin), then Nelder–Mead on the full set from the best coarse optimum;
-//! each run stops when ε stops improving. A run's factor solves start from those of the nearest
+//! Löw's B on a log1p scale. Stratified points ([`super::screen`]) are screened on a coarse set
+//! (every [`COARSE_STEP`]-th pair), Nelder–Mead runs from the best point of each distinct region
+//! on that set side by side, a run stopping as soon as its best point comes within
+//! [`MERGE_DIST`] of a better run's (both are descending into one basin), then Nelder–Mead on
+//! the full set from the best coarse optima of [`FINE_STARTS`] distinct regions, and an ni sweep
+//! there ([`Ctx::ni_sweep`]) looks for a second valley; each run stops when ε stops improving. A run's factor solves start from those of the nearest
 //! shapes it has evaluated ([`super::nearby`]). STD's search also starts from the GGX and
 //! Beckmann optima, and STD's result is the best of its own optimum and those two shapes by the
 //! total ε, which guarantees ε(STD) ≤ ε(GGX), ε(Beckmann). t below [`T_SNAP`] (γ above 1e7) is
@@ -26,7 +27,8 @@ use super::nearby::Nearby;
 use super::nm::{self, NmConfig};
 use super::options::{Bounds, FitError};
 use super::prepare::Prepared;
-use super::rng::{Purpose, StreamKey};
+use super::rng::StreamKey;
+use super::screen::{distinct_best, stratified};
 use crate::brdf::ModelKind;
 use rayon::prelude::*;
 use std::sync::atomic::Ordering;
@@ -154,9 +156,59 @@ impl Ctx<'_> {
             .collect()
     }
 
-    /// The fast preset's red-channel shape search: random points and the anchors on the coarse
-    /// set, Nelder–Mead from the best few on the coarse set, then Nelder–Mead on the full set
-    /// from the best coarse optimum. Returns the shape with the factor solver's state there.
+    /// The score of each of `points` (unit cube) on `prep`, side by side, with the factor
+    /// solver's state there.
+    fn screen_points(
+        &self,
+        kind: ModelKind,
+        prep: &Prepared,
+        points: &[Vec<f64>],
+    ) -> Vec<(f64, [lad::Warm; 3])> {
+        let bd = self.opts.bounds;
+        let b_fix = self.red_b_fix(kind);
+        points
+            .par_iter()
+            .map(|u| {
+                let mut sc = Scratch::default();
+                let mut warm = [lad::Warm::default(); 3];
+                let sh = decode_fast(kind, u, &bd);
+                let e = self.red_eps(kind, prep, &sh, b_fix, &mut sc, &mut warm);
+                (e, warm)
+            })
+            .collect()
+    }
+
+    /// The ni sweep: `top`'s point with ni at [`NI_SWEEP`] even steps across its range, on
+    /// `prep`. Along ni the ε landscape can have two valleys at one roughness (brass Beckmann:
+    /// ni ≈ 2.05 and ≈ 2.93 at σ ≈ 0.024; chrome: 2.35 and 2.96 at σ ≈ 0.012), and a descent
+    /// that entered one never sees the other. Returns the lowest local minimum of the sweep at
+    /// least [`NI_SWEEP_DIST`] from `top`'s ni when its value is below `top`'s by less than
+    /// [`NI_SWEEP_MARGIN`] above: a start for one more polish.
+    fn ni_sweep(&self, kind: ModelKind, prep: &Prepared, top: &Polished) -> Option<Vec<f64>> {
+        let pts: Vec<Vec<f64>> = (0..NI_SWEEP)
+            .map(|k| {
+                let mut u = top.x.clone();
+                u[0] = k as f64 / (NI_SWEEP - 1) as f64;
+                u
+            })
+            .collect();
+        let vals = self.screen_points(kind, prep, &pts);
+        let f = |k: usize| vals[k].0;
+        let best = (0..NI_SWEEP)
+            .filter(|&k| {
+                f(k).is_finite()
+                    && (pts[k][0] - top.x[0]).abs() >= NI_SWEEP_DIST
+                    && (k == 0 || f(k - 1) >= f(k))
+                    && (k + 1 == NI_SWEEP || f(k + 1) >= f(k))
+            })
+            .min_by(|&a, &b| f(a).total_cmp(&f(b)).then(a.cmp(&b)))?;
+        (f(best) < top.f * (1.0 + NI_SWEEP_MARGIN)).then(|| pts[best].clone())
+    }
+
+    /// The fast preset's red-channel shape search: stratified points and the anchors on the
+    /// coarse set, Nelder–Mead from the best of distinct regions on the coarse set, then
+    /// Nelder–Mead on the full set from the best distinct coarse optima and from a second
+    /// valley along ni. Returns the shape with the factor solver's state there.
     pub(super) fn fast_red(
         &self,
         kind: ModelKind,
@@ -176,27 +228,8 @@ impl Ctx<'_> {
             .iter()
             .map(|sh| encode_fast(kind, sh, &bd))
             .collect();
-        starts.extend((0..pop).map(|i| {
-            let mut s = key.stream(0, Purpose::Starts, i as u64);
-            (0..d).map(|_| s.uniform()).collect::<Vec<f64>>()
-        }));
-        let b_fix = self.red_b_fix(kind);
-        let screened: Vec<(f64, [lad::Warm; 3])> = starts
-            .par_iter()
-            .map(|u| {
-                let mut sc = Scratch::default();
-                let mut warm = [lad::Warm::default(); 3];
-                let e = self.red_eps(
-                    kind,
-                    coarse,
-                    &decode_fast(kind, u, &bd),
-                    b_fix,
-                    &mut sc,
-                    &mut warm,
-                );
-                (e, warm)
-            })
-            .collect();
+        starts.extend(stratified(&key, d, pop));
+        let screened = self.screen_points(kind, coarse, &starts);
         let vals: Vec<f64> = screened.iter().map(|v| v.0).collect();
         if self.cancelled() {
             return Err(FitError::Cancelled);
@@ -207,27 +240,29 @@ impl Ctx<'_> {
             0,
             vals.iter().copied().fold(f64::INFINITY, f64::min),
         );
-        let mut order: Vec<usize> = (n_anchors..starts.len()).collect();
-        order.sort_by(|&a, &b| vals[a].total_cmp(&vals[b]).then(a.cmp(&b)));
         let mut chosen: Vec<usize> = (0..n_anchors).collect();
-        // with anchors (STD from the GGX and Beckmann optima) one random start is enough, since
-        // the anchors already cover the basins the two-parameter fits found; GGX and Beckmann
-        // (two shape parameters, a landscape the screen covers densely) use half of them,
-        // rounded up
-        let n_random = self.opts.polish_starts.unwrap_or(2);
-        let n_random = match kind {
-            _ if n_anchors > 0 => n_random.min(1),
-            ModelKind::Ggx | ModelKind::Beckmann => n_random.div_ceil(2),
-            _ => n_random,
+        // with anchors (STD from the GGX and Beckmann optima) one screened start is enough,
+        // since the anchors already cover the basins the two-parameter fits found
+        let n_screened = self.opts.polish_starts.unwrap_or(2);
+        let n_screened = if n_anchors > 0 {
+            n_screened.min(1)
+        } else {
+            n_screened
         };
-        chosen.extend(order.iter().take(n_random));
+        let (pts, pvals) = (&starts[n_anchors..], &vals[n_anchors..]);
+        chosen.extend(
+            distinct_best(pts, pvals, n_screened.max(1), DISTINCT_DIST)
+                .into_iter()
+                .map(|i| i + n_anchors),
+        );
         if chosen.is_empty() {
-            chosen.extend(order.first());
+            // nothing evaluable: polish from the first screened point, to report its failure
+            chosen.push(n_anchors.min(starts.len() - 1));
         }
         let budget = self.opts.polish_evals.unwrap_or(300);
         let coarse_cfg = NmConfig {
             max_evals: budget,
-            patience: coarse_patience(kind) * d as u32,
+            patience: COARSE_PATIENCE * d as u32,
             ftol: COARSE_FTOL,
         };
         let coarse_starts: Vec<(&[f64], f64)> = chosen
@@ -264,11 +299,14 @@ impl Ctx<'_> {
             // the full set, from the best distinct coarse optima. The anchors (STD: the GGX and
             // Beckmann shapes) are optima of the full set already and stay candidates for STD's
             // result (nesting), so they are not polished again on the full set
-            let mut tops: Vec<&Polished> = Vec::new();
-            for p in &phase_a {
-                if tops.len() < FINE_STARTS && !tops.iter().any(|t| t.x == p.x) {
-                    tops.push(p);
-                }
+            let xs: Vec<Vec<f64>> = phase_a.iter().map(|p| p.x.clone()).collect();
+            let fs: Vec<f64> = phase_a.iter().map(|p| p.f).collect();
+            let mut tops: Vec<&Polished> = distinct_best(&xs, &fs, FINE_STARTS, DISTINCT_DIST)
+                .into_iter()
+                .map(|i| &phase_a[i])
+                .collect();
+            if tops.is_empty() {
+                tops.extend(phase_a.first());
             }
             let fine_cfg = NmConfig {
                 max_evals: (budget / 4).max(8),
@@ -290,6 +328,22 @@ impl Ctx<'_> {
             }
             if self.cancelled() {
                 return Err(FitError::Cancelled);
+            }
+            // the other valley along ni, on the full set where the optima are final
+            if best.f.is_finite()
+                && let Some(u) = self.ni_sweep(kind, self.prep, &best)
+            {
+                let start = [(u.as_slice(), 0.01)];
+                let more =
+                    self.polish_all(kind, self.prep, &start, vec![Nearby::default()], fine_cfg);
+                if let Some(p) = more.into_iter().next()
+                    && p.f < best.f
+                {
+                    best = p;
+                }
+                if self.cancelled() {
+                    return Err(FitError::Cancelled);
+                }
             }
         }
         self.report(
@@ -341,16 +395,34 @@ pub(super) const COARSE_STEP: usize = 4;
 /// … when the full set has at least this many pairs.
 pub(super) const COARSE_MIN_PAIRS: usize = 8000;
 
-/// Full-set polishes, started from the best coarse optima.
-pub(super) const FINE_STARTS: usize = 1;
+/// Screened points that start polishes lie at least this far apart (max norm in the unit cube):
+/// a fifth of each parameter's range, so two starts do not fall in one basin (chrome's
+/// Beckmann basins, σ ≈ 0.005 at ni ≈ 3 and σ ≈ 0.011 at ni ≈ 2.35, lie 0.31 apart).
+pub(super) const DISTINCT_DIST: f64 = 0.2;
+
+/// Full-set polishes, started from the best coarse optima of distinct regions (at least
+/// [`DISTINCT_DIST`] apart): the coarse set (every [`COARSE_STEP`]-th pair) samples a narrow
+/// peak sparsely and can rank two basins the other way round from the full set (brass
+/// Beckmann: ni ≈ 1.4 and ni = 3 on the coarse set, whose full-set optima are ni ≈ 2.05 and
+/// ≈ 2.93).
+pub(super) const FINE_STARTS: usize = 2;
+
+/// Points of the ni sweep ([`Ctx::ni_sweep`]): ni every 0.2 over the default [1, 3].
+pub(super) const NI_SWEEP: usize = 11;
+/// Sweep minima closer than this to the best polish's ni (in the unit cube: 0.2 in ni over
+/// [1, 3]) lie in its own valley.
+pub(super) const NI_SWEEP_DIST: f64 = 0.1;
+/// A sweep minimum is polished when its value is below the best polish's × (1 + this): the
+/// sweep keeps the other parameters where the best polish left them, so the other valley's
+/// floor lies below the sweep's value there.
+pub(super) const NI_SWEEP_MARGIN: f64 = 0.05;
 
 /// Coarse-set Nelder–Mead stops after this many iterations per dimension without a relative
-/// improvement of [`COARSE_FTOL`]. STD keeps 4: its γ direction is flat far from GGX, and 3
-/// stops short of the optimum on the γ = 40 cell-centre recovery of `tests/fit_recovery.rs`.
-/// The others, with two or three well-conditioned shape parameters, stop at 3.
-pub(super) fn coarse_patience(kind: ModelKind) -> u32 {
-    if kind == ModelKind::Std { 4 } else { 3 }
-}
+/// improvement of [`COARSE_FTOL`]. Valleys along ni are long and shallow and the upper ni bound
+/// is a face metals press against: a simplex there makes many iterations of contractions without
+/// a new best before it turns down the valley (chrome Beckmann stopped at ni ≈ 2.96 with 3 per
+/// dimension on 4 seeds of 10, ε 3 % above the valley's floor at ni ≈ 2.35).
+pub(super) const COARSE_PATIENCE: u32 = 6;
 
 /// Coarse-set Nelder–Mead counts an iteration as an improvement when the best ε fell by more
 /// than this fraction. The coarse polish only has to find the basin: the full-set polish after

@@ -43,6 +43,7 @@ pub(crate) mod rng;
 mod run;
 pub mod samples;
 pub mod score;
+mod screen;
 mod warnings;
 
 pub use options::{

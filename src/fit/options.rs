@@ -247,9 +247,8 @@ pub struct FitOptions {
     /// GA loops; `None`: the preset's (paper 100; unused by fast).
     #[serde(default)]
     pub generations: Option<u32>,
-    /// Fast preset: local searches started from the best initial points; `None`: 2 (GGX and
-    /// Beckmann use half, rounded up; STD 1, its search also starts from the GGX and Beckmann
-    /// optima).
+    /// Fast preset: local searches started from the best screened points of distinct regions;
+    /// `None`: 2 (STD 1, its search also starts from the GGX and Beckmann optima).
     #[serde(default)]
     pub polish_starts: Option<usize>,
     /// Fast preset: evaluation budget of each local search; `None`: 300.
