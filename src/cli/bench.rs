@@ -2,7 +2,8 @@
 //! on analytic materials it synthesises and on the NBRDF materials of `data/nbrdf/`
 //! (written through the MERL writer in memory), and prints wall time against ε per preset, model
 //! and material, writing the same as `bench.csv` (and `summary.csv`: per material and preset,
-//! the wall time of all models and, when both presets ran, the ε ratio fast/paper).
+//! the wall time of all models and, when both presets ran, the ε ratio fast/paper). On a
+//! terminal, stderr shows a progress bar per model while a material is fitted (`--quiet`: none).
 //!
 //! The "all models" wall and CPU times are those of a user's fit of a file: parsing the file's
 //! bytes (held in memory, so no disk time), preparing the sample set and fitting every model.
@@ -13,8 +14,9 @@
 //! Owns: argument parsing, material synthesis for the run, printing. Must not touch: the fitting.
 
 use super::fit::SampleArgs;
+use super::progress::{self, FitBars};
 use crate::brdf::{ModelKind, ModelParams};
-use crate::fit::{FitOptions, ModelFit, Preset, fit_material};
+use crate::fit::{FitOptions, ModelFit, Preset, fit_material_reporting};
 use crate::merl::{Merl, Nbrdf, SynthOptions};
 use anyhow::Context;
 use std::collections::BTreeMap;
@@ -59,6 +61,9 @@ pub struct BenchArgs {
     /// Output folder for the CSV files.
     #[arg(long, default_value = "bench-out")]
     pub out: PathBuf,
+    /// No progress bars on stderr (they are drawn only when stderr is a terminal anyway).
+    #[arg(long, short)]
+    pub quiet: bool,
     /// Sample set and comparison options.
     #[command(flatten)]
     pub samples: SampleArgs,
@@ -243,6 +248,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
     );
     // (material, preset) -> (total wall, [(model, eps)])
     let mut summary: BTreeMap<(String, &'static str), Summary> = BTreeMap::new();
+    let show_bars = progress::wanted(args.quiet);
     for (name, src) in &mats {
         let t = std::time::Instant::now();
         let bytes = match load(src) {
@@ -274,8 +280,17 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
             let t = std::time::Instant::now();
             let cpu0 = cpu_seconds();
             let merl = Merl::from_bytes(&bytes).with_context(|| format!("parsing {name}"))?;
-            let fits: Vec<ModelFit> = fit_material(&merl, &opts, &|_| {}, &AtomicBool::new(false))
-                .with_context(|| format!("fitting {name} with {}", preset.name()))?;
+            let bars = FitBars::new(&opts, show_bars);
+            let fits: Vec<ModelFit> = fit_material_reporting(
+                &merl,
+                &opts,
+                &|p| bars.update(p),
+                &|f| bars.finish(f),
+                &AtomicBool::new(false),
+            )
+            .with_context(|| format!("fitting {name} with {}", preset.name()))?;
+            // the results print below, on stdout
+            bars.clear();
             drop(merl);
             let total = t.elapsed().as_secs_f64();
             let cpu = cpu_seconds() - cpu0;

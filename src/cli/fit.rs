@@ -1,18 +1,19 @@
 //! `facetfit fit FILE.binary [--models std,ggx,beckmann,low] [--preset fast|paper] [--seed N]
 //! [--json]`: fit models to a MERL file and print the table (or, with `--json`, an array of
 //! objects with the fields of the params JSON plus eps, rmse, n_pairs, wall_s, evaluations,
-//! preset, seed and the options used). A progress line goes to stderr when it is a terminal.
+//! preset, seed and the options used). On a terminal, stderr shows a progress bar per model
+//! (`super::progress`) unless `--quiet` is given.
 //!
 //! Owns: argument parsing and printing. Must not touch: the fitting (it calls
 //! `fit::fit_material`).
 
+use super::progress::{self, FitBars};
 use crate::brdf::ModelKind;
 use crate::fit::{
-    Comparison, FitOptions, Lookup, ModelFit, Preset, Progress, SampleSpec, SmithForm, fit_material,
+    Comparison, FitOptions, Lookup, ModelFit, Preset, SampleSpec, SmithForm, fit_material_reporting,
 };
 use crate::merl::Merl;
 use anyhow::Context;
-use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
 
@@ -78,6 +79,9 @@ pub struct FitArgs {
     /// Print a JSON array instead of the table.
     #[arg(long)]
     pub json: bool,
+    /// No progress bars on stderr (they are drawn only when stderr is a terminal anyway).
+    #[arg(long, short)]
+    pub quiet: bool,
     /// Sample set and comparison options.
     #[command(flatten)]
     pub samples: SampleArgs,
@@ -161,19 +165,15 @@ pub fn run(args: FitArgs) -> anyhow::Result<()> {
     let merl =
         Merl::from_file(&args.file).with_context(|| format!("reading {}", args.file.display()))?;
     let opts = args.options();
-    let tty = std::io::stderr().is_terminal();
-    let progress = |p: &Progress| {
-        if tty {
-            eprint!(
-                "\r{:<9} channel {} generation {:>4} evaluations {:>8} best eps {:.5e}   ",
-                p.model, p.channel, p.generation, p.evaluations, p.best_eps
-            );
-        }
-    };
-    let fits = fit_material(&merl, &opts, &progress, &AtomicBool::new(false))?;
-    if tty {
-        eprintln!();
-    }
+    let bars = FitBars::new(&opts, progress::wanted(args.quiet));
+    let fits = fit_material_reporting(
+        &merl,
+        &opts,
+        &|p| bars.update(p),
+        &|f| bars.finish(f),
+        &AtomicBool::new(false),
+    )
+    .inspect_err(|_| bars.clear())?;
     if args.json {
         let arr: Vec<serde_json::Value> = fits.iter().map(fit_json).collect::<Result<_, _>>()?;
         println!("{}", serde_json::to_string_pretty(&arr)?);

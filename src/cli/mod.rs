@@ -8,6 +8,7 @@ pub mod bench;
 pub mod eval;
 pub mod fit;
 pub mod info;
+pub mod progress;
 pub mod score;
 pub mod serve;
 pub mod synth;
