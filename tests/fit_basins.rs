@@ -1,13 +1,14 @@
-//! Two basins: the measured-like chrome and brass of `data/nbrdf/` each have two valleys in
-//! Beckmann's shape space, a narrow peak's and a second one along ni (chrome: σ ≈ 0.0114 at
-//! ni ≈ 2.35 against ni ≈ 2.96, and σ = 0.005 at ni = 3; brass: ni ≈ 2.05 against ≈ 2.93 at
-//! σ ≈ 0.024, and ni ≈ 2.4 at σ ≈ 0.0145). The fast preset must end in the better one for every
-//! seed 0–9: within 1 % of the least ε found for the material by any search.
+//! Two basins: the measured-like chrome and brass of `data/nbrdf/` have more than one place in
+//! Beckmann's shape space where a local search settles: chrome a narrow peak's basin at
+//! σ ≈ 0.0114, ni ≈ 2.35, beside σ = 0.005 at ni = 3 and a shallow stretch at ni ≈ 2.96; brass
+//! ni ≈ 2.05 at σ ≈ 0.024, beside ni ≈ 2.4 at σ ≈ 0.0145 and a stop on the way at ni ≈ 2.93.
+//! The fast preset must end in the better basin for every seed 0–9: within 1 % of the least ε
+//! found for the material by any search.
 //!
 //! The reference ε is the least over every fit made while tuning the search: the fast preset at
 //! seeds 0–9 before and after its stratified screen, 240-point screens with 8 polishes at seeds
 //! 0–2, and the paper GA with population 200 at seeds 1–3 (which stays above 1.47e-2 on chrome
-//! and 1.89e-2 on brass). The valleys the old search ended in lie 3–52 % above it.
+//! and 1.89e-2 on brass). Where the old search ended lies 3–52 % above it.
 
 mod fit_common;
 
