@@ -50,7 +50,8 @@ impl FitBars {
                 bar.set_style(style.clone());
                 bar.set_prefix(m.name());
                 bar.set_message("starting");
-                if generations.is_none() {
+                if show && generations.is_none() {
+                    // the spinner turns on its own thread (a hidden bar needs none)
                     bar.enable_steady_tick(std::time::Duration::from_millis(120));
                 }
                 (m, bar)

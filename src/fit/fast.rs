@@ -10,8 +10,8 @@
 //! (every [`COARSE_STEP`]-th pair), Nelder–Mead runs from the best point of each distinct region
 //! on that set side by side, a run stopping as soon as its best point comes within
 //! [`MERGE_DIST`] of a better run's (both are descending into one basin), then Nelder–Mead on
-//! the full set from the best coarse optimum; each run stops when ε stops improving. A run's factor solves start from those of the nearest
-//! shapes it has evaluated ([`super::nearby`]). STD's search also starts from the GGX and
+//! the full set from the best coarse optimum; each run stops when ε stops improving. A run's
+//! factor solves start from those of the nearest shapes it has evaluated ([`super::nearby`]). STD's search also starts from the GGX and
 //! Beckmann optima, and STD's result is the best of its own optimum and those two shapes by the
 //! total ε, which guarantees ε(STD) ≤ ε(GGX), ε(Beckmann). t below [`T_SNAP`] (γ above 1e7) is
 //! snapped to 0 (Beckmann): the two differ there by |ΔG1| ≲ 1.5e-8 (docs/std-math.md §4).
@@ -358,15 +358,15 @@ pub(super) const DISTINCT_DIST: f64 = 0.2;
 
 /// Full-set polishes, started from the best coarse optima of distinct regions (at least
 /// [`DISTINCT_DIST`] apart). One is enough once the full-set polish runs to convergence
-/// ([`FINE_PATIENCE`]): a second one changed no fit by more than 0.3 % over the 20 NBRDF
-/// materials × 4 models × seeds 0–2, for 10–15 % more time.
+/// ([`FINE_PATIENCE`]): in a trial over the 20 NBRDF materials × 4 models × seeds 0–2, a second
+/// one changed no fit by more than 0.3 %, for about 15 % more time.
 pub(super) const FINE_STARTS: usize = 1;
 
 /// Coarse-set Nelder–Mead stops after this many iterations per dimension without a relative
 /// improvement of [`COARSE_FTOL`]. Valleys along ni are long and shallow and the upper ni bound
 /// is a face metals press against: a simplex there makes many iterations of contractions without
 /// a new best before it turns down the valley (chrome Beckmann stopped at ni ≈ 2.96 with 3 per
-/// dimension on 4 seeds of 10, ε 3 % above the valley's floor at ni ≈ 2.35).
+/// dimension on 5 seeds of 10, ε 3 % above the valley's floor at ni ≈ 2.35).
 pub(super) const COARSE_PATIENCE: u32 = 6;
 
 /// Coarse-set Nelder–Mead counts an iteration as an improvement when the best ε fell by more
@@ -381,7 +381,7 @@ const FINE_FTOL: f64 = 1e-8;
 /// improvement of [`FINE_FTOL`]. The optimum on the full set can lie far from the coarse one
 /// along a shallow valley (brass Beckmann: from ni = 3, σ ≈ 0.012 on the coarse set to
 /// ni ≈ 2.05, σ ≈ 0.024), and with 2 per dimension the polish stopped on the way, at ni ≈ 2.93
-/// with ε 4 % above the valley's floor, on 3 seeds of 10.
+/// with ε 4 % above the valley's floor, on seed 1 of 0–9.
 pub(super) const FINE_PATIENCE: u32 = 3;
 
 /// Side-by-side polishes stop a run whose best point is this close (max norm in the unit cube
