@@ -86,9 +86,10 @@ paths:
         required: false
         schema:
           type: string
-          description: 'A preset name: `fast` (the default) or `paper` (the seed''s GA).'
+          description: 'A preset name: `fast` (the default), `thorough` (the fast engine spending about 10 times more) or `paper` (the seed''s GA).'
           enum:
           - fast
+          - thorough
           - paper
       - name: seed
         in: query
@@ -1203,9 +1204,10 @@ components:
           minimum: 0
     Preset:
       type: string
-      description: 'A preset name: `fast` (the default) or `paper` (the seed''s GA).'
+      description: 'A preset name: `fast` (the default), `thorough` (the fast engine spending about 10 times more) or `paper` (the seed''s GA).'
       enum:
       - fast
+      - thorough
       - paper
     Problem:
       type: object

@@ -391,10 +391,7 @@ impl Fit {
             (None, Some(a)) => ("A", a),
             (None, None) => ("ks", [0.0; 3]),
         };
-        let preset = match r.preset.as_str() {
-            "paper" => Preset::Paper,
-            _ => Preset::Fast,
-        };
+        let preset: Preset = r.preset.parse().map_err(ApiError::internal)?;
         // every query of the fits table joins the option sets; a row that missed it (a set
         // not yet registered) gets the same names computed here
         let set = match (r.options_key, r.seed) {

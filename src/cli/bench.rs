@@ -1,8 +1,8 @@
-//! `facetfit bench [--materials DIR_OR_FILES] [--presets fast,paper] [--out DIR]`: runs presets
+//! `facetfit bench [--materials DIR_OR_FILES] [--presets fast,thorough,paper] [--out DIR]`: runs presets
 //! on analytic materials it synthesises and on the NBRDF materials of `data/nbrdf/`
 //! (written through the MERL writer in memory), and prints wall time against ε per preset, model
-//! and material, writing the same as `bench.csv` (and `summary.csv`: per material and preset,
-//! the wall time of all models and, when both presets ran, the ε ratio fast/paper). On a
+//! and material, writing the same as `bench.csv` (and `summary.csv`: per material and model,
+//! each preset's ε and wall time of all models, and the ε ratios fast/thorough and fast/paper). On a
 //! terminal, stderr shows a progress bar per model while a material is fitted (`--quiet`: none).
 //!
 //! The "all models" wall and CPU times are those of a user's fit of a file: parsing the file's
@@ -49,7 +49,11 @@ pub struct BenchArgs {
     /// Models, comma-separated.
     #[arg(long, value_delimiter = ',', default_value = "std,ggx,beckmann,low")]
     pub models: Vec<ModelKind>,
-    /// Population of the paper preset (the seed's 5,000 by default).
+    /// Population of every preset: screened points of fast and thorough, the GA's population
+    /// of paper (the presets' own by default: 24, 240, 5,000).
+    #[arg(long)]
+    pub population: Option<usize>,
+    /// Population of the paper preset alone (before `--population`).
     #[arg(long)]
     pub paper_population: Option<usize>,
     /// Loops of the paper preset (the seed's 100 by default).
@@ -226,6 +230,68 @@ fn cpu_seconds() -> f64 {
 /// Per material and preset: wall time of all models and ε per model.
 type Summary = (f64, Vec<(ModelKind, f64)>);
 
+/// The presets in the order of the summary's columns.
+const SUMMARY_PRESETS: [Preset; 3] = [Preset::Fast, Preset::Thorough, Preset::Paper];
+
+/// `summary.csv`: a row per material and model with each preset's ε and wall time of all
+/// models (empty where the preset did not run) and the ratios fast/thorough and fast/paper of
+/// ε; the ratios are printed too.
+fn write_summary(
+    path: &Path,
+    names: &[String],
+    summary: &BTreeMap<(String, Preset), Summary>,
+) -> anyhow::Result<()> {
+    let mut sum = std::fs::File::create(path)?;
+    let mut head = vec!["material".to_string(), "model".to_string()];
+    for p in SUMMARY_PRESETS {
+        head.push(format!("{p}_eps"));
+    }
+    for p in SUMMARY_PRESETS {
+        head.push(format!("{p}_wall_all_models_s"));
+    }
+    head.push("eps_ratio_fast_over_thorough".into());
+    head.push("eps_ratio_fast_over_paper".into());
+    writeln!(sum, "{}", head.join(","))?;
+    let cell = |v: Option<f64>, f: &dyn Fn(f64) -> String| v.map(f).unwrap_or_default();
+    for name in names {
+        let runs: Vec<Option<&Summary>> = SUMMARY_PRESETS
+            .iter()
+            .map(|&p| summary.get(&(name.clone(), p)))
+            .collect();
+        let Some(models) = runs.iter().flatten().next().map(|r| &r.1) else {
+            continue;
+        };
+        for (model, _) in models {
+            let eps: Vec<Option<f64>> = runs
+                .iter()
+                .map(|r| r.and_then(|r| r.1.iter().find(|(m, _)| m == model).map(|x| x.1)))
+                .collect();
+            let ratio = |j: usize| match (eps[0], eps[j]) {
+                (Some(f), Some(o)) if o > 0.0 => Some(f / o),
+                _ => None,
+            };
+            let (r_t, r_p) = (ratio(1), ratio(2));
+            if r_t.is_some() || r_p.is_some() {
+                println!(
+                    "{name:<26} {model:<9} fast/thorough {} fast/paper {}",
+                    cell(r_t, &|r| format!("{r:.4}")),
+                    cell(r_p, &|r| format!("{r:.4}"))
+                );
+            }
+            let mut row = vec![name.clone(), model.to_string()];
+            row.extend(eps.iter().map(|e| cell(*e, &|e| format!("{e:e}"))));
+            row.extend(
+                runs.iter()
+                    .map(|r| cell(r.map(|r| r.0), &|w| format!("{w:.4}"))),
+            );
+            row.push(cell(r_t, &|r| format!("{r:.6}")));
+            row.push(cell(r_p, &|r| format!("{r:.6}")));
+            writeln!(sum, "{}", row.join(","))?;
+        }
+    }
+    Ok(())
+}
+
 /// Run `facetfit bench`.
 pub fn run(args: BenchArgs) -> anyhow::Result<()> {
     let mats = materials(&args)?;
@@ -247,7 +313,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
         args.samples.smith
     );
     // (material, preset) -> (total wall, [(model, eps)])
-    let mut summary: BTreeMap<(String, &'static str), Summary> = BTreeMap::new();
+    let mut summary: BTreeMap<(String, Preset), Summary> = BTreeMap::new();
     let show_bars = progress::wanted(args.quiet);
     for (name, src) in &mats {
         let t = std::time::Instant::now();
@@ -268,9 +334,10 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
                 comparison: args.samples.comparison,
                 lookup: args.samples.lookup,
                 smith: args.samples.smith,
-                population: (preset == Preset::Paper)
-                    .then_some(args.paper_population)
-                    .flatten(),
+                population: match preset {
+                    Preset::Paper => args.paper_population.or(args.population),
+                    Preset::Fast | Preset::Thorough => args.population,
+                },
                 generations: (preset == Preset::Paper)
                     .then_some(args.paper_generations)
                     .flatten(),
@@ -347,7 +414,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
                 cpu
             )?;
             summary.insert(
-                (name.clone(), preset.name()),
+                (name.clone(), preset),
                 (
                     total,
                     fits.iter().map(|f| (f.params.model, f.eps)).collect(),
@@ -355,41 +422,9 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
             );
         }
     }
-    // side by side
     let sum_path = args.out.join("summary.csv");
-    let mut sum = std::fs::File::create(&sum_path)?;
-    writeln!(
-        sum,
-        "material,model,fast_eps,paper_eps,eps_ratio_fast_over_paper,fast_wall_all_models_s,paper_wall_all_models_s"
-    )?;
     let names: Vec<String> = mats.iter().map(|(n, _)| n.clone()).collect();
-    for name in &names {
-        let fast = summary.get(&(name.clone(), "fast"));
-        let paper = summary.get(&(name.clone(), "paper"));
-        if let (Some(f), Some(p)) = (fast, paper) {
-            for (model, fe) in &f.1 {
-                if let Some((_, pe)) = p.1.iter().find(|(m, _)| m == model) {
-                    println!(
-                        "{:<26} {:<9} fast eps {:.5e} paper eps {:.5e} ratio {:.4} | wall fast {:.2} s paper {:.1} s",
-                        name,
-                        model,
-                        fe,
-                        pe,
-                        fe / pe,
-                        f.0,
-                        p.0
-                    );
-                    writeln!(
-                        sum,
-                        "{name},{model},{fe:e},{pe:e},{:.6},{:.4},{:.4}",
-                        fe / pe,
-                        f.0,
-                        p.0
-                    )?;
-                }
-            }
-        }
-    }
+    write_summary(&sum_path, &names, &summary)?;
     eprintln!("wrote {} and {}", csv_path.display(), sum_path.display());
     Ok(())
 }

@@ -1,4 +1,4 @@
-//! `facetfit fit FILE.binary [--models std,ggx,beckmann,low] [--preset fast|paper] [--seed N]
+//! `facetfit fit FILE.binary [--models std,ggx,beckmann,low] [--preset fast|thorough|paper] [--seed N]
 //! [--json]`: fit models to a MERL file and print the table (or, with `--json`, an array of
 //! objects with the fields of the params JSON plus eps, rmse, n_pairs, wall_s, evaluations,
 //! preset, seed and the options used). On a terminal, stderr shows a progress bar per model
@@ -70,7 +70,7 @@ pub struct FitArgs {
     /// Seed of every random stream.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Population (paper: 5,000; fast: 24 initial points).
+    /// Population (paper: 5,000; fast: 24 screened points; thorough: 480).
     #[arg(long)]
     pub population: Option<usize>,
     /// GA loops (paper: 100).

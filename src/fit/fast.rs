@@ -1,4 +1,5 @@
-//! The `fast` preset (the default). For a fixed shape the model is linear in ρ/π and the
+//! The `fast` preset (the default) and `thorough`, the same engine spending more ([`Effort`]).
+//! For a fixed shape the model is linear in ρ/π and the
 //! specular factor, so both are solved exactly per channel ([`super::lad`]) and only the shape
 //! is searched, scored by the ε of all three channels (option `shape_on_all_channels`; the shape
 //! is common to them, and a red-only score can pick a broad lobe that explains red's diffuse and
@@ -11,8 +12,8 @@
 //! on that set side by side, a run stopping as soon as its best point comes within
 //! [`MERGE_DIST`] of a better run's (both are descending into one basin), then Nelder–Mead on
 //! the full set from the best coarse optimum; each run stops when ε stops improving. A run's
-//! factor solves start from those of the nearest shapes it has evaluated ([`super::nearby`]). STD's search also starts from the GGX and
-//! Beckmann optima, and STD's result is the best of its own optimum and those two shapes by the
+//! factor solves start from those of the nearest shapes it has evaluated ([`super::nearby`]).
+//! STD's search also starts from the GGX and Beckmann optima, on both sets, and STD's result is the best of its own optimum and those two shapes by the
 //! total ε, which guarantees ε(STD) ≤ ε(GGX), ε(Beckmann). t below [`T_SNAP`] (γ above 1e7) is
 //! snapped to 0 (Beckmann): the two differ there by |ΔG1| ≲ 1.5e-8 (docs/std-math.md §4).
 //!
@@ -24,7 +25,7 @@ use super::kernel::shape::Shape;
 use super::lad::{self, Lad};
 use super::nearby::Nearby;
 use super::nm::{self, NmConfig};
-use super::options::{Bounds, FitError};
+use super::options::{Bounds, FitError, Preset};
 use super::prepare::Prepared;
 use super::rng::StreamKey;
 use super::screen::{distinct_best, stratified};
@@ -179,7 +180,8 @@ impl Ctx<'_> {
 
     /// The fast preset's red-channel shape search: stratified points and the anchors on the
     /// coarse set, Nelder–Mead from the best of distinct regions on the coarse set, then
-    /// Nelder–Mead on the full set from the best coarse optimum. Returns the shape with the
+    /// Nelder–Mead on the full set from the best coarse optimum (thorough: the best of each
+    /// distinct region) and from the anchors. Returns the shape with the
     /// factor solver's state there.
     pub(super) fn fast_red(
         &self,
@@ -215,9 +217,10 @@ impl Ctx<'_> {
         let mut chosen: Vec<usize> = (0..n_anchors).collect();
         // with anchors (STD from the GGX and Beckmann optima) one screened start is enough,
         // since the anchors already cover the basins the two-parameter fits found
+        let effort = Effort::of(self.opts.preset);
         let n_screened = self.opts.polish_starts.unwrap_or(2);
         let n_screened = if n_anchors > 0 {
-            n_screened.min(1)
+            n_screened.min(effort.anchored_screened)
         } else {
             n_screened
         };
@@ -234,7 +237,7 @@ impl Ctx<'_> {
         let budget = self.opts.polish_evals.unwrap_or(300);
         let coarse_cfg = NmConfig {
             max_evals: budget,
-            patience: COARSE_PATIENCE * d as u32,
+            patience: effort.coarse_patience * d as u32,
             ftol: COARSE_FTOL,
         };
         let coarse_starts: Vec<(&[f64], f64)> = chosen
@@ -268,29 +271,35 @@ impl Ctx<'_> {
             nearby: Nearby::default(),
         });
         if self.coarse.is_some() {
-            // the full set, from the best distinct coarse optima. The anchors (STD: the GGX and
-            // Beckmann shapes) are optima of the full set already and stay candidates for STD's
-            // result (nesting), so they are not polished again on the full set
+            // the full set, from the best distinct coarse optima and from the anchors. The
+            // anchors (STD: the GGX and Beckmann shapes) also stay candidates for STD's result
+            // as they are (nesting)
             let xs: Vec<Vec<f64>> = phase_a.iter().map(|p| p.x.clone()).collect();
             let fs: Vec<f64> = phase_a.iter().map(|p| p.f).collect();
-            let mut tops: Vec<&Polished> = distinct_best(&xs, &fs, FINE_STARTS, DISTINCT_DIST)
-                .into_iter()
-                .map(|i| &phase_a[i])
-                .collect();
+            let mut tops: Vec<&Polished> =
+                distinct_best(&xs, &fs, effort.fine_starts, DISTINCT_DIST)
+                    .into_iter()
+                    .map(|i| &phase_a[i])
+                    .collect();
             if tops.is_empty() {
                 tops.extend(phase_a.first());
             }
             let fine_cfg = NmConfig {
                 max_evals: (budget / 4).max(8),
-                patience: FINE_PATIENCE * d as u32,
+                patience: effort.fine_patience * d as u32,
                 ftol: FINE_FTOL,
             };
-            let fine_starts: Vec<(&[f64], f64)> =
+            let mut fine_starts: Vec<(&[f64], f64)> =
                 tops.iter().map(|t| (t.x.as_slice(), 0.01)).collect();
+            // STD's anchors are polished on the full set too, in STD's space: the coarse set
+            // samples a narrow peak sparsely, and its optima near an anchor can lie in another
+            // basin than the full set's (chrome: from the GGX optimum at γ = 2 the full set
+            // descends to σ ≈ 0.0051, γ ≈ 1.81, 1.4 % lower, which no coarse optimum led to)
+            fine_starts.extend(starts[..n_anchors].iter().map(|a| (a.as_slice(), 0.03)));
             // a fine run starts cold: the coarse run's states (their trust boxes settled on the
             // coarse set's optima) mostly miss the full set's optima, and each miss costs a
             // full descent, more than a cold start
-            let histories = tops.iter().map(|_| Nearby::default()).collect();
+            let histories = fine_starts.iter().map(|_| Nearby::default()).collect();
             let fine = self.polish_all(kind, self.prep, &fine_starts, histories, fine_cfg);
             best.f = f64::INFINITY;
             for p in fine {
@@ -355,6 +364,45 @@ pub(super) const COARSE_MIN_PAIRS: usize = 8000;
 /// a fifth of each parameter's range, so two starts do not fall in one basin (chrome's
 /// Beckmann basins, σ ≈ 0.005 at ni ≈ 3 and σ ≈ 0.011 at ni ≈ 2.35, lie 0.31 apart).
 pub(super) const DISTINCT_DIST: f64 = 0.2;
+
+/// How much a search preset spends beyond its option defaults (population, `polish_starts`,
+/// `polish_evals`, which the options resolve): `fast` the least that finds the better basin on
+/// every material of the project's trials, `thorough` about 10× more, every distinct basin
+/// polished on the full set and each polish run until it stops improving for a long while.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Effort {
+    /// Full-set polishes, from the best coarse optima of distinct regions.
+    fine_starts: usize,
+    /// Screened starts of STD's coarse polishes besides its GGX and Beckmann anchors.
+    anchored_screened: usize,
+    /// Coarse-set patience per dimension.
+    coarse_patience: u32,
+    /// Full-set patience per dimension.
+    fine_patience: u32,
+}
+
+impl Effort {
+    pub(super) fn of(preset: Preset) -> Effort {
+        match preset {
+            Preset::Thorough => Effort {
+                fine_starts: THOROUGH_FINE_STARTS,
+                anchored_screened: THOROUGH_FINE_STARTS,
+                coarse_patience: 2 * COARSE_PATIENCE,
+                fine_patience: 3 * FINE_PATIENCE,
+            },
+            Preset::Fast | Preset::Paper => Effort {
+                fine_starts: FINE_STARTS,
+                anchored_screened: 1,
+                coarse_patience: COARSE_PATIENCE,
+                fine_patience: FINE_PATIENCE,
+            },
+        }
+    }
+}
+
+/// The thorough preset polishes up to this many distinct coarse optima on the full set (it
+/// starts 12 coarse polishes, `polish_starts`).
+const THOROUGH_FINE_STARTS: usize = 12;
 
 /// Full-set polishes, started from the best coarse optima of distinct regions (at least
 /// [`DISTINCT_DIST`] apart). One is enough once the full-set polish runs to convergence

@@ -13,7 +13,7 @@
 //! |---|---|
 //! | `options` (re-exported) | the contract: [`FitOptions`], [`Progress`], [`ModelFit`], [`FitError`] |
 //! | `run` | orchestration: which models run, side by side, and their evaluation counts |
-//! | `fast`, `paper` | the two presets' searches (`paper` also holds its O(log N) objective) |
+//! | `fast`, `paper` | the search engine of `fast` and `thorough`, and the GA of `paper` (which also holds its O(log N) objective) |
 //! | `context` | one model's fit: prepared data, factor rules, progress, scoring a candidate |
 //! | `warnings` | the notes and warnings a fit carries |
 //! | `prepare` | a material's sample set looked up once (also the reference score's loop) |

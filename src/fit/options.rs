@@ -8,15 +8,23 @@ use super::samples::{SampleSpec, SampleSpecError};
 use crate::brdf::{ModelKind, ModelParams};
 use serde::{Deserialize, Serialize};
 
-/// The two presets (docs/conventions.md, Presets).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+/// The three presets (docs/conventions.md, Presets).
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize, Default,
+)]
 #[serde(rename_all = "lowercase")]
 #[derive(clap::ValueEnum, utoipa::ToSchema)]
-#[schema(description = "A preset name: `fast` (the default) or `paper` (the seed's GA).")]
+#[schema(
+    description = "A preset name: `fast` (the default), `thorough` (the fast engine spending about 10 times more) or `paper` (the seed's GA)."
+)]
 pub enum Preset {
     /// The default: reach the paper preset's ε or lower in the least time.
     #[default]
     Fast,
+    /// The fast preset's engine spending about 10× more: more screened points, more distinct
+    /// regions, every one polished on the full set to convergence. The in-project "best
+    /// known" that `fast` is measured against.
+    Thorough,
     /// The seed's genetic algorithm exactly (population 5,000, 100 loops).
     Paper,
 }
@@ -26,7 +34,34 @@ impl Preset {
     pub fn name(self) -> &'static str {
         match self {
             Preset::Fast => "fast",
+            Preset::Thorough => "thorough",
             Preset::Paper => "paper",
+        }
+    }
+
+    /// Whether the preset runs the search engine of `fast.rs` (fast and thorough) rather than
+    /// the seed's GA.
+    pub fn is_search(self) -> bool {
+        self != Preset::Paper
+    }
+}
+
+impl std::fmt::Display for Preset {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for Preset {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s.trim().to_ascii_lowercase().as_str() {
+            "fast" => Ok(Preset::Fast),
+            "thorough" => Ok(Preset::Thorough),
+            "paper" => Ok(Preset::Paper),
+            other => Err(format!(
+                "unknown preset '{other}': expected one of fast, thorough, paper"
+            )),
         }
     }
 }
@@ -241,17 +276,19 @@ pub struct FitOptions {
     /// with a broad lobe that fails green and blue; paper: red alone, as in the seed).
     #[serde(default)]
     pub shape_on_all_channels: Option<bool>,
-    /// Population; `None`: the preset's (paper 5,000; fast 24 initial points).
+    /// Population; `None`: the preset's (paper 5,000; fast 24 screened points; thorough 480).
     #[serde(default)]
     pub population: Option<usize>,
     /// GA loops; `None`: the preset's (paper 100; unused by fast).
     #[serde(default)]
     pub generations: Option<u32>,
-    /// Fast preset: local searches started from the best screened points of distinct regions;
-    /// `None`: 2 (STD 1, its search also starts from the GGX and Beckmann optima).
+    /// Fast and thorough: local searches started from the best screened points of distinct
+    /// regions; `None`: fast 2 (STD 1, its search also starts from the GGX and Beckmann
+    /// optima), thorough 12.
     #[serde(default)]
     pub polish_starts: Option<usize>,
-    /// Fast preset: evaluation budget of each local search; `None`: 300.
+    /// Fast and thorough: evaluation budget of each local search; `None`: fast 300, thorough
+    /// 3,000.
     #[serde(default)]
     pub polish_evals: Option<u64>,
     /// Parameter bounds (the ranges of docs/conventions.md, Bounds, by default).
@@ -286,6 +323,12 @@ impl FitOptions {
     /// The options with every preset-dependent choice filled in (what a result records).
     pub fn resolved(&self) -> FitOptions {
         let paper = self.preset == Preset::Paper;
+        // (paper, fast, thorough)
+        let by = |p: u64, f: u64, t: u64| match self.preset {
+            Preset::Paper => p,
+            Preset::Fast => f,
+            Preset::Thorough => t,
+        };
         FitOptions {
             rho_rule: Some(self.rho_rule.unwrap_or(if paper {
                 RhoRule::NormalIncidenceMean
@@ -294,10 +337,10 @@ impl FitOptions {
             })),
             fit_red_ks: Some(self.fit_red_ks.unwrap_or(!paper)),
             shape_on_all_channels: Some(self.shape_on_all_channels.unwrap_or(!paper)),
-            population: Some(self.population.unwrap_or(if paper { 5000 } else { 24 })),
-            generations: Some(self.generations.unwrap_or(if paper { 100 } else { 0 })),
-            polish_starts: Some(self.polish_starts.unwrap_or(if paper { 0 } else { 2 })),
-            polish_evals: Some(self.polish_evals.unwrap_or(if paper { 0 } else { 300 })),
+            population: Some(self.population.unwrap_or(by(5000, 24, 480) as usize)),
+            generations: Some(self.generations.unwrap_or(by(100, 0, 0) as u32)),
+            polish_starts: Some(self.polish_starts.unwrap_or(by(0, 2, 12) as usize)),
+            polish_evals: Some(self.polish_evals.unwrap_or(by(0, 300, 3000))),
             ..self.clone()
         }
     }

@@ -63,7 +63,7 @@ pub(crate) fn fit_prepared(
     check_scale(prep, opts)?;
     let mut notes = warnings::data_notes(prep);
     let rho_fixed = fixed_rho(prep, opts, &mut notes);
-    let coarse = (opts.preset == Preset::Fast && n >= fast::COARSE_MIN_PAIRS)
+    let coarse = (opts.preset.is_search() && n >= fast::COARSE_MIN_PAIRS)
         .then(|| prep.subsample(fast::COARSE_STEP));
     // one context per model: the models run concurrently and each counts its own evaluations
     let ctx_for = || Ctx {
@@ -148,7 +148,7 @@ type RunModel<'a> = dyn Fn(ModelKind, &[&Candidate]) -> Result<Fitted, FitError>
 
 /// Run the models of `opts` on the preset's schedule, handing each model asked for to
 /// `finished` as soon as it is done. With `fast`, STD's search starts from the GGX and Beckmann
-/// optima: those two are fitted whenever STD is asked for, and STD waits for them; Löw runs
+/// optima (thorough too): those two are fitted whenever STD is asked for, and STD waits for them; Löw runs
 /// alongside. With `paper` no model needs another, so all four run side by side (one GA's
 /// sequential steps overlap the others' evaluations). The first error is returned.
 fn schedule(
@@ -157,7 +157,7 @@ fn schedule(
     finished: &Finished,
 ) -> Result<HashMap<ModelKind, Fitted>, FitError> {
     let wants = |k: ModelKind| opts.models.contains(&k);
-    let fast = opts.preset == Preset::Fast;
+    let fast = opts.preset.is_search();
     let need_ct = |k: ModelKind| wants(k) || (fast && wants(ModelKind::Std));
     // a model asked for is reported when done; GGX and Beckmann fitted only as STD's starts
     // are not
@@ -249,7 +249,7 @@ fn run_model(
     let t0 = Instant::now();
     let cand = match ctx.opts.preset {
         Preset::Paper => ctx.paper_fit(kind)?,
-        Preset::Fast => fast::fit(ctx, kind, deps)?,
+        Preset::Fast | Preset::Thorough => fast::fit(ctx, kind, deps)?,
     };
     if ctx.cancelled() {
         return Err(FitError::Cancelled);
