@@ -80,7 +80,7 @@ fn strip_wall(fits: &[ModelFit]) -> String {
 #[test]
 fn one_and_two_threads_give_bit_identical_fits() {
     let merl = synth(&glossy());
-    for preset in [Preset::Fast, Preset::Paper] {
+    for preset in [Preset::Fast, Preset::Thorough, Preset::Paper] {
         let opts = FitOptions {
             preset,
             seed: 11,
@@ -116,7 +116,7 @@ fn one_and_two_threads_give_bit_identical_fits() {
 #[test]
 fn each_model_is_handed_over_once_as_returned_and_a_lone_std_matches() {
     let merl = synth(&glossy());
-    for preset in [Preset::Fast, Preset::Paper] {
+    for preset in [Preset::Fast, Preset::Thorough, Preset::Paper] {
         let opts = FitOptions {
             preset,
             seed: 5,
@@ -150,7 +150,7 @@ fn each_model_is_handed_over_once_as_returned_and_a_lone_std_matches() {
         assert_eq!(alone.len(), 1);
         assert_eq!(alone[0].params, with.params, "{preset:?}");
         assert_eq!(alone[0].eps.to_bits(), with.eps.to_bits(), "{preset:?}");
-        if preset == Preset::Fast {
+        if preset.is_search() {
             let starts: u64 = fits
                 .iter()
                 .filter(|f| matches!(f.params.model, ModelKind::Ggx | ModelKind::Beckmann))

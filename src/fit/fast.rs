@@ -13,8 +13,9 @@
 //! [`MERGE_DIST`] of a better run's (both are descending into one basin), then Nelder–Mead on
 //! the full set from the best coarse optimum; each run stops when ε stops improving. A run's
 //! factor solves start from those of the nearest shapes it has evaluated ([`super::nearby`]).
-//! STD's search also starts from the GGX and Beckmann optima, on both sets, and STD's result is the best of its own optimum and those two shapes by the
-//! total ε, which guarantees ε(STD) ≤ ε(GGX), ε(Beckmann). t below [`T_SNAP`] (γ above 1e7) is
+//! STD's search also starts from the GGX and Beckmann optima and from GGX's moved to the face
+//! γ = γmin, on both sets, and STD's result is the best of its own optimum and the GGX and
+//! Beckmann shapes by the total ε, which guarantees ε(STD) ≤ ε(GGX), ε(Beckmann). t below [`T_SNAP`] (γ above 1e7) is
 //! snapped to 0 (Beckmann): the two differ there by |ΔG1| ≲ 1.5e-8 (docs/std-math.md §4).
 //!
 //! Owns: the search space, the screen, the polishes and STD's nesting. Must not touch: the
@@ -197,11 +198,22 @@ impl Ctx<'_> {
         };
         let coarse = self.coarse.unwrap_or(self.prep);
         let pop = self.opts.population.unwrap_or(24);
-        let n_anchors = anchors.len();
         let mut starts: Vec<Vec<f64>> = anchors
             .iter()
             .map(|sh| encode_fast(kind, sh, &bd))
             .collect();
+        if kind == ModelKind::Std
+            && let Some(first) = starts.first()
+        {
+            // one more anchor: the first (GGX's optimum) moved to the face γ = γmin, where a
+            // heavy-tailed basin can lie that neither two-parameter fit leads to and the screen
+            // rarely reaches (blue-acrylic: ε 9 % lower at γ ≈ 1.504, ni ≈ 1.15, ρs ≈ 1.9, which
+            // seeds 1–4 missed without it)
+            let mut u = first.clone();
+            u[2] = 1.0;
+            starts.push(u);
+        }
+        let n_anchors = starts.len();
         starts.extend(stratified(&key, d, pop));
         let screened = self.screen_points(kind, coarse, &starts);
         let vals: Vec<f64> = screened.iter().map(|v| v.0).collect();
@@ -401,8 +413,8 @@ impl Effort {
 }
 
 /// The thorough preset polishes up to this many distinct coarse optima on the full set (it
-/// starts 12 coarse polishes, `polish_starts`).
-const THOROUGH_FINE_STARTS: usize = 12;
+/// starts 16 coarse polishes, `polish_starts`).
+const THOROUGH_FINE_STARTS: usize = 16;
 
 /// Full-set polishes, started from the best coarse optima of distinct regions (at least
 /// [`DISTINCT_DIST`] apart). One is enough once the full-set polish runs to convergence

@@ -276,7 +276,7 @@ pub struct FitOptions {
     /// with a broad lobe that fails green and blue; paper: red alone, as in the seed).
     #[serde(default)]
     pub shape_on_all_channels: Option<bool>,
-    /// Population; `None`: the preset's (paper 5,000; fast 24 screened points; thorough 480).
+    /// Population; `None`: the preset's (paper 5,000; fast 24 screened points; thorough 1,000).
     #[serde(default)]
     pub population: Option<usize>,
     /// GA loops; `None`: the preset's (paper 100; unused by fast).
@@ -284,7 +284,7 @@ pub struct FitOptions {
     pub generations: Option<u32>,
     /// Fast and thorough: local searches started from the best screened points of distinct
     /// regions; `None`: fast 2 (STD 1, its search also starts from the GGX and Beckmann
-    /// optima), thorough 12.
+    /// optima), thorough 16.
     #[serde(default)]
     pub polish_starts: Option<usize>,
     /// Fast and thorough: evaluation budget of each local search; `None`: fast 300, thorough
@@ -337,9 +337,9 @@ impl FitOptions {
             })),
             fit_red_ks: Some(self.fit_red_ks.unwrap_or(!paper)),
             shape_on_all_channels: Some(self.shape_on_all_channels.unwrap_or(!paper)),
-            population: Some(self.population.unwrap_or(by(5000, 24, 480) as usize)),
+            population: Some(self.population.unwrap_or(by(5000, 24, 1000) as usize)),
             generations: Some(self.generations.unwrap_or(by(100, 0, 0) as u32)),
-            polish_starts: Some(self.polish_starts.unwrap_or(by(0, 2, 12) as usize)),
+            polish_starts: Some(self.polish_starts.unwrap_or(by(0, 2, 16) as usize)),
             polish_evals: Some(self.polish_evals.unwrap_or(by(0, 300, 3000))),
             ..self.clone()
         }
@@ -441,4 +441,51 @@ pub enum FitError {
     /// A bound is invalid.
     #[error("invalid fit options: {0}")]
     Bounds(#[from] BoundsError),
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn preset_names_parse_back_and_match_serde() {
+        for p in [Preset::Fast, Preset::Thorough, Preset::Paper] {
+            assert_eq!(p.name().parse::<Preset>(), Ok(p));
+            assert_eq!(
+                serde_json::to_value(p).ok(),
+                Some(serde_json::Value::from(p.name()))
+            );
+        }
+        assert!("Thorough ".parse::<Preset>().is_ok());
+        let e = "slow".parse::<Preset>().err().unwrap_or_default();
+        assert!(e.contains("fast, thorough, paper"), "{e}");
+    }
+
+    #[test]
+    fn thorough_resolves_to_the_fast_engine_at_larger_budgets() {
+        let of = |preset| {
+            FitOptions {
+                preset,
+                ..FitOptions::default()
+            }
+            .resolved()
+        };
+        let (f, t) = (of(Preset::Fast), of(Preset::Thorough));
+        assert_eq!((f.population, t.population), (Some(24), Some(1000)));
+        assert_eq!((f.polish_starts, t.polish_starts), (Some(2), Some(16)));
+        assert_eq!((f.polish_evals, t.polish_evals), (Some(300), Some(3000)));
+        // the engine's other choices are fast's
+        assert_eq!(t.rho_rule, f.rho_rule);
+        assert_eq!(t.fit_red_ks, f.fit_red_ks);
+        assert_eq!(t.shape_on_all_channels, f.shape_on_all_channels);
+        assert_eq!(t.generations, Some(0));
+        // an explicit choice wins over the preset's
+        let own = FitOptions {
+            preset: Preset::Thorough,
+            population: Some(50),
+            ..FitOptions::default()
+        }
+        .resolved();
+        assert_eq!(own.population, Some(50));
+    }
 }
