@@ -23,8 +23,8 @@
 //! * Full models: the sum of the term tolerances.
 
 use facetfit::brdf::{
-    Beckmann, CookTorrance, Distribution, Ggx, Low, Smith, Std, Vec3, fresnel_conductor,
-    fresnel_dielectric, g_ts,
+    Beckmann, CookTorrance, Distribution, FresnelTerm, Ggx, Low, Smith, Std, Vec3,
+    fresnel_conductor, fresnel_dielectric, g_ts,
 };
 use std::collections::BTreeMap;
 use std::f64::consts::PI;
@@ -319,7 +319,7 @@ fn cook_torrance_matches_the_mpmath_golden_values() {
         let m = CookTorrance {
             rho: [rho; 3],
             ks: [ks; 3],
-            ni: r.f("ni"),
+            fresnel: FresnelTerm::Dielectric { ni: r.f("ni") },
             dist,
             smith,
         };
@@ -338,7 +338,7 @@ fn cook_torrance_matches_the_mpmath_golden_values() {
             t.abs("G1 (ct)", r, got.unwrap_or(f64::NAN), r.f(k), g1tol);
         }
         t.abs("G (ct)", r, terms.g, r.f("G"), 2.0 * g1tol);
-        t.rel("F (ct)", r, terms.f_fresnel, r.f("F"), 1e-13);
+        t.rel("F (ct)", r, terms.f_fresnel[0], r.f("F"), 1e-13);
         // f = ρ/π + ρs·F·D·G/(4 i_z o_z): relative tolerance of the specular part.
         let want_f = r.f("f");
         // G's relative error: Λ's relative tolerance twice, plus the cancellation floor of Λ
@@ -358,7 +358,7 @@ fn low_matches_the_mpmath_golden_values() {
         let m = Low {
             rho: [rho; 3],
             a: [a; 3],
-            ni: r.f("ni"),
+            fresnel: FresnelTerm::Dielectric { ni: r.f("ni") },
             b,
             c,
         };
@@ -369,7 +369,7 @@ fn low_matches_the_mpmath_golden_values() {
         t.rel("S", r, terms.s.unwrap_or(f64::NAN), r.f("S"), stol);
         t.rel("G_TS", r, terms.g, r.f("G"), 1e-14);
         t.rel("G_TS (public fn)", r, g_ts(i, o, terms.h), r.f("G"), 1e-14);
-        t.rel("F (low)", r, terms.f_fresnel, r.f("F"), 1e-13);
+        t.rel("F (low)", r, terms.f_fresnel[0], r.f("F"), 1e-13);
         let want_f = r.f("f");
         let tol = (stol + 1e-13 + 1e-14) * (want_f - rho / PI).abs() + 1e-15 * want_f;
         t.rel("f (low)", r, terms.f[2], want_f, tol / want_f.max(1e-300));

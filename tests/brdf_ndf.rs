@@ -7,7 +7,8 @@ mod brdf_common;
 
 use brdf_common::{gauss_legendre, gl_integrate};
 use facetfit::brdf::{
-    Beckmann, CookTorrance, Distribution, Ggx, Low, Model, Smith, Std, Vec3, fresnel_dielectric,
+    Beckmann, CookTorrance, Distribution, FresnelTerm, Ggx, Low, Model, Smith, Std, Vec3,
+    fresnel_dielectric,
 };
 use std::f64::consts::PI;
 
@@ -283,7 +284,7 @@ fn models() -> Vec<Model> {
             out.push(Model::CookTorrance(CookTorrance {
                 rho: [0.1, 0.5, 0.9],
                 ks: [1.0, 0.3, 2.5],
-                ni: 1.7,
+                fresnel: FresnelTerm::Dielectric { ni: 1.7 },
                 dist,
                 smith,
             }));
@@ -292,7 +293,7 @@ fn models() -> Vec<Model> {
     out.push(Model::Low(Low {
         rho: [0.2, 0.1, 0.0],
         a: [30.0, 10.0, 80.0],
-        ni: 1.4,
+        fresnel: FresnelTerm::Dielectric { ni: 1.4 },
         b: 500.0,
         c: 0.7,
     }));

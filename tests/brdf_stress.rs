@@ -4,7 +4,8 @@
 //! random inputs: no NaN or Inf anywhere, f ≥ 0, Λ ≥ 0, G1 ∈ [0, 1], unit finite samples.
 
 use facetfit::brdf::{
-    CookTorrance, Distribution, Low, Model, ModelKind, ModelParams, Smith, Std, Terms, Vec3,
+    CookTorrance, Distribution, FresnelTerm, Low, Model, ModelKind, ModelParams, Smith, Std, Terms,
+    Vec3,
 };
 use proptest::prelude::*;
 use rand::SeedableRng;
@@ -53,7 +54,9 @@ fn check_terms(t: &Terms, what: &dyn Fn() -> String) {
         ("G1i", t.g1_i),
         ("G1o", t.g1_o),
         ("G", Some(t.g)),
-        ("F", Some(t.f_fresnel)),
+        ("F", Some(t.f_fresnel[0])),
+        ("F", Some(t.f_fresnel[1])),
+        ("F", Some(t.f_fresnel[2])),
     ] {
         if let Some(x) = x {
             assert!((0.0..=1.0).contains(&x), "{k} = {x} at {}", what());
@@ -110,7 +113,7 @@ fn stress_grid_over_the_whole_domain() {
                 let m = Model::CookTorrance(CookTorrance {
                     rho: [1.0; 3],
                     ks: [3.0; 3],
-                    ni: 3.0,
+                    fresnel: FresnelTerm::Dielectric { ni: 3.0 },
                     dist: Distribution::Std(Std::new(sx, sy, g).unwrap()),
                     smith,
                 });
@@ -125,7 +128,7 @@ fn stress_grid_over_the_whole_domain() {
                     let m = Model::Low(Low {
                         rho: [1.0; 3],
                         a: [a; 3],
-                        ni,
+                        fresnel: FresnelTerm::Dielectric { ni },
                         b,
                         c,
                     });

@@ -31,7 +31,7 @@ fn beckmann_on_every_seed(material: &str, best_known: f64) {
         let fit = fit_material(&merl, &opts, &|_| {}, &AtomicBool::new(false)).expect("fit runs");
         let ratio = fit[0].eps / best_known;
         eprintln!(
-            "{material} beckmann seed {seed}: eps {:.6e} ({ratio:.4} x the best known), ni {:.3}, \
+            "{material} beckmann seed {seed}: eps {:.6e} ({ratio:.4} x the best known), ni {:?}, \
              sigma {:?}",
             fit[0].eps, fit[0].params.ni, fit[0].params.sigma
         );

@@ -7,7 +7,7 @@
 
 mod fit_common;
 
-use facetfit::brdf::{CookTorrance, Ggx, Low, Model, ModelKind, ModelParams, Smith};
+use facetfit::brdf::{CookTorrance, FresnelTerm, Ggx, Low, Model, ModelKind, ModelParams, Smith};
 use facetfit::fit::score::score_params;
 use facetfit::fit::{
     Comparison, FitError, FitOptions, Lookup, ModelFit, Preset, SampleSpec, SmithForm, fit_material,
@@ -219,7 +219,7 @@ fn black_and_lambertian_fits_print_no_negative_zero() {
             let q = &f.params;
             let mut all: Vec<f64> = q.rho.to_vec();
             all.extend(q.ks.or(q.a).into_iter().flatten());
-            all.extend([q.ni, f.eps, f.rmse]);
+            all.extend(q.ni.into_iter().chain([f.eps, f.rmse]));
             all.extend([q.sigma, q.gamma, q.b, q.c].into_iter().flatten());
             assert!(all.iter().all(|x| x.is_sign_positive()), "{q:?}");
         }
@@ -239,7 +239,7 @@ fn factors_beyond_their_bounds_are_fitted_at_them_with_a_warning() {
         Model::CookTorrance(CookTorrance {
             rho: [rho; 3],
             ks: [ks; 3],
-            ni: 1.5,
+            fresnel: FresnelTerm::Dielectric { ni: 1.5 },
             dist: Ggx::isotropic(0.1).expect("valid").into(),
             smith: Smith::Separable,
         })
@@ -247,7 +247,7 @@ fn factors_beyond_their_bounds_are_fitted_at_them_with_a_warning() {
     let low = Model::Low(Low {
         rho: [0.1; 3],
         a: [300.0; 3],
-        ni: 1.5,
+        fresnel: FresnelTerm::Dielectric { ni: 1.5 },
         b: 500.0,
         c: 1.0,
     });

@@ -328,7 +328,7 @@ fn assert_sane(fits: &[ModelFit], what: &str) {
         assert!(f.eps.is_finite() && f.rmse.is_finite(), "{what}: {f:?}");
         let p = &f.params;
         let nums = [
-            p.ni,
+            p.ni.unwrap_or(1.0),
             p.sigma.unwrap_or(0.5),
             p.gamma.unwrap_or(2.0),
             p.b.unwrap_or(0.0),

@@ -128,7 +128,10 @@ fn check_centre(kind: ModelKind) {
             f.eps
         );
         assert!(f.eps < 1e-6, "{tag}");
-        assert!(rel(q.ni, p.ni) < 5e-3, "ni: {tag}");
+        assert!(
+            rel(q.ni.unwrap_or(0.0), p.ni.unwrap_or(1.0)) < 5e-3,
+            "ni: {tag}"
+        );
         let (pf, qf) = (p.ks.or(p.a), q.ks.or(q.a));
         let (Some(pf), Some(qf)) = (pf, qf) else {
             panic!("factors missing: {tag}")
@@ -195,7 +198,10 @@ fn check_default(kind: ModelKind) {
             f.eps <= 1.05 * floor.eps,
             "eps above the binning floor: {tag}"
         );
-        assert!(rel(q.ni, p.ni) < 0.03, "ni: {tag}");
+        assert!(
+            rel(q.ni.unwrap_or(0.0), p.ni.unwrap_or(1.0)) < 0.03,
+            "ni: {tag}"
+        );
         if kind != ModelKind::Low {
             let (Some(ps), Some(qs)) = (p.sigma, q.sigma) else {
                 panic!("{tag}")

@@ -327,8 +327,12 @@ pub struct Fit {
     pub specular_kind: String,
     /// Specular factor (R, G, B): ρs for Cook–Torrance models, A for Löw.
     pub specular: [f64; 3],
-    /// Refractive index of the Fresnel term.
-    pub ni: f64,
+    /// Refractive index of the dielectric Fresnel term (null for a conductor).
+    pub ni: Option<f64>,
+    /// Conductor Fresnel: η of the complex index per channel (null for a dielectric).
+    pub eta: Option<[f64; 3]>,
+    /// Conductor Fresnel: κ of the complex index per channel (null for a dielectric).
+    pub kappa: Option<[f64; 3]>,
     /// Roughness σ (Cook–Torrance).
     pub sigma: Option<f64>,
     /// STD shape γ (2 for GGX, null for Beckmann: γ = ∞).
@@ -423,6 +427,8 @@ impl Fit {
             specular_kind: specular_kind.into(),
             specular,
             ni: params.ni,
+            eta: params.eta,
+            kappa: params.kappa,
             sigma: params.sigma,
             gamma: params.gamma,
             b: params.b,
@@ -456,7 +462,7 @@ pub struct FitPage {
 /// The CSV header of the fits table.
 pub const FITS_CSV_HEADER: &str = "id,material,model,preset,rho_r,rho_g,rho_b,specular_kind,\
 specular_r,specular_g,specular_b,ni,sigma,gamma,B,C,eps,rmse,n,wall_s,evaluations,seed,\
-options_key,job_id";
+options_key,job_id,eta_r,eta_g,eta_b,kappa_r,kappa_g,kappa_b";
 
 fn opt(v: Option<f64>) -> String {
     v.map(|x| x.to_string()).unwrap_or_default()
@@ -478,7 +484,7 @@ impl Fit {
             self.specular[0].to_string(),
             self.specular[1].to_string(),
             self.specular[2].to_string(),
-            self.ni.to_string(),
+            opt(self.ni),
             opt(self.sigma),
             opt(self.gamma),
             opt(self.b),
@@ -492,6 +498,10 @@ impl Fit {
             self.options_key.clone(),
             self.job_id.map(|j| j.to_string()).unwrap_or_default(),
         ]
+        .into_iter()
+        .chain((0..3).map(|c| opt(self.eta.map(|v| v[c]))))
+        .chain((0..3).map(|c| opt(self.kappa.map(|v| v[c]))))
+        .collect::<Vec<_>>()
         .join(",")
     }
 }

@@ -18,7 +18,7 @@ pub mod special;
 mod vec3;
 
 pub use fresnel::{fresnel_conductor, fresnel_dielectric, g_ts};
-pub use model::{CookTorrance, Low, Model, Smith, Terms};
+pub use model::{CookTorrance, FresnelTerm, Low, Model, Smith, Terms};
 pub use ndf::{Beckmann, Distribution, Ggx, STD_BECKMANN_ABOVE, Std};
 pub use params::{ModelKind, ModelParams, domain};
 pub use sample::pdf_reflected;
@@ -63,5 +63,11 @@ pub enum BrdfError {
         name: &'static str,
         /// The model.
         model: &'static str,
+    },
+    /// Parameters that exclude each other are both present.
+    #[error("{what}")]
+    Conflict {
+        /// Which parameters, and what to do.
+        what: &'static str,
     },
 }

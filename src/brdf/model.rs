@@ -5,7 +5,7 @@
 //!
 //! Owns: how the terms combine. Must not touch: parameter parsing (params.rs), I/O.
 
-use super::fresnel::{fresnel_dielectric, g_ts};
+use super::fresnel::{fresnel_conductor, fresnel_dielectric, g_ts};
 use super::ndf::Distribution;
 use super::vec3::Vec3;
 use std::f64::consts::FRAC_1_PI;
@@ -20,30 +20,63 @@ pub enum Smith {
     HeightCorrelated,
 }
 
-/// Cook–Torrance: f = ρ/π + ρs·F(|i·h|, ni)·D(h)·G(i,o,h)/(4|i·n||o·n|).
+/// The Fresnel term of a model (docs/conventions.md, Fresnel): the seed's dielectric with one
+/// real index ni, or a conductor with a complex index η_c + iκ_c per channel. A conductor with
+/// κ_c = 0 and η_c = ni in every channel gives the dielectric's values bit for bit
+/// ([`fresnel_conductor`] is [`fresnel_dielectric`] at κ = 0).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum FresnelTerm {
+    /// F(c, ni), the same in every channel.
+    Dielectric {
+        /// Real relative index.
+        ni: f64,
+    },
+    /// F(c, η_c + iκ_c) per channel.
+    Conductor {
+        /// Real part η per channel.
+        eta: [f64; 3],
+        /// Imaginary part κ ≥ 0 per channel.
+        kappa: [f64; 3],
+    },
+}
+
+impl FresnelTerm {
+    /// F per channel at c = |i·h|.
+    #[inline]
+    pub fn eval(&self, c: f64) -> [f64; 3] {
+        match *self {
+            FresnelTerm::Dielectric { ni } => [fresnel_dielectric(c, ni); 3],
+            FresnelTerm::Conductor { eta, kappa } => {
+                std::array::from_fn(|k| fresnel_conductor(c, eta[k], kappa[k]))
+            }
+        }
+    }
+}
+
+/// Cook–Torrance: f = ρ/π + ρs·F(|i·h|)·D(h)·G(i,o,h)/(4|i·n||o·n|).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CookTorrance {
     /// Diffuse albedo per channel.
     pub rho: [f64; 3],
     /// Specular factor ρs per channel.
     pub ks: [f64; 3],
-    /// Real refractive index of the Fresnel term.
-    pub ni: f64,
+    /// The Fresnel term.
+    pub fresnel: FresnelTerm,
     /// The microfacet distribution of h.
     pub dist: Distribution,
     /// The Smith G form.
     pub smith: Smith,
 }
 
-/// Löw et al.'s ABC model: f = ρ/π + F(|i·h|, ni)·A·(1 + B(1−|h·n|))^(−C)·G_TS/(π|i·n||o·n|).
+/// Löw et al.'s ABC model: f = ρ/π + F(|i·h|)·A·(1 + B(1−|h·n|))^(−C)·G_TS/(π|i·n||o·n|).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Low {
     /// Diffuse albedo per channel.
     pub rho: [f64; 3],
     /// Lobe height A per channel.
     pub a: [f64; 3],
-    /// Real refractive index of the Fresnel term.
-    pub ni: f64,
+    /// The Fresnel term.
+    pub fresnel: FresnelTerm,
     /// Lobe sharpness B.
     pub b: f64,
     /// Lobe fall-off exponent C.
@@ -79,8 +112,8 @@ pub struct Terms {
     pub s: Option<f64>,
     /// The geometric term G (Smith for Cook–Torrance, V-cavity for Löw).
     pub g: f64,
-    /// Fresnel F(|i·h|, ni).
-    pub f_fresnel: f64,
+    /// Fresnel F(|i·h|) per channel (three equal values for a dielectric).
+    pub f_fresnel: [f64; 3],
     /// The RGB BRDF value f(i, o) in sr⁻¹.
     pub f: [f64; 3],
 }
@@ -100,15 +133,17 @@ impl CookTorrance {
         }
         let h = (i + o).normalize();
         let spec = self.specular(i, o, h, self.dist.lambda(i), self.dist.lambda(o));
-        std::array::from_fn(|c| self.rho[c] * FRAC_1_PI + self.ks[c] * spec)
+        std::array::from_fn(|c| self.rho[c] * FRAC_1_PI + self.ks[c] * spec[c])
     }
 
-    /// F·D·G/(4 i_z o_z) for precomputed Λ(i), Λ(o): the hot path of a fitter that caches Λ
-    /// per direction. Requires i_z, o_z > 0 and h = normalize(i + o).
+    /// F·D·G/(4 i_z o_z) per channel for precomputed Λ(i), Λ(o): the hot path of a fitter that
+    /// caches Λ per direction. Requires i_z, o_z > 0 and h = normalize(i + o).
     #[inline]
-    pub fn specular(&self, i: Vec3, o: Vec3, h: Vec3, lambda_i: f64, lambda_o: f64) -> f64 {
+    pub fn specular(&self, i: Vec3, o: Vec3, h: Vec3, lambda_i: f64, lambda_o: f64) -> [f64; 3] {
         let g = self.g_from_lambdas(i, o, h, lambda_i, lambda_o);
-        fresnel_dielectric(fresnel_cos(i, o, h), self.ni) * self.dist.d(h) * g / (4.0 * i.z * o.z)
+        let d = self.dist.d(h);
+        let ff = self.fresnel.eval(fresnel_cos(i, o, h));
+        ff.map(|f| f * d * g / (4.0 * i.z * o.z))
     }
 
     fn g_from_lambdas(&self, i: Vec3, o: Vec3, h: Vec3, li: f64, lo: f64) -> f64 {
@@ -130,9 +165,9 @@ impl CookTorrance {
         let li = self.dist.lambda(i);
         let lo = self.dist.lambda(o);
         let g = self.g_from_lambdas(i, o, h, li, lo);
-        let ff = fresnel_dielectric(fresnel_cos(i, o, h), self.ni);
+        let ff = self.fresnel.eval(fresnel_cos(i, o, h));
         let d = self.dist.d(h);
-        let spec = ff * d * g / (4.0 * i.z * o.z);
+        let spec = ff.map(|f| f * d * g / (4.0 * i.z * o.z));
         Some(Terms {
             h,
             d: Some(d),
@@ -143,7 +178,7 @@ impl CookTorrance {
             s: None,
             g,
             f_fresnel: ff,
-            f: std::array::from_fn(|c| self.rho[c] * FRAC_1_PI + self.ks[c] * spec),
+            f: std::array::from_fn(|c| self.rho[c] * FRAC_1_PI + self.ks[c] * spec[c]),
         })
     }
 }
@@ -155,14 +190,12 @@ impl Low {
         (-self.c * (self.b * (1.0 - hz)).ln_1p()).exp()
     }
 
-    /// F·S/A·G_TS/(π i_z o_z): the part shared by all channels (multiply by A per channel).
+    /// F·S/A·G_TS/(π i_z o_z) per channel (multiply by A per channel).
     #[inline]
-    pub fn specular(&self, i: Vec3, o: Vec3, h: Vec3) -> f64 {
-        fresnel_dielectric(fresnel_cos(i, o, h), self.ni)
-            * self.lobe(h.z)
-            * g_ts(i, o, h)
-            * FRAC_1_PI
-            / (i.z * o.z)
+    pub fn specular(&self, i: Vec3, o: Vec3, h: Vec3) -> [f64; 3] {
+        let (s, g) = (self.lobe(h.z), g_ts(i, o, h));
+        let ff = self.fresnel.eval(fresnel_cos(i, o, h));
+        ff.map(|f| f * s * g * FRAC_1_PI / (i.z * o.z))
     }
 
     /// f(i, o) per channel; 0 when either direction is at or below the horizon.
@@ -172,7 +205,7 @@ impl Low {
         }
         let h = (i + o).normalize();
         let spec = self.specular(i, o, h);
-        std::array::from_fn(|c| self.rho[c] * FRAC_1_PI + self.a[c] * spec)
+        std::array::from_fn(|c| self.rho[c] * FRAC_1_PI + self.a[c] * spec[c])
     }
 
     /// Every term at (i, o); `None` when either direction is at or below the horizon.
@@ -181,10 +214,10 @@ impl Low {
             return None;
         }
         let h = (i + o).normalize();
-        let ff = fresnel_dielectric(fresnel_cos(i, o, h), self.ni);
+        let ff = self.fresnel.eval(fresnel_cos(i, o, h));
         let s = self.lobe(h.z);
         let g = g_ts(i, o, h);
-        let spec = ff * s * g * FRAC_1_PI / (i.z * o.z);
+        let spec = ff.map(|f| f * s * g * FRAC_1_PI / (i.z * o.z));
         Some(Terms {
             h,
             d: None,
@@ -195,7 +228,7 @@ impl Low {
             s: Some(s),
             g,
             f_fresnel: ff,
-            f: std::array::from_fn(|c| self.rho[c] * FRAC_1_PI + self.a[c] * spec),
+            f: std::array::from_fn(|c| self.rho[c] * FRAC_1_PI + self.a[c] * spec[c]),
         })
     }
 }
@@ -247,7 +280,7 @@ mod tests {
                 let m = CookTorrance {
                     rho: [0.1, 0.2, 0.3],
                     ks: [1.0, 2.0, 0.5],
-                    ni: 1.5,
+                    fresnel: FresnelTerm::Dielectric { ni: 1.5 },
                     dist,
                     smith,
                 };
@@ -261,7 +294,7 @@ mod tests {
                     let spec = m.specular(i, o, h, li, lo);
                     let f = m.eval(i, o);
                     for (c, fc) in f.iter().enumerate() {
-                        let expect = m.rho[c] * FRAC_1_PI + m.ks[c] * spec;
+                        let expect = m.rho[c] * FRAC_1_PI + m.ks[c] * spec[c];
                         assert!((fc - expect).abs() <= 1e-14 * expect.abs());
                     }
                     let t = m.eval_terms(i, o).unwrap();

@@ -1,7 +1,8 @@
 //! The user-facing parameter set of a model, in the JSON shape that `facetfit fit` prints and
 //! `facetfit score --params` reads:
 //! `{"model", "rho":[r,g,b], "ks":[r,g,b] or "A":[r,g,b], "ni", "sigma", "gamma" (null for
-//! Beckmann), "B", "C"}`.
+//! Beckmann), "B", "C"}`; a conductor Fresnel term has `"eta":[r,g,b], "kappa":[r,g,b]` instead
+//! of `"ni"`.
 //!
 //! This is plain data; validation into an evaluable model lives beside the models.
 
@@ -77,8 +78,15 @@ pub struct ModelParams {
     /// Löw's lobe height A per channel (absent for Cook–Torrance).
     #[serde(rename = "A", default, skip_serializing_if = "Option::is_none")]
     pub a: Option<[f64; 3]>,
-    /// Real refractive index of the dielectric Fresnel term.
-    pub ni: f64,
+    /// Real refractive index of the dielectric Fresnel term (absent for a conductor).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ni: Option<f64>,
+    /// Real part η of the conductor's complex index per channel (absent for a dielectric).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub eta: Option<[f64; 3]>,
+    /// Imaginary part κ of the conductor's complex index per channel (absent for a dielectric).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kappa: Option<[f64; 3]>,
     /// Roughness σ of the distribution (Cook–Torrance models).
     #[serde(default)]
     pub sigma: Option<f64>,
@@ -94,7 +102,7 @@ pub struct ModelParams {
 }
 
 use super::BrdfError;
-use super::model::{CookTorrance, Low, Model, Smith};
+use super::model::{CookTorrance, FresnelTerm, Low, Model, Smith};
 use super::ndf::{Beckmann, Distribution, Ggx, Std};
 
 /// The model domain (docs/conventions.md, Bounds), as `(name, lower, upper)`; the GA and the
@@ -107,6 +115,11 @@ pub mod domain {
     pub const KS: (f64, f64) = (0.0, 3.0);
     /// Refractive index.
     pub const NI: (f64, f64) = (1.0, 3.0);
+    /// Real part η of a conductor's complex index, per channel (silver's 0.13 to chromium's 3.18
+    /// and beyond, in the visible).
+    pub const ETA: (f64, f64) = (0.05, 4.0);
+    /// Imaginary part κ of a conductor's complex index, per channel; κ = 0 is a dielectric.
+    pub const KAPPA: (f64, f64) = (0.0, 10.0);
     /// Roughness σ.
     pub const SIGMA: (f64, f64) = (0.005, 1.0);
     /// The user-facing γ range (1.5, 50] (the seed's fitted range); the lower end is open.
@@ -144,6 +157,8 @@ fn leak_range(lo: f64, hi: f64) -> &'static str {
         (0.0, 100.0) => "[0, 100]",
         (0.0, 1e5) => "[0, 100000]",
         (0.0, 2.0) => "[0, 2]",
+        (0.05, 4.0) => "[0.05, 4]",
+        (0.0, 10.0) => "[0, 10]",
         _ => "the documented domain",
     }
 }
@@ -189,7 +204,9 @@ impl ModelParams {
             rho,
             ks: Some(ks),
             a: None,
-            ni,
+            ni: Some(ni),
+            eta: None,
+            kappa: None,
             sigma: Some(sigma),
             gamma,
             b: None,
@@ -204,12 +221,71 @@ impl ModelParams {
             rho,
             ks: None,
             a: Some(a),
-            ni,
+            ni: Some(ni),
+            eta: None,
+            kappa: None,
             sigma: None,
             gamma: None,
             b: Some(b),
             c: Some(c),
         }
+    }
+
+    /// The same parameters with the given Fresnel term in place of the present one.
+    pub fn with_fresnel(mut self, fresnel: FresnelTerm) -> Self {
+        (self.ni, self.eta, self.kappa) = match fresnel {
+            FresnelTerm::Dielectric { ni } => (Some(ni), None, None),
+            FresnelTerm::Conductor { eta, kappa } => (None, Some(eta), Some(kappa)),
+        };
+        self
+    }
+
+    /// The Fresnel term: `ni` alone is a dielectric, `eta` and `kappa` together a conductor
+    /// (docs/conventions.md, Fresnel); the error says which field is missing or extra. Values
+    /// are checked against the domain, each named with its channel.
+    pub fn fresnel_term(&self) -> Result<FresnelTerm, BrdfError> {
+        let kind = self.model;
+        match (self.ni, self.eta, self.kappa) {
+            (Some(ni), None, None) => {
+                check_closed("ni", ni, domain::NI)?;
+                Ok(FresnelTerm::Dielectric { ni })
+            }
+            (None, Some(eta), Some(kappa)) => {
+                check_rgb("eta", &eta, domain::ETA)?;
+                check_rgb("kappa", &kappa, domain::KAPPA)?;
+                Ok(FresnelTerm::Conductor { eta, kappa })
+            }
+            (Some(_), Some(_), _) | (Some(_), _, Some(_)) => Err(BrdfError::Conflict {
+                what: "ni (a dielectric) and eta, kappa (a conductor) are exclusive; give one",
+            }),
+            (None, None, None) => Err(BrdfError::Missing {
+                name: "ni (or eta and kappa for a conductor)",
+                model: kind.name(),
+            }),
+            (None, Some(_), None) => Err(BrdfError::Missing {
+                name: "kappa (a conductor needs eta and kappa)",
+                model: kind.name(),
+            }),
+            (None, None, Some(_)) => Err(BrdfError::Missing {
+                name: "eta (a conductor needs eta and kappa)",
+                model: kind.name(),
+            }),
+        }
+    }
+
+    /// The Fresnel parameters as text: `ni = x`, or `eta = [r, g, b]  kappa = [r, g, b]`.
+    pub fn fresnel_text(&self) -> String {
+        let mut parts = Vec::new();
+        if let Some(ni) = self.ni {
+            parts.push(format!("ni = {ni}"));
+        }
+        if let Some(eta) = self.eta {
+            parts.push(format!("eta = {eta:?}"));
+        }
+        if let Some(kappa) = self.kappa {
+            parts.push(format!("kappa = {kappa:?}"));
+        }
+        parts.join("  ")
     }
 
     /// The same parameters with every −0.0 made +0.0 (x + 0.0 changes no other value, NaN
@@ -222,7 +298,9 @@ impl ModelParams {
             rho: z3(self.rho),
             ks: self.ks.map(z3),
             a: self.a.map(z3),
-            ni: z(self.ni),
+            ni: self.ni.map(z),
+            eta: self.eta.map(z3),
+            kappa: self.kappa.map(z3),
             sigma: self.sigma.map(z),
             gamma: self.gamma.map(z),
             b: self.b.map(z),
@@ -247,9 +325,9 @@ impl ModelParams {
     pub fn to_model_with(&self, smith: Smith) -> Result<Model, BrdfError> {
         let kind = self.model;
         check_rgb("rho", &self.rho, domain::RHO)?;
-        check_closed("ni", self.ni, domain::NI)?;
+        let fresnel = self.fresnel_term()?;
         if kind == ModelKind::Low {
-            return self.build_low();
+            return self.build_low(fresnel);
         }
         unused(&self.a, "A", kind)?;
         unused(&self.b, "B", kind)?;
@@ -289,19 +367,20 @@ impl ModelParams {
                     range: "null (Beckmann is STD at γ = ∞)",
                 });
             }
-            (ModelKind::Low, _) => return self.build_low(),
+            (ModelKind::Low, _) => return self.build_low(fresnel),
         };
         Ok(Model::CookTorrance(CookTorrance {
             rho: self.rho,
             ks,
-            ni: self.ni,
+            fresnel,
             dist,
             smith,
         }))
     }
 
-    /// Löw's model: A, B, C required, the Cook–Torrance fields absent (ρ and ni already checked).
-    fn build_low(&self) -> Result<Model, BrdfError> {
+    /// Löw's model: A, B, C required, the Cook–Torrance fields absent (ρ and the Fresnel term
+    /// already checked).
+    fn build_low(&self, fresnel: FresnelTerm) -> Result<Model, BrdfError> {
         let kind = self.model;
         unused(&self.ks, "ks", kind)?;
         unused(&self.sigma, "sigma", kind)?;
@@ -315,7 +394,7 @@ impl ModelParams {
         Ok(Model::Low(Low {
             rho: self.rho,
             a,
-            ni: self.ni,
+            fresnel,
             b,
             c,
         }))
@@ -350,7 +429,9 @@ mod tests {
             rho: [0.1, 0.2, 0.3],
             ks: Some([1.0, 1.0, 1.0]),
             a: None,
-            ni: 1.5,
+            ni: Some(1.5),
+            eta: None,
+            kappa: None,
             sigma: Some(0.3),
             gamma,
             b: None,
@@ -387,7 +468,7 @@ mod tests {
         assert!(ct(ModelKind::Std, Some(1.5)).to_model().is_err());
 
         let mut p = ct(ModelKind::Std, Some(2.0));
-        p.ni = 3.5;
+        p.ni = Some(3.5);
         let e = p.to_model().unwrap_err().to_string();
         assert!(e.contains("ni") && e.contains("[1, 3]"), "{e}");
         let mut p = ct(ModelKind::Std, Some(2.0));
@@ -407,7 +488,9 @@ mod tests {
             rho: [0.1, 0.1, 0.1],
             ks: None,
             a: Some([10.0, 10.0, 10.0]),
-            ni: 1.5,
+            ni: Some(1.5),
+            eta: None,
+            kappa: None,
             sigma: None,
             gamma: None,
             b: Some(100.0),

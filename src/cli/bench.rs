@@ -16,7 +16,7 @@
 use super::fit::SampleArgs;
 use super::progress::{self, FitBars};
 use crate::brdf::{ModelKind, ModelParams};
-use crate::fit::{FitOptions, ModelFit, Preset, fit_material_reporting};
+use crate::fit::{FitOptions, Fresnel, ModelFit, Preset, fit_material_reporting};
 use crate::merl::{Merl, Nbrdf, SynthOptions};
 use anyhow::Context;
 use std::collections::BTreeMap;
@@ -58,6 +58,10 @@ pub struct BenchArgs {
     /// Seed.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Fresnel term of every fit: dielectric or conductor (fast presets; the `fresnel` column
+    /// of bench.csv records it).
+    #[arg(long, value_enum, default_value_t)]
+    pub fresnel: Fresnel,
     /// Output folder for the CSV files.
     #[arg(long, default_value = "bench-out")]
     pub out: PathBuf,
@@ -236,7 +240,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
         .with_context(|| format!("creating {}", csv_path.display()))?;
     writeln!(
         csv,
-        "preset,material,model,eps,rmse,n_pairs,wall_s,evaluations,population,generations,comparison,lookup,n_incidence,n_outgoing,theta_i_max_deg,theta_o_max_deg,seed,params"
+        "preset,material,model,eps,rmse,n_pairs,wall_s,evaluations,population,generations,comparison,lookup,n_incidence,n_outgoing,theta_i_max_deg,theta_o_max_deg,seed,params,fresnel"
     )?;
     let spec = args.samples.spec();
     println!(
@@ -268,6 +272,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
                 comparison: args.samples.comparison,
                 lookup: args.samples.lookup,
                 smith: args.samples.smith,
+                fresnel: args.fresnel,
                 population: (preset == Preset::Paper)
                     .then_some(args.paper_population)
                     .flatten(),
@@ -308,7 +313,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
                 );
                 writeln!(
                     csv,
-                    "{},{},{},{:e},{:e},{},{:.4},{},{},{},{:?},{:?},{},{},{},{},{},\"{}\"",
+                    "{},{},{},{:e},{:e},{},{:.4},{},{},{},{:?},{:?},{},{},{},{},{},\"{}\",{}",
                     preset.name(),
                     name,
                     f.params.model,
@@ -326,7 +331,8 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
                     o.samples.theta_i_max_deg,
                     o.samples.theta_o_max_deg,
                     o.seed,
-                    serde_json::to_string(&f.params)?.replace('"', "'")
+                    serde_json::to_string(&f.params)?.replace('"', "'"),
+                    o.fresnel.name()
                 )?;
             }
             csv.flush()?;

@@ -27,9 +27,16 @@ pub struct EvalArgs {
     /// STD shape γ > 1.5 (std only); `inf` means the Beckmann limit (exact Beckmann code path).
     #[arg(long, allow_negative_numbers = true)]
     pub gamma: Option<String>,
-    /// Refractive index of the Fresnel term, in [1, 3].
+    /// Refractive index of the dielectric Fresnel term, in [1, 3].
     #[arg(long, allow_negative_numbers = true)]
-    pub ni: f64,
+    pub ni: Option<f64>,
+    /// Conductor Fresnel: η of the complex index η + iκ, r,g,b or one value, each in [0.05, 4]
+    /// (with --kappa, instead of --ni).
+    #[arg(long, allow_negative_numbers = true)]
+    pub eta: Option<String>,
+    /// Conductor Fresnel: κ of the complex index η + iκ, r,g,b or one value, each in [0, 10].
+    #[arg(long, allow_negative_numbers = true)]
+    pub kappa: Option<String>,
     /// Diffuse albedo ρ: r,g,b (or one value for all three), each in [0, 1].
     #[arg(long, default_value = "0,0,0", allow_negative_numbers = true)]
     pub rho: String,
@@ -83,6 +90,16 @@ fn params(args: &EvalArgs) -> anyhow::Result<ModelParams> {
     let ks = args.ks.as_deref().map(|s| args::rgb("ks", s)).transpose()?;
     let a = args.a.as_deref().map(|s| args::rgb("A", s)).transpose()?;
     let gamma = args.gamma.as_deref().map(args::gamma).transpose()?;
+    let eta = args
+        .eta
+        .as_deref()
+        .map(|s| args::rgb("eta", s))
+        .transpose()?;
+    let kappa = args
+        .kappa
+        .as_deref()
+        .map(|s| args::rgb("kappa", s))
+        .transpose()?;
     if kind == ModelKind::Low {
         if args.ks.is_some() || args.sigma.is_some() || args.gamma.is_some() {
             bail!("--model low takes --A, --B and --C instead of --ks, --sigma and --gamma");
@@ -102,6 +119,8 @@ fn params(args: &EvalArgs) -> anyhow::Result<ModelParams> {
         ks,
         a,
         ni: args.ni,
+        eta,
+        kappa,
         sigma: args.sigma,
         gamma,
         b: args.b,
@@ -172,7 +191,7 @@ fn positive_zeros(t: Terms) -> Terms {
         g1_o: t.g1_o.map(pz),
         s: t.s.map(pz),
         g: pz(t.g),
-        f_fresnel: pz(t.f_fresnel),
+        f_fresnel: t.f_fresnel.map(pz),
         f: t.f.map(pz),
     }
 }
@@ -217,22 +236,22 @@ fn table(args: &EvalArgs, p: &ModelParams, smith: Smith, t: &Terms) -> String {
     let mut s = String::new();
     let desc = match p.model {
         ModelKind::Low => format!(
-            "low  A = {:?}  B = {}  C = {}  ni = {}  rho = {:?}",
+            "low  A = {:?}  B = {}  C = {}  {}  rho = {:?}",
             p.a.unwrap_or_default(),
             p.b.unwrap_or_default(),
             p.c.unwrap_or_default(),
-            p.ni,
+            p.fresnel_text(),
             p.rho
         ),
         k => format!(
-            "{k}  sigma = {}  gamma = {}  ni = {}  rho = {:?}  ks = {:?}  smith = {}",
+            "{k}  sigma = {}  gamma = {}  {}  rho = {:?}  ks = {:?}  smith = {}",
             p.sigma.unwrap_or_default(),
             match (k, p.gamma) {
                 (ModelKind::Ggx, _) => "2".to_string(),
                 (_, Some(g)) => crate::brdf::display_number(&g),
                 (_, None) => "inf (Beckmann)".to_string(),
             },
-            p.ni,
+            p.fresnel_text(),
             p.rho,
             p.ks.unwrap_or_default(),
             match smith {
@@ -263,7 +282,12 @@ fn table(args: &EvalArgs, p: &ModelParams, smith: Smith, t: &Terms) -> String {
     row(&mut s, "G1(i)", t.g1_i);
     row(&mut s, "G1(o)", t.g1_o);
     row(&mut s, "G", Some(t.g));
-    row(&mut s, "F", Some(t.f_fresnel));
+    if t.f_fresnel.iter().all(|f| *f == t.f_fresnel[0]) {
+        row(&mut s, "F", Some(t.f_fresnel[0]));
+    } else {
+        let f = t.f_fresnel;
+        let _ = writeln!(s, "{:<10} {:.12e}  {:.12e}  {:.12e}", "F", f[0], f[1], f[2]);
+    }
     let _ = write!(
         s,
         "f (sr⁻¹)   {:.12e}  {:.12e}  {:.12e}",

@@ -10,7 +10,8 @@
 use super::progress::{self, FitBars};
 use crate::brdf::ModelKind;
 use crate::fit::{
-    Comparison, FitOptions, Lookup, ModelFit, Preset, SampleSpec, SmithForm, fit_material_reporting,
+    Comparison, FitOptions, Fresnel, Lookup, ModelFit, Preset, SampleSpec, SmithForm,
+    fit_material_reporting,
 };
 use crate::merl::Merl;
 use anyhow::Context;
@@ -70,6 +71,10 @@ pub struct FitArgs {
     /// Seed of every random stream.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Fresnel term: dielectric (the seed's real index ni) or conductor (a complex index η + iκ
+    /// per channel; fast preset only).
+    #[arg(long, value_enum, default_value_t)]
+    pub fresnel: Fresnel,
     /// Population (paper: 5,000; fast: 24 initial points).
     #[arg(long)]
     pub population: Option<usize>,
@@ -98,6 +103,7 @@ impl FitArgs {
             comparison: self.samples.comparison,
             lookup: self.samples.lookup,
             smith: self.samples.smith,
+            fresnel: self.fresnel,
             population: self.population,
             generations: self.generations,
             ..FitOptions::default()
@@ -127,20 +133,29 @@ fn rgb(v: &[f64; 3]) -> String {
     format!("{:.4}-{:.4}-{:.4}", v[0], v[1], v[2])
 }
 
+/// The Fresnel parameters of a table row: `ni x`, or `eta r-g-b kappa r-g-b` for a conductor.
+fn fresnel_cell(p: &crate::brdf::ModelParams) -> String {
+    match (p.ni, p.eta, p.kappa) {
+        (Some(ni), _, _) => format!("ni {ni:.4}"),
+        (None, Some(eta), Some(kappa)) => format!("eta {} kappa {}", rgb(&eta), rgb(&kappa)),
+        _ => String::new(),
+    }
+}
+
 /// The table row of one fit.
 pub fn table_row(f: &ModelFit) -> String {
     let p = &f.params;
     let factor = p.ks.or(p.a).map(|v| rgb(&v)).unwrap_or_default();
     let shape = match p.model {
         ModelKind::Low => format!(
-            "ni {:.4} B {:.2} C {:.4}",
-            p.ni,
+            "{} B {:.2} C {:.4}",
+            fresnel_cell(p),
             p.b.unwrap_or(0.0),
             p.c.unwrap_or(0.0)
         ),
         _ => format!(
-            "ni {:.4} sigma {:.4} gamma {}",
-            p.ni,
+            "{} sigma {:.4} gamma {}",
+            fresnel_cell(p),
             p.sigma.unwrap_or(0.0),
             p.gamma.map_or("inf".to_string(), |g| format!("{g:.4}"))
         ),
@@ -180,13 +195,14 @@ pub fn run(args: FitArgs) -> anyhow::Result<()> {
     } else {
         let o = opts.resolved();
         println!(
-            "{} | preset {} seed {} | comparison {:?} lookup {:?} smith {:?}\nset: {}",
+            "{} | preset {} seed {} | comparison {:?} lookup {:?} smith {:?} fresnel {}\nset: {}",
             args.file.display(),
             o.preset.name(),
             o.seed,
             o.comparison,
             o.lookup,
             o.smith,
+            o.fresnel.name(),
             o.samples.describe()
         );
         for f in &fits {

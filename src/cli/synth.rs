@@ -28,9 +28,16 @@ pub struct ModelArgs {
     /// Specular factor ρs (Cook–Torrance models): r,g,b or one value, each in [0, 3].
     #[arg(long, value_parser = |s: &str| args::rgb("ks", s), allow_negative_numbers = true)]
     pub ks: Option<[f64; 3]>,
-    /// Refractive index of the Fresnel term, in [1, 3].
+    /// Refractive index of the dielectric Fresnel term, in [1, 3].
     #[arg(long, allow_negative_numbers = true)]
     pub ni: Option<f64>,
+    /// Conductor Fresnel: η of the complex index η + iκ, r,g,b or one value, each in [0.05, 4]
+    /// (with --kappa, instead of --ni).
+    #[arg(long, value_parser = |s: &str| args::rgb("eta", s), allow_negative_numbers = true)]
+    pub eta: Option<[f64; 3]>,
+    /// Conductor Fresnel: κ of the complex index η + iκ, r,g,b or one value, each in [0, 10].
+    #[arg(long, value_parser = |s: &str| args::rgb("kappa", s), allow_negative_numbers = true)]
+    pub kappa: Option<[f64; 3]>,
     /// Roughness σ (std, ggx, beckmann), in [0.005, 1].
     #[arg(long, allow_negative_numbers = true)]
     pub sigma: Option<f64>,
@@ -63,9 +70,9 @@ impl ModelArgs {
         let Some(model) = self.model else {
             bail!("give --model std|ggx|beckmann|low with its parameters, or --nbrdf FILE.json");
         };
-        let ni = self
-            .ni
-            .with_context(|| format!("--model {model} needs --ni"))?;
+        if self.ni.is_none() && self.eta.is_none() && self.kappa.is_none() {
+            bail!("--model {model} needs --ni (a dielectric), or --eta and --kappa (a conductor)");
+        }
         if model == ModelKind::Std && self.gamma.is_none() {
             bail!("--model std needs --gamma (γ > 1.5, or 'inf' for the Beckmann limit)");
         }
@@ -74,7 +81,9 @@ impl ModelArgs {
             rho: self.rho,
             ks: self.ks,
             a: self.a,
-            ni,
+            ni: self.ni,
+            eta: self.eta,
+            kappa: self.kappa,
             sigma: self.sigma,
             gamma: self.gamma.and_then(|g| g.0),
             b: self.b,

@@ -9,10 +9,10 @@
 use super::kernel::shape::{Shape, fill_shape, shape_l1};
 use super::lad::{self, Item, Lad};
 use super::metrics::{self, Score};
-use super::options::{FitOptions, Progress};
+use super::options::{FitOptions, Fresnel, Progress};
 use super::prepare::Prepared;
 use super::samples::Geometry;
-use crate::brdf::{ModelKind, ModelParams, Smith};
+use crate::brdf::{FresnelTerm, ModelKind, ModelParams, Smith};
 use std::f64::consts::PI;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
@@ -158,6 +158,26 @@ pub(super) struct Candidate {
     /// The factor solver's state at this shape (fast preset): STD solves again at the GGX and
     /// Beckmann shapes, from theirs.
     pub(super) warm: [lad::Warm; 3],
+    /// A conductor's own (η, κ) per channel, in place of the shape's (`ni`, `kappa`) shared by
+    /// the channels; `None`: the shape's.
+    pub(super) channel_fresnel: Option<[[f64; 2]; 3]>,
+    /// The dielectric optimum a conductor fit starts from and nests (fast preset): STD's
+    /// conductor fit runs the dielectric STD fit from its GGX and Beckmann anchors.
+    pub(super) anchor: Option<Box<Candidate>>,
+}
+
+impl Candidate {
+    /// The shape of channel `c`: the common one, with the channel's own Fresnel when it has one.
+    pub(super) fn channel_shape(&self, c: usize) -> Shape {
+        match self.channel_fresnel {
+            Some(f) => Shape {
+                ni: f[c][0],
+                kappa: f[c][1],
+                ..self.shape
+            },
+            None => self.shape,
+        }
+    }
 }
 
 pub(super) struct Ctx<'a> {
@@ -298,14 +318,47 @@ impl Ctx<'_> {
                 },
             ),
         }
+        .with_fresnel(self.fresnel_term(cand))
         .without_negative_zeros();
+        let s = self.channel_shapes(cand)?;
+        let a: [f64; 3] = std::array::from_fn(|c| rho[c] / PI);
+        let score = metrics::score(&self.prep.m, |c, k| a[c] + cand.b[c] * s[c][k]);
+        (score.eps.is_finite() && score.rmse.is_finite()).then_some((params, score))
+    }
+
+    /// The Fresnel term a candidate reports: the option's form, with the candidate's indices.
+    fn fresnel_term(&self, cand: &Candidate) -> FresnelTerm {
+        match self.opts.fresnel {
+            Fresnel::Dielectric => FresnelTerm::Dielectric { ni: cand.shape.ni },
+            Fresnel::Conductor => {
+                let f: [Shape; 3] = std::array::from_fn(|c| cand.channel_shape(c));
+                FresnelTerm::Conductor {
+                    eta: f.map(|s| s.ni),
+                    kappa: f.map(|s| s.kappa),
+                }
+            }
+        }
+    }
+
+    /// The shape s_k of every channel of a candidate on the full set: one fill shared by the
+    /// channels unless they have Fresnel terms of their own; `None` when not evaluable.
+    pub(super) fn channel_shapes(&self, cand: &Candidate) -> Option<[Vec<f64>; 3]> {
         let mut sc = Scratch::default();
-        if !sc.fill(cand.kind, sh, &self.prep.geom, self.smith) {
+        let shapes: [Shape; 3] = std::array::from_fn(|c| cand.channel_shape(c));
+        if !sc.fill(cand.kind, &shapes[0], &self.prep.geom, self.smith) {
             return None;
         }
-        let a: [f64; 3] = std::array::from_fn(|c| rho[c] / PI);
-        let s = &sc.s;
-        let score = metrics::score(&self.prep.m, |c, k| a[c] + cand.b[c] * s[k]);
-        (score.eps.is_finite() && score.rmse.is_finite()).then_some((params, score))
+        let first = std::mem::take(&mut sc.s);
+        let mut out = [first.clone(), Vec::new(), Vec::new()];
+        for c in 1..3 {
+            out[c] = if shapes[c] == shapes[0] {
+                first.clone()
+            } else if sc.fill(cand.kind, &shapes[c], &self.prep.geom, self.smith) {
+                std::mem::take(&mut sc.s)
+            } else {
+                return None;
+            };
+        }
+        Some(out)
     }
 }

@@ -24,7 +24,7 @@ use super::kernel::shape::Shape;
 use super::lad::{self, Lad};
 use super::nearby::Nearby;
 use super::nm::{self, NmConfig};
-use super::options::{Bounds, FitError};
+use super::options::{Bounds, FitError, Fresnel};
 use super::prepare::Prepared;
 use super::rng::StreamKey;
 use super::screen::{distinct_best, stratified};
@@ -35,12 +35,20 @@ use std::sync::atomic::Ordering;
 /// Smallest t = 1/γ kept distinct from 0 (Beckmann).
 pub(super) const T_SNAP: f64 = 1e-7;
 
-/// Fast search space: unit cube → shape.
+/// Fast search space: unit cube → shape. A point with one coordinate more than
+/// [`fast_dim`] is a conductor's (`super::conductor`): its first coordinate is η in the η
+/// bounds and its last κ, linear in the κ bounds (κ = 0, the dielectric face, is in the space).
 pub(super) fn decode_fast(kind: ModelKind, u: &[f64], b: &Bounds) -> Shape {
     let cl = |x: f64| x.clamp(0.0, 1.0);
-    let ni = b.ni[0] + (b.ni[1] - b.ni[0]) * cl(u[0]);
+    let lin = |[lo, hi]: [f64; 2], x: f64| (lo + (hi - lo) * cl(x)).clamp(lo, hi);
+    let conductor = u.len() > fast_dim(kind);
+    let (ni, kappa) = match u.last() {
+        Some(&k) if conductor => (lin(b.eta, u[0]), lin(b.kappa, k)),
+        _ => (b.ni[0] + (b.ni[1] - b.ni[0]) * cl(u[0]), 0.0),
+    };
     let mut sh = Shape {
         ni,
+        kappa,
         sigma: 0.0,
         gamma: None,
         b: 0.0,
@@ -74,8 +82,19 @@ pub(super) fn t_max(b: &Bounds) -> f64 {
     (1.0 / b.gamma[0]) * (1.0 - 1e-9)
 }
 
-/// Inverse of [`decode_fast`] (for starting STD from the GGX and Beckmann optima).
-pub(super) fn encode_fast(kind: ModelKind, sh: &Shape, b: &Bounds) -> Vec<f64> {
+/// Inverse of [`decode_fast`] (for starting STD from the GGX and Beckmann optima), in a
+/// conductor's space when `conductor`.
+pub(super) fn encode_fast(kind: ModelKind, sh: &Shape, b: &Bounds, conductor: bool) -> Vec<f64> {
+    let unlin = |[lo, hi]: [f64; 2], x: f64| (x - lo) / (hi - lo);
+    let mut u = encode_dielectric(kind, sh, b);
+    if conductor {
+        u[0] = unlin(b.eta, sh.ni);
+        u.push(unlin(b.kappa, sh.kappa));
+    }
+    u
+}
+
+fn encode_dielectric(kind: ModelKind, sh: &Shape, b: &Bounds) -> Vec<f64> {
     let u0 = (sh.ni - b.ni[0]) / (b.ni[1] - b.ni[0]);
     match kind {
         ModelKind::Low => vec![u0, sh.b.ln_1p() / b.b_max.ln_1p(), sh.c / b.c_max],
@@ -99,6 +118,11 @@ pub(super) fn fast_dim(kind: ModelKind) -> usize {
 }
 
 impl Ctx<'_> {
+    /// The dimension of the search space: one more (κ) for a conductor (`super::conductor`).
+    pub(super) fn space_dim(&self, kind: ModelKind) -> usize {
+        fast_dim(kind) + usize::from(self.opts.fresnel == Fresnel::Conductor)
+    }
+
     /// Nelder–Mead in the unit cube of the fast search space on `prep`, from each of `starts`
     /// (a point and its initial simplex step), side by side; a run whose best point comes
     /// within [`MERGE_DIST`] of a better run's stops there ([`nm::minimize_merged`]). A run's
@@ -186,11 +210,12 @@ impl Ctx<'_> {
         kind: ModelKind,
         anchors: &[Shape],
     ) -> Result<(Shape, [lad::Warm; 3]), FitError> {
-        let d = fast_dim(kind);
+        let d = self.space_dim(kind);
         let bd = self.opts.bounds;
+        // a conductor's screen draws streams of its own (tags 4..8)
         let key = StreamKey {
             seed: self.opts.seed,
-            model: model_tag(kind),
+            model: model_tag(kind) + 4 * u64::from(d > fast_dim(kind)),
             channel: 0,
         };
         let coarse = self.coarse.unwrap_or(self.prep);
@@ -198,7 +223,7 @@ impl Ctx<'_> {
         let n_anchors = anchors.len();
         let mut starts: Vec<Vec<f64>> = anchors
             .iter()
-            .map(|sh| encode_fast(kind, sh, &bd))
+            .map(|sh| encode_fast(kind, sh, &bd, d > fast_dim(kind)))
             .collect();
         starts.extend(stratified(&key, d, pop));
         let screened = self.screen_points(kind, coarse, &starts);
@@ -341,6 +366,8 @@ impl Ctx<'_> {
             a: lads.map(|l| l.a),
             b: lads.map(|l| l.b),
             warm,
+            channel_fresnel: None,
+            anchor: None,
         };
         Some((cand, lads.map(|l| l.sum_abs / self.n())))
     }

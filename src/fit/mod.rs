@@ -14,6 +14,7 @@
 //! | `options` (re-exported) | the contract: [`FitOptions`], [`Progress`], [`ModelFit`], [`FitError`] |
 //! | `run` | orchestration: which models run, side by side, and their evaluation counts |
 //! | `fast`, `paper` | the two presets' searches (`paper` also holds its O(log N) objective) |
+//! | `conductor` | the fast engine's conductor Fresnel: the dielectric anchor, κ, per-channel (η, κ) |
 //! | `context` | one model's fit: prepared data, factor rules, progress, scoring a candidate |
 //! | `warnings` | the notes and warnings a fit carries |
 //! | `prepare` | a material's sample set looked up once (also the reference score's loop) |
@@ -28,6 +29,7 @@
 //! Owns: everything between a parsed MERL file and a set of fitted parameters. Must not touch:
 //! async runtimes, storage, HTTP.
 
+mod conductor;
 mod context;
 mod fast;
 pub(crate) mod ga;
@@ -47,8 +49,8 @@ mod screen;
 mod warnings;
 
 pub use options::{
-    Bounds, BoundsError, Comparison, FitError, FitOptions, Lookup, ModelFit, Preset, Progress,
-    RhoRule, SmithForm,
+    Bounds, BoundsError, Comparison, FitError, FitOptions, Fresnel, Lookup, ModelFit, Preset,
+    Progress, RhoRule, SmithForm,
 };
 pub use samples::{SampleSpec, SampleSpecError};
 

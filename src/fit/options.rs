@@ -83,6 +83,33 @@ impl From<SmithForm> for crate::brdf::Smith {
     }
 }
 
+/// The Fresnel term a fit uses (docs/conventions.md, Fresnel).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+#[derive(clap::ValueEnum, utoipa::ToSchema)]
+#[schema(
+    description = "The Fresnel term: `dielectric` (the default, the seed's real index ni) or \
+`conductor` (a complex index η + iκ per channel; fast engine only)."
+)]
+pub enum Fresnel {
+    /// The seed's exact dielectric Fresnel with one real index ni.
+    #[default]
+    Dielectric,
+    /// The exact conductor Fresnel with a complex index η_c + iκ_c per channel; κ = 0 is the
+    /// dielectric.
+    Conductor,
+}
+
+impl Fresnel {
+    /// The lowercase name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Fresnel::Dielectric => "dielectric",
+            Fresnel::Conductor => "conductor",
+        }
+    }
+}
+
 /// How the diffuse ρ is obtained.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -123,6 +150,12 @@ pub struct Bounds {
     /// Upper bound of Löw's C.
     #[serde(default = "b_c")]
     pub c_max: f64,
+    /// Conductor Fresnel: η of every channel [lo, hi].
+    #[serde(default = "b_eta")]
+    pub eta: [f64; 2],
+    /// Conductor Fresnel: κ of every channel [lo, hi].
+    #[serde(default = "b_kappa")]
+    pub kappa: [f64; 2],
 }
 
 fn b_ni() -> [f64; 2] {
@@ -149,6 +182,12 @@ fn b_b() -> f64 {
 fn b_c() -> f64 {
     2.0
 }
+fn b_eta() -> [f64; 2] {
+    [crate::brdf::domain::ETA.0, crate::brdf::domain::ETA.1]
+}
+fn b_kappa() -> [f64; 2] {
+    [crate::brdf::domain::KAPPA.0, crate::brdf::domain::KAPPA.1]
+}
 
 impl Default for Bounds {
     fn default() -> Self {
@@ -161,6 +200,8 @@ impl Default for Bounds {
             a_max: b_a(),
             b_max: b_b(),
             c_max: b_c(),
+            eta: b_eta(),
+            kappa: b_kappa(),
         }
     }
 }
@@ -188,6 +229,8 @@ impl Bounds {
         within("a_max", [0.0, self.a_max], domain::A)?;
         within("b_max", [0.0, self.b_max], domain::B)?;
         within("c_max", [0.0, self.c_max], domain::C)?;
+        within("eta", self.eta, domain::ETA)?;
+        within("kappa", self.kappa, domain::KAPPA)?;
         Ok(())
     }
 }
@@ -228,6 +271,9 @@ pub struct FitOptions {
     /// Smith form of the Cook–Torrance models (default: separable).
     #[serde(default)]
     pub smith: SmithForm,
+    /// The Fresnel term (default: dielectric; options stored without it are dielectric).
+    #[serde(default)]
+    pub fresnel: Fresnel,
     /// Diffuse rule; `None`: the preset's (fast: fitted; paper: the seed's normal-incidence mean).
     #[serde(default)]
     pub rho_rule: Option<RhoRule>,
@@ -270,6 +316,7 @@ impl Default for FitOptions {
             comparison: Comparison::default(),
             lookup: Lookup::default(),
             smith: SmithForm::default(),
+            fresnel: Fresnel::default(),
             rho_rule: None,
             fit_red_ks: None,
             shape_on_all_channels: None,
@@ -316,6 +363,13 @@ impl FitOptions {
         }
         self.samples.validate()?;
         self.bounds.validate()?;
+        if self.fresnel == Fresnel::Conductor && self.preset == Preset::Paper {
+            return bad(
+                "fresnel conductor is fitted by the fast preset; the paper preset is the \
+seed's GA with a real index ni"
+                    .into(),
+            );
+        }
         if self.comparison == Comparison::CellCentre && self.lookup == Lookup::Trilinear {
             return bad("comparison cell-centre needs the nearest-cell lookup".into());
         }

@@ -61,6 +61,7 @@ impl Ctx<'_> {
     ) -> (Shape, Option<f64>) {
         let mut sh = Shape {
             ni: x[0],
+            kappa: 0.0,
             sigma: 0.0,
             gamma: None,
             b: 0.0,
@@ -199,6 +200,8 @@ impl Ctx<'_> {
             a,
             b,
             warm: Default::default(),
+            channel_fresnel: None,
+            anchor: None,
         })
     }
 }

@@ -13,10 +13,10 @@
 //! formulas, async runtimes.
 
 use super::context::{Candidate, Ctx};
-use super::fast;
-use super::options::{FitError, FitOptions, ModelFit, Preset, Progress, RhoRule};
+use super::options::{FitError, FitOptions, Fresnel, ModelFit, Preset, Progress, RhoRule};
 use super::prepare::{Prepared, normal_incidence_rho, prepare};
 use super::warnings;
+use super::{conductor, fast};
 use crate::brdf::ModelKind;
 use crate::merl::Merl;
 use std::collections::HashMap;
@@ -248,6 +248,8 @@ fn run_model(
 ) -> Result<Fitted, FitError> {
     let t0 = Instant::now();
     let cand = match ctx.opts.preset {
+        // (the fast engine's; `FitOptions::validate` refuses it with the paper preset)
+        _ if ctx.opts.fresnel == Fresnel::Conductor => conductor::fit(ctx, kind, deps)?,
         Preset::Paper => ctx.paper_fit(kind)?,
         Preset::Fast => fast::fit(ctx, kind, deps)?,
     };

@@ -22,7 +22,7 @@
 //!
 //! Owns: the texts and their conditions. Must not touch: the search.
 
-use super::context::{Candidate, Ctx, Scratch};
+use super::context::{Candidate, Ctx};
 use super::options::{Bounds, Preset};
 use super::prepare::Prepared;
 use crate::brdf::{ModelKind, ModelParams};
@@ -156,14 +156,21 @@ pub(super) fn bound_checks(p: &ModelParams, bd: &Bounds, preset: Preset) -> Vec<
         option,
         note: "",
     };
-    let mut checks = vec![one(
-        "ni",
-        p.ni,
-        bd.ni,
-        Scale::Linear,
-        (true, true),
-        "bounds.ni",
-    )];
+    let mut checks: Vec<Check> =
+        p.ni.map(|ni| one("ni", ni, bd.ni, Scale::Linear, (true, true), "bounds.ni"))
+            .into_iter()
+            .collect();
+    // a conductor's η at either end, κ at its upper end (κ = 0 is the dielectric, not a limit)
+    let conductor = [
+        ("eta", p.eta, bd.eta, (true, true), "bounds.eta"),
+        ("kappa", p.kappa, bd.kappa, (false, true), "bounds.kappa"),
+    ];
+    for (name, v, range, ends, option) in conductor {
+        for (c, x) in v.iter().flat_map(|v| v.iter().enumerate()) {
+            let label = format!("{name} ({})", CHANNELS[c]);
+            checks.push(one(&label, *x, range, Scale::Linear, ends, option));
+        }
+    }
     if let Some(s) = p.sigma {
         let mut c = one(
             "sigma",
@@ -270,10 +277,7 @@ fn scale_warning(
     if pinned.iter().all(Vec::is_empty) {
         return None;
     }
-    let mut sc = Scratch::default();
-    if !sc.fill(cand.kind, &cand.shape, &ctx.prep.geom, ctx.smith) {
-        return None;
-    }
+    let s = ctx.channel_shapes(cand)?;
     let factor = p.ks.or(p.a).unwrap_or([0.0; 3]);
     let n = ctx.prep.geom.len();
     let mut parts = Vec::new();
@@ -284,7 +288,7 @@ fn scale_warning(
         let (a, b) = (p.rho[c] / PI, factor[c]);
         let m = &ctx.prep.m[c];
         let above = (0..n)
-            .filter(|&k| m[k] > SCALE_FACTOR * (a + b * sc.s[k]))
+            .filter(|&k| m[k] > SCALE_FACTOR * (a + b * s[c][k]))
             .count();
         if 2 * above > n {
             let names: Vec<&str> = at.iter().map(|b| b.name.as_str()).collect();

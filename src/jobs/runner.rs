@@ -521,7 +521,9 @@ fn job_options(job: &JobRow) -> Result<FitOptions, AttemptError> {
 /// Every number of a fit result is finite (no NaN or Inf leaves the crate through the store).
 fn check_finite(fit: &ModelFit) -> Result<(), AttemptError> {
     let p = &fit.params;
-    let mut values: Vec<f64> = vec![fit.eps, fit.rmse, fit.wall_s, p.ni];
+    let mut values: Vec<f64> = vec![fit.eps, fit.rmse, fit.wall_s];
+    values.extend(p.ni);
+    values.extend(p.eta.into_iter().chain(p.kappa).flatten());
     values.extend(p.rho);
     values.extend(p.ks.into_iter().flatten());
     values.extend(p.a.into_iter().flatten());

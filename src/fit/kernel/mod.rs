@@ -89,7 +89,7 @@ fn lambdas<L: Lobe>(g: &Geometry, lobe: &L, lam: &mut Vec<f64>) {
 fn ct_reference_lobe<L: Lobe>(
     g: &Geometry,
     lobe: &L,
-    ni: f64,
+    ni: Option<f64>,
     smith: Smith,
     lam: &mut Vec<f64>,
     out: &mut Vec<f64>,
@@ -104,16 +104,18 @@ fn ct_reference_lobe<L: Lobe>(
             Smith::HeightCorrelated => 1.0 / (1.0 + li + lo),
         };
         let h = Vec3::new(g.sin_h[k], 0.0, g.cos_h[k]);
-        let v = fresnel_dielectric(g.i_dot_h[k], ni) * lobe.d(h) * gg * g.inv_4cc[k];
+        let f = ni.map_or(1.0, |ni| fresnel_dielectric(g.i_dot_h[k], ni));
+        let v = f * lobe.d(h) * gg * g.inv_4cc[k];
         out.push(finite_or_zero(v));
     }
 }
 
-/// The reference Cook–Torrance shape s_k (see the module doc).
+/// The reference Cook–Torrance shape s_k (see the module doc); `ni` `None` leaves the Fresnel
+/// factor out (Q_k).
 pub(crate) fn ct_reference(
     g: &Geometry,
     dist: &Distribution,
-    ni: f64,
+    ni: Option<f64>,
     smith: Smith,
     lam: &mut Vec<f64>,
     out: &mut Vec<f64>,
@@ -125,14 +127,14 @@ pub(crate) fn ct_reference(
     }
 }
 
-/// The reference Löw shape s_k.
-pub(crate) fn low_reference(g: &Geometry, ni: f64, b: f64, c: f64, out: &mut Vec<f64>) {
+/// The reference Löw shape s_k; `ni` `None` leaves the Fresnel factor out (Q_k).
+pub(crate) fn low_reference(g: &Geometry, ni: Option<f64>, b: f64, c: f64, out: &mut Vec<f64>) {
     out.clear();
     out.reserve(g.len());
     for k in 0..g.len() {
         let s = (-c * (b * (1.0 - g.cos_h[k])).ln_1p()).exp();
-        let v =
-            fresnel_dielectric(g.i_dot_h[k], ni) * s * g.g_ts[k] * 4.0 * g.inv_4cc[k] * FRAC_1_PI;
+        let f = ni.map_or(1.0, |ni| fresnel_dielectric(g.i_dot_h[k], ni));
+        let v = f * s * g.g_ts[k] * 4.0 * g.inv_4cc[k] * FRAC_1_PI;
         out.push(finite_or_zero(v));
     }
 }
@@ -156,6 +158,20 @@ fn fresnel_v(c: f64, nn: f64) -> f64 {
     let r = c * p - 1.0;
     let p2 = p * p;
     0.5 * (nn * nn) * (q * q + p2 * (r * r)) / (p2 * p2 * (q * q))
+}
+
+/// F of every pair of a block into `out`: [`fresnel_v`] with nn = (ni − 1)(ni + 1), or 1 for
+/// `None` (the shape without its Fresnel factor, Q_k, which a conductor multiplies by its own F).
+#[inline(always)]
+fn fresnel_block(idh: &[f64], nn: Option<f64>, out: &mut [f64]) {
+    match nn {
+        Some(nn) => {
+            for (o, c) in out.iter_mut().zip(idh) {
+                *o = fresnel_v(*c, nn);
+            }
+        }
+        None => out.fill(1.0),
+    }
 }
 
 /// D(θh) of an isotropic distribution from sin²θh, 1/cos²θh and cos θh, in two steps so that a
@@ -270,7 +286,7 @@ fn exp_block(e: &mut [f64]) {
 fn ct_pass<D: IsoD, const SEPARABLE: bool>(
     g: &Geometry,
     d: &D,
-    nn: f64,
+    nn: Option<f64>,
     gdir: &[f64],
     off: usize,
     out: &mut [f64],
@@ -303,9 +319,7 @@ fn ct_pass<D: IsoD, const SEPARABLE: bool>(
             }
             exp_block(e);
         }
-        for k in 0..n {
-            out[k] = fresnel_v(idh[k], nn);
-        }
+        fresnel_block(idh, nn, out);
         for k in 0..n {
             // The indices are < gdir.len() by construction; `min` lets the compiler see it,
             // drop the bounds checks and gather.
@@ -327,7 +341,7 @@ fn ct_pass<D: IsoD, const SEPARABLE: bool>(
 
 /// The Löw per-pair pass into `out`, for the pairs from `off` on, in blocks as [`ct_pass`].
 #[inline(always)]
-fn low_pass(g: &Geometry, nn: f64, b: f64, c: f64, off: usize, out: &mut [f64]) {
+fn low_pass(g: &Geometry, nn: Option<f64>, b: f64, c: f64, off: usize, out: &mut [f64]) {
     let mut e = [0.0f64; BLOCK];
     for (bi, out) in out.chunks_mut(BLOCK).enumerate() {
         let r = off + bi * BLOCK..off + bi * BLOCK + out.len();
@@ -346,9 +360,7 @@ fn low_pass(g: &Geometry, nn: f64, b: f64, c: f64, off: usize, out: &mut [f64]) 
             *v = -c * ln1p_v(*v);
         }
         exp_block(e);
-        for k in 0..n {
-            out[k] = fresnel_v(idh[k], nn);
-        }
+        fresnel_block(idh, nn, out);
         for k in 0..n {
             let v = out[k] * e[k] * gts[k] * 4.0 * i4[k] * FRAC_1_PI;
             out[k] = if v.is_finite() { v } else { 0.0 };
@@ -367,7 +379,7 @@ mod avx2 {
     pub(super) fn ct_pass<D: IsoD, const SEPARABLE: bool>(
         g: &Geometry,
         d: &D,
-        nn: f64,
+        nn: Option<f64>,
         gdir: &[f64],
         off: usize,
         out: &mut [f64],
@@ -376,7 +388,14 @@ mod avx2 {
     }
 
     #[target_feature(enable = "avx2")]
-    pub(super) fn low_pass(g: &Geometry, nn: f64, b: f64, c: f64, off: usize, out: &mut [f64]) {
+    pub(super) fn low_pass(
+        g: &Geometry,
+        nn: Option<f64>,
+        b: f64,
+        c: f64,
+        off: usize,
+        out: &mut [f64],
+    ) {
         super::low_pass(g, nn, b, c, off, out)
     }
 }
@@ -397,7 +416,7 @@ fn use_avx2() -> bool {
 fn ct_pass_dispatch<D: IsoD, const SEPARABLE: bool>(
     g: &Geometry,
     d: &D,
-    nn: f64,
+    nn: Option<f64>,
     gdir: &[f64],
     sink: Sink,
     simd: bool,
@@ -414,7 +433,7 @@ fn ct_pass_dispatch<D: IsoD, const SEPARABLE: bool>(
     })
 }
 
-fn low_pass_dispatch(g: &Geometry, nn: f64, b: f64, c: f64, sink: Sink, simd: bool) {
+fn low_pass_dispatch(g: &Geometry, nn: Option<f64>, b: f64, c: f64, sink: Sink, simd: bool) {
     sink.run(g.len(), &|off, out| {
         #[cfg(target_arch = "x86_64")]
         if simd && use_avx2() {
@@ -502,13 +521,13 @@ fn ct_fast<L: Lobe, D: IsoD>(
     g: &Geometry,
     lobe: &L,
     d: &D,
-    ni: f64,
+    ni: Option<f64>,
     smith: Smith,
     lam: &mut Vec<f64>,
     out: Sink,
 ) {
     lambdas(g, lobe, lam);
-    let nn = (ni - 1.0) * (ni + 1.0);
+    let nn = ni.map(|ni| (ni - 1.0) * (ni + 1.0));
     let simd = SIMD.with(|s| s.get());
     match smith {
         Smith::Separable => {
@@ -530,7 +549,19 @@ pub(crate) fn ct_shape(
     lam: &mut Vec<f64>,
     out: &mut Vec<f64>,
 ) {
-    ct_into(g, dist, ni, smith, lam, Sink::Shape(out))
+    ct_into(g, dist, Some(ni), smith, lam, Sink::Shape(out))
+}
+
+/// Q_k, the Cook–Torrance shape without its Fresnel factor, for every pair into `out` (a
+/// conductor's shape is F_c(|i·h|)·Q_k).
+pub(crate) fn ct_q(
+    g: &Geometry,
+    dist: &Distribution,
+    smith: Smith,
+    lam: &mut Vec<f64>,
+    out: &mut Vec<f64>,
+) {
+    ct_into(g, dist, None, smith, lam, Sink::Shape(out))
 }
 
 /// Σ_k |m_k − a − b·s_k| of the Cook–Torrance shape, bit for bit [`l1_sum`] of [`ct_shape`]'s,
@@ -549,7 +580,7 @@ pub(crate) fn ct_l1(
     ct_into(
         g,
         dist,
-        ni,
+        Some(ni),
         smith,
         lam,
         Sink::L1 {
@@ -566,12 +597,12 @@ pub(crate) fn ct_l1(
 fn ct_into(
     g: &Geometry,
     dist: &Distribution,
-    ni: f64,
+    ni: Option<f64>,
     smith: Smith,
     lam: &mut Vec<f64>,
     out: Sink,
 ) {
-    if !(g.min_cos_h >= MIN_COS_H && ni >= 1.0) {
+    if !(g.min_cos_h >= MIN_COS_H && ni.is_none_or(|ni| ni >= 1.0)) {
         return out.reference(|s| ct_reference(g, dist, ni, smith, lam, s));
     }
     match dist {
@@ -610,7 +641,12 @@ fn iso_consts(s: f64) -> (f64, f64) {
 
 /// Löw shape s_k for every pair into `out`.
 pub(crate) fn low_shape(g: &Geometry, ni: f64, b: f64, c: f64, out: &mut Vec<f64>) {
-    low_into(g, ni, b, c, Sink::Shape(out))
+    low_into(g, Some(ni), b, c, Sink::Shape(out))
+}
+
+/// Q_k, the Löw shape without its Fresnel factor, for every pair into `out`.
+pub(crate) fn low_q(g: &Geometry, b: f64, c: f64, out: &mut Vec<f64>) {
+    low_into(g, None, b, c, Sink::Shape(out))
 }
 
 /// Σ_k |m_k − fa − fb·s_k| of the Löw shape, bit for bit [`l1_sum`] of [`low_shape`]'s, without
@@ -631,15 +667,15 @@ pub(crate) fn low_l1(
         buf,
         sum: &mut sum,
     };
-    low_into(g, ni, b, c, sink);
+    low_into(g, Some(ni), b, c, sink);
     sum
 }
 
-fn low_into(g: &Geometry, ni: f64, b: f64, c: f64, out: Sink) {
-    if !(ni >= 1.0 && b >= 0.0 && c >= 0.0 && b.is_finite() && c.is_finite()) {
+fn low_into(g: &Geometry, ni: Option<f64>, b: f64, c: f64, out: Sink) {
+    if !(ni.is_none_or(|ni| ni >= 1.0) && b >= 0.0 && c >= 0.0 && b.is_finite() && c.is_finite()) {
         return out.reference(|s| low_reference(g, ni, b, c, s));
     }
-    let nn = (ni - 1.0) * (ni + 1.0);
+    let nn = ni.map(|ni| (ni - 1.0) * (ni + 1.0));
     low_pass_dispatch(g, nn, b, c, out, SIMD.with(|s| s.get()));
 }
 

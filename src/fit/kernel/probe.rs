@@ -56,7 +56,7 @@ impl KernelProbe {
     pub fn cook_torrance(&mut self, d: &Distribution, ni: f64, pass: Pass) {
         let (g, lam, out) = (&self.g, &mut self.lam, &mut self.out);
         match pass {
-            Pass::Reference => ct_reference(g, d, ni, Smith::Separable, lam, out),
+            Pass::Reference => ct_reference(g, d, Some(ni), Smith::Separable, lam, out),
             fast => {
                 SIMD.with(|s| s.set(fast == Pass::Fast));
                 ct_shape(g, d, ni, Smith::Separable, lam, out);
@@ -78,7 +78,7 @@ impl KernelProbe {
     pub fn low(&mut self, ni: f64, b: f64, c: f64, pass: Pass) {
         let (g, out) = (&self.g, &mut self.out);
         match pass {
-            Pass::Reference => low_reference(g, ni, b, c, out),
+            Pass::Reference => low_reference(g, Some(ni), b, c, out),
             fast => {
                 SIMD.with(|s| s.set(fast == Pass::Fast));
                 low_shape(g, ni, b, c, out);

@@ -3,14 +3,17 @@
 //!
 //! Owns: [`Shape`] and its mapping to a distribution. Must not touch: the search, the factors.
 
-use crate::brdf::{Beckmann, Distribution, Ggx, ModelKind, Smith, Std};
+use crate::brdf::{Beckmann, Distribution, Ggx, ModelKind, Smith, Std, fresnel_conductor};
 use crate::fit::samples::Geometry;
 
 /// The shape parameters of a lobe (what the red channel fits).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Shape {
-    /// Refractive index.
+    /// Refractive index; with a conductor's `kappa` > 0, the real part η of its index.
     pub ni: f64,
+    /// The imaginary part κ of a conductor's index; 0 is the dielectric with index `ni`, which
+    /// is evaluated exactly as a dielectric shape (bit for bit).
+    pub kappa: f64,
     /// Roughness σ (Cook–Torrance).
     pub sigma: f64,
     /// STD γ; `None` is γ = ∞ (Beckmann).
@@ -44,6 +47,13 @@ pub(crate) fn fill_shape(
     lam: &mut Vec<f64>,
     s: &mut Vec<f64>,
 ) -> bool {
+    if sh.kappa != 0.0 {
+        if !fill_q(kind, sh, g, smith, lam, s) {
+            return false;
+        }
+        apply_conductor(g, sh.ni, sh.kappa, s);
+        return true;
+    }
     if kind == ModelKind::Low {
         super::low_shape(g, sh.ni, sh.b, sh.c, s);
         return true;
@@ -54,6 +64,38 @@ pub(crate) fn fill_shape(
             true
         }
         None => false,
+    }
+}
+
+/// Fill `q` with Q_k, the shape of `sh` without its Fresnel factor (`ni` and `kappa` unused);
+/// false when the shape is not evaluable.
+pub(crate) fn fill_q(
+    kind: ModelKind,
+    sh: &Shape,
+    g: &Geometry,
+    smith: Smith,
+    lam: &mut Vec<f64>,
+    q: &mut Vec<f64>,
+) -> bool {
+    if kind == ModelKind::Low {
+        super::low_q(g, sh.b, sh.c, q);
+        return true;
+    }
+    match distribution(kind, sh) {
+        Some(d) => {
+            super::ct_q(g, &d, smith, lam, q);
+            true
+        }
+        None => false,
+    }
+}
+
+/// s_k = F(|i·h|_k, η + iκ) · Q_k in place, from Q_k in `s`: the conductor's shape. Q_k is finite
+/// and F ∈ [0, 1], so nothing non-finite can appear; the guard keeps it so regardless.
+pub(crate) fn apply_conductor(g: &Geometry, eta: f64, kappa: f64, s: &mut [f64]) {
+    for (v, c) in s.iter_mut().zip(&g.i_dot_h) {
+        let x = fresnel_conductor(*c, eta, kappa) * *v;
+        *v = if x.is_finite() { x } else { 0.0 };
     }
 }
 
@@ -68,6 +110,11 @@ pub(crate) fn shape_l1(
     (lam, s): (&mut Vec<f64>, &mut Vec<f64>),
     mab: (&[f64], f64, f64),
 ) -> Option<f64> {
+    if sh.kappa != 0.0 {
+        let (lam, s) = (lam, s);
+        return fill_shape(kind, sh, g, smith, lam, s)
+            .then(|| super::l1_sum(mab.0, s, mab.1, mab.2));
+    }
     if kind == ModelKind::Low {
         return Some(super::low_l1(g, sh.ni, sh.b, sh.c, s, mab));
     }

@@ -123,21 +123,22 @@ fn dist_of(p: &ModelParams) -> Distribution {
 
 fn shapes(p: &ModelParams, g: &Geometry, smith: Smith, fast: bool) -> Vec<f64> {
     let (mut lam, mut out) = (Vec::new(), Vec::new());
+    let ni = p.ni.unwrap_or_else(|| panic!("a dielectric case"));
     match p.model {
         ModelKind::Low => {
             let (b, c) = (p.b.unwrap_or(0.0), p.c.unwrap_or(0.0));
             if fast {
-                low_shape(g, p.ni, b, c, &mut out)
+                low_shape(g, ni, b, c, &mut out)
             } else {
-                low_reference(g, p.ni, b, c, &mut out)
+                low_reference(g, Some(ni), b, c, &mut out)
             }
         }
         _ => {
             let dist = dist_of(p);
             if fast {
-                ct_shape(g, &dist, p.ni, smith, &mut lam, &mut out)
+                ct_shape(g, &dist, ni, smith, &mut lam, &mut out)
             } else {
-                ct_reference(g, &dist, p.ni, smith, &mut lam, &mut out)
+                ct_reference(g, &dist, Some(ni), smith, &mut lam, &mut out)
             }
         }
     }
@@ -265,10 +266,11 @@ fn sums_without_the_shape_have_the_bits_of_the_sum_of_the_shape() {
         for p in &all {
             let s = shapes(p, &g, smith, true);
             let want = l1_sum(&m, &s, 0.01, 0.7);
+            let ni = p.ni.unwrap_or(1.0);
             let got = match p.model {
                 ModelKind::Low => low_l1(
                     &g,
-                    p.ni,
+                    ni,
                     p.b.unwrap_or(0.0),
                     p.c.unwrap_or(0.0),
                     &mut buf,
@@ -277,7 +279,7 @@ fn sums_without_the_shape_have_the_bits_of_the_sum_of_the_shape() {
                 _ => ct_l1(
                     &g,
                     &dist_of(p),
-                    p.ni,
+                    ni,
                     smith,
                     &mut lam,
                     &mut buf,

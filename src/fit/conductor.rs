@@ -1,0 +1,198 @@
+//! The fast engine's fit with a conductor Fresnel term (option `fresnel: conductor`,
+//! docs/conventions.md, Fresnel): per channel F(|i·h|, η_c + iκ_c) in place of the seed's
+//! F(|i·h|, ni).
+//!
+//! How, for one model:
+//! 1. the dielectric fit, exactly as a dielectric request runs it (STD from the dielectric GGX
+//!    and Beckmann optima that its conductor anchors carry): the anchor;
+//! 2. the shape search of [`super::fast`] in a space with one more coordinate, κ (η takes ni's
+//!    place, linear in the η bounds; κ linear in the κ bounds, so κ = 0, the dielectric face, is
+//!    in the space), every channel with red's (η, κ), started from the anchor at κ = 0 and
+//!    η = ni (clamped into the η bounds) and, for STD, from the GGX and Beckmann conductor
+//!    shapes;
+//! 3. each channel's own (η_c, κ_c) by a 2-D Nelder–Mead on the full set, with Q_k (the shape
+//!    without its Fresnel factor) computed once and the channel's factors solved exactly at every
+//!    evaluation;
+//! 4. the result is the best by total ε of step 3's, step 2's (red's index in every channel), the
+//!    anchor's and, for STD, the GGX and Beckmann conductor fits' shapes: so ε(conductor) ≤
+//!    ε(dielectric) whenever ni lies in the η bounds (always with the default bounds), and
+//!    ε(STD) ≤ ε(GGX), ε(Beckmann) as for the dielectric.
+//!
+//! Owns: these steps. Must not touch: the search of a shape (`fast.rs`), the factor solvers.
+
+use super::context::{Candidate, Ctx, Scratch, solve};
+use super::fast;
+use super::kernel::shape::{Shape, fill_q};
+use super::nm::{NmConfig, Simplex};
+use super::options::{FitError, FitOptions, Fresnel};
+use crate::brdf::{ModelKind, fresnel_conductor};
+use rayon::prelude::*;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+/// Evaluation budget of one channel's (η, κ) search.
+const CHANNEL_EVALS: u64 = 150;
+/// Iterations per dimension without a relative improvement of [`CHANNEL_FTOL`] before a
+/// channel's search stops.
+const CHANNEL_PATIENCE: u32 = 4;
+/// A channel's search counts an iteration as an improvement above this relative fall of ε.
+const CHANNEL_FTOL: f64 = 1e-9;
+/// The initial simplex step of a channel's search, in the unit square of (η, κ).
+const CHANNEL_STEP: f64 = 0.05;
+
+/// The conductor fit of one model (fast engine); `deps` are the GGX and Beckmann conductor
+/// candidates STD starts from. See the module doc.
+pub(super) fn fit(ctx: &Ctx, kind: ModelKind, deps: &[&Candidate]) -> Result<Candidate, FitError> {
+    let anchor = dielectric_fit(ctx, kind, deps)?;
+    let bd = ctx.opts.bounds;
+    let mut starts = vec![Shape {
+        ni: anchor.shape.ni.clamp(bd.eta[0], bd.eta[1]),
+        kappa: 0.0,
+        ..anchor.shape
+    }];
+    starts.extend(deps.iter().map(|c| c.shape));
+    let (shape, warm) = ctx.fast_red(kind, &starts)?;
+    let mut options: Vec<Candidate> = Vec::new();
+    if let Some(own) = channel_indices(ctx, kind, &shape)? {
+        options.push(own);
+    }
+    if let Some((shared, _)) = ctx.exact_factors(kind, &shape, &warm) {
+        options.push(shared);
+    }
+    let mut base = anchor.clone();
+    base.shape.ni = starts[0].ni;
+    options.push(base);
+    for d in deps {
+        let mut c = (*d).clone();
+        c.kind = kind;
+        options.push(c);
+    }
+    let mut best: Option<(Candidate, f64)> = None;
+    for c in options {
+        let Some((mut c, eps)) = refactor(ctx, c) else {
+            continue;
+        };
+        if best.as_ref().is_none_or(|b| eps < b.1) {
+            c.anchor = Some(Box::new(anchor.clone()));
+            best = Some((c, eps));
+        }
+    }
+    best.map(|b| b.0)
+        .ok_or_else(|| FitError::NotFittable(format!("model {kind}: no evaluable shape found")))
+}
+
+/// Step 1: the dielectric fit as a dielectric request runs it, in a context of its own whose
+/// evaluations are added to this one's.
+fn dielectric_fit(ctx: &Ctx, kind: ModelKind, deps: &[&Candidate]) -> Result<Candidate, FitError> {
+    let dctx = Ctx {
+        prep: ctx.prep,
+        coarse: ctx.coarse,
+        opts: FitOptions {
+            fresnel: Fresnel::Dielectric,
+            ..ctx.opts.clone()
+        },
+        smith: ctx.smith,
+        rho_fixed: ctx.rho_fixed,
+        progress: ctx.progress,
+        cancel: ctx.cancel,
+        evals: AtomicU64::new(0),
+        best_bits: AtomicU64::new(f64::INFINITY.to_bits()),
+    };
+    let anchors: Vec<&Candidate> = deps.iter().filter_map(|c| c.anchor.as_deref()).collect();
+    let out = fast::fit(&dctx, kind, &anchors);
+    ctx.evals
+        .fetch_add(dctx.evals.load(Ordering::Relaxed), Ordering::Relaxed);
+    out
+}
+
+/// The candidate with its factors solved again for its channels' shapes, and its ε as
+/// reported ([`Ctx::finish`]); `None` when not evaluable.
+fn refactor(ctx: &Ctx, mut cand: Candidate) -> Option<(Candidate, f64)> {
+    let shapes = ctx.channel_shapes(&cand)?;
+    let mut sc = Scratch::default();
+    for (c, s) in shapes.into_iter().enumerate() {
+        let fix = if c == 0 {
+            ctx.red_b_fix(cand.kind)
+        } else {
+            None
+        };
+        sc.s = s;
+        let lad = solve(&ctx.prep.m[c], ctx.rule(cand.kind, c, fix), &mut sc);
+        (cand.a[c], cand.b[c]) = (lad.a, lad.b);
+    }
+    let eps = ctx.finish(&cand)?.1.eps;
+    Some((cand, eps))
+}
+
+/// Step 3: each channel's own (η_c, κ_c) for the common shape `shape`, by Nelder–Mead in the
+/// unit square of the η and κ bounds from red's index, on the full set; `Ok(None)` when the
+/// shape is not evaluable.
+fn channel_indices(
+    ctx: &Ctx,
+    kind: ModelKind,
+    shape: &Shape,
+) -> Result<Option<Candidate>, FitError> {
+    let geom = &ctx.prep.geom;
+    let mut sc = Scratch::default();
+    let mut q = Vec::new();
+    if !fill_q(kind, shape, geom, ctx.smith, &mut sc.lam, &mut q) {
+        return Ok(None);
+    }
+    let bd = ctx.opts.bounds;
+    let lin = |[lo, hi]: [f64; 2], x: f64| (lo + (hi - lo) * x.clamp(0.0, 1.0)).clamp(lo, hi);
+    let unlin = |[lo, hi]: [f64; 2], x: f64| ((x - lo) / (hi - lo)).clamp(0.0, 1.0);
+    let start = [unlin(bd.eta, shape.ni), unlin(bd.kappa, shape.kappa)];
+    let steps: Vec<f64> = start
+        .iter()
+        .map(|x| {
+            if x + CHANNEL_STEP > 1.0 {
+                -CHANNEL_STEP
+            } else {
+                CHANNEL_STEP
+            }
+        })
+        .collect();
+    let cfg = NmConfig {
+        max_evals: CHANNEL_EVALS,
+        patience: CHANNEL_PATIENCE * 2,
+        ftol: CHANNEL_FTOL,
+    };
+    let found: Vec<[f64; 2]> = (0..3usize)
+        .into_par_iter()
+        .map(|c| {
+            let fix = if c == 0 { ctx.red_b_fix(kind) } else { None };
+            let rule = ctx.rule(kind, c, fix);
+            let mut sc = Scratch::default();
+            let mut f = |u: &[f64]| {
+                if ctx.cancelled() {
+                    return f64::INFINITY;
+                }
+                ctx.evals.fetch_add(1, Ordering::Relaxed);
+                let outside: f64 = u.iter().map(|x| (x - x.clamp(0.0, 1.0)).abs()).sum();
+                let (eta, kappa) = (lin(bd.eta, u[0]), lin(bd.kappa, u[1]));
+                sc.s.clear();
+                sc.s.extend(q.iter().zip(&geom.i_dot_h).map(|(q, c)| {
+                    let v = fresnel_conductor(*c, eta, kappa) * q;
+                    if v.is_finite() { v } else { 0.0 }
+                }));
+                solve(&ctx.prep.m[c], rule, &mut sc).sum_abs * (1.0 + outside)
+            };
+            let mut simplex = Simplex::new(&mut f, &start, &steps, cfg);
+            while simplex.iterate(&mut f) {}
+            let out = simplex.outcome();
+            ctx.report(kind, c as u8, 1, out.f / ctx.n());
+            [lin(bd.eta, out.x[0]), lin(bd.kappa, out.x[1])]
+        })
+        .collect();
+    if ctx.cancelled() {
+        return Err(FitError::Cancelled);
+    }
+    Ok(Some(Candidate {
+        kind,
+        shape: *shape,
+        a: [0.0; 3],
+        b: [0.0; 3],
+        warm: Default::default(),
+        channel_fresnel: Some([found[0], found[1], found[2]]),
+        anchor: None,
+    }))
+}
