@@ -303,4 +303,92 @@ mod tests {
             }
         }
     }
+
+    /// A conductor's f against a hand-built ρ/π + ρs·F_c·D·G1(i)G1(o)/(4 i_z o_z) per channel
+    /// (F_c from `fresnel_conductor`, D and G1 from the distribution), and κ = 0 with η = ni
+    /// against the dielectric model, bit for bit.
+    #[test]
+    fn conductor_models_match_a_hand_built_evaluation() {
+        let eta = [0.18, 1.2, 3.18];
+        let kappa = [3.42, 7.26, 3.33];
+        let dists: [Distribution; 3] = [
+            Std::isotropic(0.3, 1.6).unwrap().into(),
+            Ggx::isotropic(0.2).unwrap().into(),
+            Beckmann::isotropic(0.5).unwrap().into(),
+        ];
+        for (ti, to, po) in [(10.0, 20.0, 180.0), (45.0, 80.0, 30.0), (85.0, 60.0, 0.0)] {
+            let i = Vec3::from_spherical_deg(ti, 0.0);
+            let o = Vec3::from_spherical_deg(to, po);
+            let h = (i + o).normalize();
+            let c = 0.5 * (i.dot(h).abs() + o.dot(h).abs());
+            for dist in dists {
+                let m = CookTorrance {
+                    rho: [0.1, 0.2, 0.3],
+                    ks: [1.0, 2.0, 0.5],
+                    fresnel: FresnelTerm::Conductor { eta, kappa },
+                    dist,
+                    smith: Smith::Separable,
+                };
+                let f = m.eval(i, o);
+                let dg = dist.d(h) * dist.g1(i, h) * dist.g1(o, h) / (4.0 * i.z * o.z);
+                for k in 0..3 {
+                    let want = m.rho[k] * FRAC_1_PI
+                        + m.ks[k] * fresnel_conductor(c, eta[k], kappa[k]) * dg;
+                    assert!(
+                        (f[k] - want).abs() <= 1e-13 * want,
+                        "{k}: {} vs {want}",
+                        f[k]
+                    );
+                }
+                let diel = CookTorrance {
+                    fresnel: FresnelTerm::Dielectric { ni: 1.7 },
+                    ..m
+                };
+                let zero = CookTorrance {
+                    fresnel: FresnelTerm::Conductor {
+                        eta: [1.7; 3],
+                        kappa: [0.0; 3],
+                    },
+                    ..m
+                };
+                assert_eq!(
+                    diel.eval(i, o).map(f64::to_bits),
+                    zero.eval(i, o).map(f64::to_bits)
+                );
+            }
+            let low = Low {
+                rho: [0.1, 0.2, 0.3],
+                a: [5.0, 1.0, 2.0],
+                fresnel: FresnelTerm::Conductor { eta, kappa },
+                b: 50.0,
+                c: 0.7,
+            };
+            let f = low.eval(i, o);
+            let q = low.lobe(h.z) * g_ts(i, o, h) * FRAC_1_PI / (i.z * o.z);
+            for k in 0..3 {
+                let want =
+                    low.rho[k] * FRAC_1_PI + low.a[k] * fresnel_conductor(c, eta[k], kappa[k]) * q;
+                assert!(
+                    (f[k] - want).abs() <= 1e-13 * want,
+                    "low {k}: {} vs {want}",
+                    f[k]
+                );
+            }
+            let diel = Low {
+                fresnel: FresnelTerm::Dielectric { ni: 1.3 },
+                ..low
+            };
+            let zero = Low {
+                fresnel: FresnelTerm::Conductor {
+                    eta: [1.3; 3],
+                    kappa: [0.0; 3],
+                },
+                ..low
+            };
+            assert_eq!(
+                diel.eval(i, o).map(f64::to_bits),
+                zero.eval(i, o).map(f64::to_bits)
+            );
+        }
+    }
 }

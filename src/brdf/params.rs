@@ -530,4 +530,63 @@ mod tests {
         let back: ModelParams = serde_json::from_str(&s).unwrap();
         assert_eq!(back, p);
     }
+
+    #[test]
+    fn conductor_params_round_trip_and_name_what_is_wrong() {
+        let eta = [0.18, 0.43, 1.3];
+        let kappa = [3.42, 2.46, 1.85];
+        let p = ct(ModelKind::Ggx, None).with_fresnel(FresnelTerm::Conductor { eta, kappa });
+        let s = serde_json::to_string(&p).unwrap();
+        assert!(
+            s.contains("\"eta\":[0.18,0.43,1.3]") && !s.contains("\"ni\""),
+            "{s}"
+        );
+        let back: ModelParams = serde_json::from_str(&s).unwrap();
+        assert_eq!(back, p);
+        assert!(matches!(
+            back.to_model().unwrap(),
+            Model::CookTorrance(CookTorrance {
+                fresnel: FresnelTerm::Conductor { .. },
+                ..
+            })
+        ));
+        // a dielectric's JSON is unchanged: "ni" and no eta, kappa
+        let d = serde_json::to_string(&ct(ModelKind::Ggx, None)).unwrap();
+        assert!(
+            d.contains("\"ni\":1.5") && !d.contains("eta") && !d.contains("kappa"),
+            "{d}"
+        );
+        let err = |q: &ModelParams| q.to_model().unwrap_err().to_string();
+        let mut q = p.clone();
+        q.kappa = None;
+        assert!(err(&q).contains("kappa"), "{}", err(&q));
+        let mut q = p.clone();
+        q.eta = None;
+        assert!(err(&q).contains("eta"), "{}", err(&q));
+        let mut q = p.clone();
+        q.ni = Some(1.5);
+        assert!(err(&q).contains("exclusive"), "{}", err(&q));
+        let mut q = p.clone();
+        q.ni = None;
+        q.eta = None;
+        q.kappa = None;
+        assert!(err(&q).contains("ni (or eta and kappa"), "{}", err(&q));
+        let mut q = p.clone();
+        q.eta = Some([0.18, 4.5, 1.3]);
+        let e = err(&q);
+        assert!(e.contains("eta (green)") && e.contains("[0.05, 4]"), "{e}");
+        let mut q = p.clone();
+        q.kappa = Some([3.0, 2.0, -0.1]);
+        let e = err(&q);
+        assert!(e.contains("kappa (blue)") && e.contains("[0, 10]"), "{e}");
+        let low = ModelParams::low([0.1; 3], [1.0; 3], 1.5, 10.0, 1.0)
+            .with_fresnel(FresnelTerm::Conductor { eta, kappa });
+        assert!(matches!(
+            low.to_model().unwrap(),
+            Model::Low(Low {
+                fresnel: FresnelTerm::Conductor { .. },
+                ..
+            })
+        ));
+    }
 }

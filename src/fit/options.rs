@@ -453,3 +453,67 @@ pub enum FitError {
     #[error("invalid fit options: {0}")]
     Bounds(#[from] BoundsError),
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fresnel_defaults_to_dielectric_and_paper_refuses_a_conductor() {
+        // options stored before the option existed parse, and mean a dielectric
+        let old = r#"{"models":["ggx"],"preset":"fast","seed":3,"bounds":{"ni":[1,2]}}"#;
+        let o: FitOptions = serde_json::from_str(old).unwrap();
+        assert_eq!(o.fresnel, Fresnel::Dielectric);
+        assert_eq!(o.bounds.eta, [0.05, 4.0]);
+        assert_eq!(o.bounds.kappa, [0.0, 10.0]);
+        let c: FitOptions =
+            serde_json::from_str(&old.replace("\"seed\"", "\"fresnel\":\"conductor\",\"seed\""))
+                .unwrap();
+        assert_eq!(c.fresnel, Fresnel::Conductor);
+        assert!(c.validate().is_ok());
+        assert_ne!(
+            c.resolved(),
+            o.resolved(),
+            "conductor and dielectric differ when resolved"
+        );
+        let paper = FitOptions {
+            preset: Preset::Paper,
+            ..c
+        };
+        let e = paper.validate().unwrap_err().to_string();
+        assert!(
+            e.contains("fresnel conductor is fitted by the fast preset")
+                && e.contains("real index ni"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn conductor_bounds_are_validated() {
+        for (eta, kappa) in [
+            ([0.01, 4.0], [0.0, 10.0]),
+            ([0.05, 4.5], [0.0, 10.0]),
+            ([2.0, 1.0], [0.0, 10.0]),
+            ([0.05, 4.0], [-1.0, 10.0]),
+            ([0.05, 4.0], [0.0, 11.0]),
+            ([0.05, 4.0], [0.0, f64::NAN]),
+        ] {
+            let b = Bounds {
+                eta,
+                kappa,
+                ..Bounds::default()
+            };
+            let e = b.validate().unwrap_err().to_string();
+            assert!(
+                e.contains("bounds.eta") || e.contains("bounds.kappa"),
+                "{e}"
+            );
+        }
+        let narrow = Bounds {
+            eta: [0.1, 3.5],
+            kappa: [0.0, 8.0],
+            ..Bounds::default()
+        };
+        assert!(narrow.validate().is_ok());
+    }
+}

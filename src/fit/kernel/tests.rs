@@ -330,3 +330,75 @@ fn l1_sum_equals_the_plain_sum() {
     assert!(rel(fast, plain) < 1e-14, "{fast} {plain}");
     assert_eq!(l1_sum(&[], &[], 0.0, 1.0), 0.0);
 }
+
+#[test]
+fn conductor_shape_matches_the_model_core_to_1e_12() {
+    use crate::brdf::FresnelTerm;
+    use shape::{Shape, fill_shape};
+    let (g, dirs) = set();
+    // gold, aluminium and chromium (red, visible) and a barely absorbing dielectric
+    let metals = [(0.18, 3.42), (1.2, 7.26), (3.18, 3.33), (1.5, 0.01)];
+    let (mut lam, mut s) = (Vec::new(), Vec::new());
+    for smith in [Smith::Separable, Smith::HeightCorrelated] {
+        for p in cases().iter().step_by(3) {
+            for (eta, kappa) in metals {
+                let q = p.clone().with_fresnel(FresnelTerm::Conductor {
+                    eta: [eta; 3],
+                    kappa: [kappa; 3],
+                });
+                let model = q
+                    .to_model_with(smith)
+                    .unwrap_or_else(|e| panic!("{q:?}: {e}"));
+                let sh = Shape {
+                    ni: eta,
+                    kappa,
+                    sigma: p.sigma.unwrap_or(0.1),
+                    gamma: p.gamma,
+                    b: p.b.unwrap_or(0.0),
+                    c: p.c.unwrap_or(0.0),
+                };
+                assert!(fill_shape(p.model, &sh, &g, smith, &mut lam, &mut s));
+                assert!(s.iter().all(|v| v.is_finite() && *v >= 0.0), "{q:?}");
+                let base = 1e-12 * (1.0 + p.b.unwrap_or(0.0) * p.c.unwrap_or(0.0) * 1e-5);
+                let mut worst = 0.0f64;
+                for (k, (i, o)) in dirs.iter().enumerate().step_by(31) {
+                    let f = model.eval(*i, *o)[0];
+                    let f = if f.is_finite() { f } else { 0.0 };
+                    worst = worst.max(err(s[k], f) / bound(base, f));
+                }
+                assert!(worst <= 1.0, "{q:?} {smith:?}: {worst:e} of the bound");
+            }
+        }
+    }
+}
+
+#[test]
+fn a_conductor_shape_at_kappa_0_is_the_dielectric_bit_for_bit() {
+    use shape::{Shape, fill_shape};
+    let (g, _) = set();
+    let (mut lam, mut s) = (Vec::new(), Vec::new());
+    for p in cases().iter().step_by(7) {
+        let ni = p.ni.unwrap_or(1.5);
+        let sh = Shape {
+            ni,
+            kappa: 0.0,
+            sigma: p.sigma.unwrap_or(0.1),
+            gamma: p.gamma,
+            b: p.b.unwrap_or(0.0),
+            c: p.c.unwrap_or(0.0),
+        };
+        assert!(fill_shape(
+            p.model,
+            &sh,
+            &g,
+            Smith::Separable,
+            &mut lam,
+            &mut s
+        ));
+        let want = shapes(p, &g, Smith::Separable, true);
+        assert!(
+            s.iter().zip(&want).all(|(a, b)| a.to_bits() == b.to_bits()),
+            "{p:?}"
+        );
+    }
+}
