@@ -139,7 +139,7 @@ fn synth(p: &ModelParams) -> anyhow::Result<Merl> {
 }
 
 enum Source {
-    Analytic(ModelParams),
+    Analytic(Box<ModelParams>),
     Nbrdf(PathBuf),
     File(PathBuf),
 }
@@ -165,7 +165,7 @@ fn materials(args: &BenchArgs) -> anyhow::Result<Vec<(String, Source)>> {
     let mut out = Vec::new();
     if !args.no_analytic {
         for (n, p) in analytic_materials() {
-            out.push((n, Source::Analytic(p)));
+            out.push((n, Source::Analytic(Box::new(p))));
         }
     }
     if !args.no_nbrdf {

@@ -13,14 +13,19 @@
 //! 3. each channel's own (η_c, κ_c) by a 2-D Nelder–Mead on the full set, with Q_k (the shape
 //!    without its Fresnel factor) computed once and the channel's factors solved exactly at every
 //!    evaluation;
-//! 4. the result is the best by total ε of step 3's, step 2's (red's index in every channel), the
+//! 4. the shape (σ, γ or B, C) and every channel's index together by Nelder–Mead on the full set
+//!    from step 3's result, with small initial steps: a shape found with red's index in every
+//!    channel is off the optimum when the channels' indices differ, and with the indices fixed
+//!    the shape does not move (Löw's B and C trade with F; on an L1 objective Nelder–Mead stalls
+//!    at such a kink with steps of 1 % of the ranges, not with 0.2 %);
+//! 5. the result is the best by total ε of step 3's, step 2's (red's index in every channel), the
 //!    anchor's and, for STD, the GGX and Beckmann conductor fits' shapes: so ε(conductor) ≤
 //!    ε(dielectric) whenever ni lies in the η bounds (always with the default bounds), and
 //!    ε(STD) ≤ ε(GGX), ε(Beckmann) as for the dielectric.
 //!
 //! Owns: these steps. Must not touch: the search of a shape (`fast.rs`), the factor solvers.
 
-use super::context::{Candidate, Ctx, Scratch, solve};
+use super::context::{Candidate, Ctx, FactorRule, Scratch, solve};
 use super::fast;
 use super::kernel::shape::{Shape, fill_q};
 use super::nm::{NmConfig, Simplex};
@@ -38,6 +43,13 @@ const CHANNEL_PATIENCE: u32 = 4;
 const CHANNEL_FTOL: f64 = 1e-9;
 /// The initial simplex step of a channel's search, in the unit square of (η, κ).
 const CHANNEL_STEP: f64 = 0.05;
+/// Evaluation budget of the shape's polish with the channels' indices fixed.
+const SHAPE_EVALS: u64 = 600;
+/// Iterations per dimension without improvement before the shape's polish stops.
+const SHAPE_PATIENCE: u32 = 3;
+/// The initial simplex step of the joint polish, in the unit cube of the search space (see the
+/// module doc, step 4).
+const SHAPE_STEP: f64 = 0.002;
 
 /// The conductor fit of one model (fast engine); `deps` are the GGX and Beckmann conductor
 /// candidates STD starts from. See the module doc.
@@ -52,7 +64,9 @@ pub(super) fn fit(ctx: &Ctx, kind: ModelKind, deps: &[&Candidate]) -> Result<Can
     starts.extend(deps.iter().map(|c| c.shape));
     let (shape, warm) = ctx.fast_red(kind, &starts)?;
     let mut options: Vec<Candidate> = Vec::new();
-    if let Some(own) = channel_indices(ctx, kind, &shape)? {
+    let red = [[shape.ni, shape.kappa]; 3];
+    if let Some(own) = channel_indices(ctx, kind, &shape, red)? {
+        options.push(shape_polish(ctx, &own));
         options.push(own);
     }
     if let Some((shared, _)) = ctx.exact_factors(kind, &shape, &warm) {
@@ -107,29 +121,101 @@ fn dielectric_fit(ctx: &Ctx, kind: ModelKind, deps: &[&Candidate]) -> Result<Can
 /// The candidate with its factors solved again for its channels' shapes, and its ε as
 /// reported ([`Ctx::finish`]); `None` when not evaluable.
 fn refactor(ctx: &Ctx, mut cand: Candidate) -> Option<(Candidate, f64)> {
-    let shapes = ctx.channel_shapes(&cand)?;
-    let mut sc = Scratch::default();
-    for (c, s) in shapes.into_iter().enumerate() {
-        let fix = if c == 0 {
-            ctx.red_b_fix(cand.kind)
-        } else {
-            None
-        };
-        sc.s = s;
-        let lad = solve(&ctx.prep.m[c], ctx.rule(cand.kind, c, fix), &mut sc);
-        (cand.a[c], cand.b[c]) = (lad.a, lad.b);
-    }
+    solve_channels(ctx, &mut cand)?;
     let eps = ctx.finish(&cand)?.1.eps;
     Some((cand, eps))
 }
 
+/// Solve every channel's exact factors for its shape into `cand`; the sum over the channels of
+/// Σ_k |m_k − a − b·s_k|, or `None` when not evaluable.
+fn solve_channels(ctx: &Ctx, cand: &mut Candidate) -> Option<f64> {
+    let shapes = ctx.channel_shapes(cand)?;
+    let mut sc = Scratch::default();
+    let mut total = 0.0;
+    for (c, s) in shapes.into_iter().enumerate() {
+        sc.s = s;
+        let lad = solve(&ctx.prep.m[c], channel_rule(ctx, cand.kind, c), &mut sc);
+        (cand.a[c], cand.b[c]) = (lad.a, lad.b);
+        total += lad.sum_abs;
+    }
+    Some(total)
+}
+
+/// The factor rule of channel `c` (red's factor may be fixed by the options).
+fn channel_rule(ctx: &Ctx, kind: ModelKind, c: usize) -> FactorRule {
+    let fix = if c == 0 { ctx.red_b_fix(kind) } else { None };
+    ctx.rule(kind, c, fix)
+}
+
+/// Step 4: the shape's own parameters (all but the index) and every channel's (η_c, κ_c)
+/// together, by Nelder–Mead in the unit cube of the fast search space and of the η and κ bounds
+/// on the full set, from `cand`, with exact factors at every evaluation; the candidate at the best
+/// point found. (With the indices fixed the shape hardly moves: Löw's B and C trade with F.)
+fn shape_polish(ctx: &Ctx, cand: &Candidate) -> Candidate {
+    let (kind, bd) = (cand.kind, ctx.opts.bounds);
+    let Some(from) = cand.channel_fresnel else {
+        return cand.clone();
+    };
+    let lin = |[lo, hi]: [f64; 2], x: f64| (lo + (hi - lo) * x.clamp(0.0, 1.0)).clamp(lo, hi);
+    let unlin = |[lo, hi]: [f64; 2], x: f64| ((x - lo) / (hi - lo)).clamp(0.0, 1.0);
+    let mut x0 = fast::encode_fast(kind, &cand.shape, &bd, false).split_off(1);
+    let d = x0.len();
+    for f in from {
+        x0.extend([unlin(bd.eta, f[0]), unlin(bd.kappa, f[1])]);
+    }
+    let at = |u: &[f64]| {
+        let mut full = vec![0.0];
+        full.extend(u[..d].iter().map(|x| x.clamp(0.0, 1.0)));
+        let fresnel: [[f64; 2]; 3] = std::array::from_fn(|c| {
+            let v = &u[d + 2 * c..d + 2 * c + 2];
+            [lin(bd.eta, v[0]), lin(bd.kappa, v[1])]
+        });
+        Candidate {
+            shape: Shape {
+                ni: fresnel[0][0],
+                kappa: fresnel[0][1],
+                ..fast::decode_fast(kind, &full, &bd)
+            },
+            channel_fresnel: Some(fresnel),
+            ..cand.clone()
+        }
+    };
+    let mut f = |u: &[f64]| {
+        if ctx.cancelled() {
+            return f64::INFINITY;
+        }
+        ctx.evals.fetch_add(1, Ordering::Relaxed);
+        let outside: f64 = u.iter().map(|x| (x - x.clamp(0.0, 1.0)).abs()).sum();
+        solve_channels(ctx, &mut at(u)).map_or(f64::INFINITY, |e| e * (1.0 + outside))
+    };
+    let steps = inward_steps(&x0, SHAPE_STEP);
+    let cfg = NmConfig {
+        max_evals: SHAPE_EVALS,
+        patience: SHAPE_PATIENCE * x0.len() as u32,
+        ftol: CHANNEL_FTOL,
+    };
+    let mut simplex = Simplex::new(&mut f, &x0, &steps, cfg);
+    while simplex.iterate(&mut f) {}
+    let out = simplex.outcome();
+    ctx.report(kind, 0, 2, out.f / (3.0 * ctx.n()));
+    at(&out.x)
+}
+
+/// Initial simplex steps from `x0` in the unit cube, inwards from the faces.
+fn inward_steps(x0: &[f64], step: f64) -> Vec<f64> {
+    x0.iter()
+        .map(|x| if x + step > 1.0 { -step } else { step })
+        .collect()
+}
+
 /// Step 3: each channel's own (η_c, κ_c) for the common shape `shape`, by Nelder–Mead in the
-/// unit square of the η and κ bounds from red's index, on the full set; `Ok(None)` when the
-/// shape is not evaluable.
+/// unit square of the η and κ bounds from `from` (per channel), on the full set; `Ok(None)`
+/// when the shape is not evaluable.
 fn channel_indices(
     ctx: &Ctx,
     kind: ModelKind,
     shape: &Shape,
+    from: [[f64; 2]; 3],
 ) -> Result<Option<Candidate>, FitError> {
     let geom = &ctx.prep.geom;
     let mut sc = Scratch::default();
@@ -140,17 +226,6 @@ fn channel_indices(
     let bd = ctx.opts.bounds;
     let lin = |[lo, hi]: [f64; 2], x: f64| (lo + (hi - lo) * x.clamp(0.0, 1.0)).clamp(lo, hi);
     let unlin = |[lo, hi]: [f64; 2], x: f64| ((x - lo) / (hi - lo)).clamp(0.0, 1.0);
-    let start = [unlin(bd.eta, shape.ni), unlin(bd.kappa, shape.kappa)];
-    let steps: Vec<f64> = start
-        .iter()
-        .map(|x| {
-            if x + CHANNEL_STEP > 1.0 {
-                -CHANNEL_STEP
-            } else {
-                CHANNEL_STEP
-            }
-        })
-        .collect();
     let cfg = NmConfig {
         max_evals: CHANNEL_EVALS,
         patience: CHANNEL_PATIENCE * 2,
@@ -159,8 +234,9 @@ fn channel_indices(
     let found: Vec<[f64; 2]> = (0..3usize)
         .into_par_iter()
         .map(|c| {
-            let fix = if c == 0 { ctx.red_b_fix(kind) } else { None };
-            let rule = ctx.rule(kind, c, fix);
+            let rule = channel_rule(ctx, kind, c);
+            let start = [unlin(bd.eta, from[c][0]), unlin(bd.kappa, from[c][1])];
+            let steps = inward_steps(&start, CHANNEL_STEP);
             let mut sc = Scratch::default();
             let mut f = |u: &[f64]| {
                 if ctx.cancelled() {

@@ -184,6 +184,26 @@ fn fast_path_matches_the_reference_kernel_to_1e_13() {
     }
 }
 
+/// The worst error of the shape `s` (ρ = 0, factor 1) against `model.eval` at every 31st pair,
+/// as a fraction of the bound 1e-12 (see [`bound`]).
+fn worst_against(
+    model: &crate::brdf::Model,
+    p: &ModelParams,
+    s: &[f64],
+    dirs: &[(Vec3, Vec3)],
+) -> f64 {
+    // Löw's lobe (1 + B(1 − cos θh))^(−C) multiplies the last-bit difference of
+    // cos θh (the model core normalises i + o its own way) by up to C·B.
+    let base = 1e-12 * (1.0 + p.b.unwrap_or(0.0) * p.c.unwrap_or(0.0) * 1e-5);
+    let mut worst = 0.0f64;
+    for (k, (i, o)) in dirs.iter().enumerate().step_by(31) {
+        let f = model.eval(*i, *o)[0];
+        let f = if f.is_finite() { f } else { 0.0 };
+        worst = worst.max(err(s[k], f) / bound(base, f));
+    }
+    worst
+}
+
 #[test]
 fn reference_kernel_matches_the_model_core_to_1e_12() {
     let (g, dirs) = set();
@@ -193,15 +213,7 @@ fn reference_kernel_matches_the_model_core_to_1e_12() {
                 .to_model_with(smith)
                 .unwrap_or_else(|e| panic!("{p:?}: {e}"));
             let s = shapes(&p, &g, smith, false);
-            // Löw's lobe (1 + B(1 − cos θh))^(−C) multiplies the last-bit difference of
-            // cos θh (the model core normalises i + o its own way) by up to C·B.
-            let base = 1e-12 * (1.0 + p.b.unwrap_or(0.0) * p.c.unwrap_or(0.0) * 1e-5);
-            let mut worst = 0.0f64;
-            for (k, (i, o)) in dirs.iter().enumerate().step_by(31) {
-                let f = model.eval(*i, *o)[0];
-                let f = if f.is_finite() { f } else { 0.0 };
-                worst = worst.max(err(s[k], f) / bound(base, f));
-            }
+            let worst = worst_against(&model, &p, &s, &dirs);
             assert!(worst <= 1.0, "{p:?} {smith:?}: {worst:e} of the bound");
         }
     }
@@ -359,13 +371,7 @@ fn conductor_shape_matches_the_model_core_to_1e_12() {
                 };
                 assert!(fill_shape(p.model, &sh, &g, smith, &mut lam, &mut s));
                 assert!(s.iter().all(|v| v.is_finite() && *v >= 0.0), "{q:?}");
-                let base = 1e-12 * (1.0 + p.b.unwrap_or(0.0) * p.c.unwrap_or(0.0) * 1e-5);
-                let mut worst = 0.0f64;
-                for (k, (i, o)) in dirs.iter().enumerate().step_by(31) {
-                    let f = model.eval(*i, *o)[0];
-                    let f = if f.is_finite() { f } else { 0.0 };
-                    worst = worst.max(err(s[k], f) / bound(base, f));
-                }
+                let worst = worst_against(&model, p, &s, &dirs);
                 assert!(worst <= 1.0, "{q:?} {smith:?}: {worst:e} of the bound");
             }
         }
