@@ -650,7 +650,6 @@ components:
       - rho
       - specular_kind
       - specular
-      - ni
       - eps
       - rmse
       - n_pairs
@@ -683,6 +682,14 @@ components:
           type: number
           format: double
           description: Normalised distance ε (seed eq. 4).
+        eta:
+          type:
+          - array
+          - 'null'
+          items:
+            type: number
+            format: double
+          description: 'Conductor Fresnel: η of the complex index per channel (null for a dielectric).'
         evaluations:
           type: integer
           format: int64
@@ -703,6 +710,14 @@ components:
           - 'null'
           format: int64
           description: The job that produced it.
+        kappa:
+          type:
+          - array
+          - 'null'
+          items:
+            type: number
+            format: double
+          description: 'Conductor Fresnel: κ of the complex index per channel (null for a dielectric).'
         links:
           $ref: '#/components/schemas/FitLinks'
           description: Related resources.
@@ -717,9 +732,11 @@ components:
           format: int64
           description: Direction pairs used (N).
         ni:
-          type: number
+          type:
+          - number
+          - 'null'
           format: double
-          description: Refractive index of the Fresnel term.
+          description: Refractive index of the dielectric Fresnel term (null for a conductor).
         options:
           type: object
           description: The options the fit ran with (without the model list).
@@ -1027,7 +1044,10 @@ components:
           - 'null'
           description: |-
             Further fitting options (sample counts, budgets, …) by name; unknown names are
-            rejected with the list of known ones.
+            rejected with the list of known ones. Among them `fresnel`: `dielectric` (the default,
+            the seed's real index ni) or `conductor` (a complex index η + iκ per channel, reported
+            as `eta` and `kappa`; the fast preset only), with the search bounds `bounds.eta`
+            (default [0.05, 4]) and `bounds.kappa` (default [0, 10]).
         preset:
           oneOf:
           - $ref: '#/components/schemas/Preset'

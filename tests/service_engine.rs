@@ -88,3 +88,78 @@ async fn real_fits_through_the_queue() {
     );
     srv.stop().await;
 }
+
+/// `fresnel: conductor` in the options: stored with them, the fit's table row carries η and κ
+/// per channel (JSON and CSV) and no ni, and the dielectric request of the same material, models
+/// and seed is another job with other fits (the dedupe keys on the resolved options).
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_conductor_fit_is_its_own_job_and_its_row_carries_eta_and_kappa() {
+    let srv = TestServer::start(Arc::new(Engine), None, |c| c.jobs.fit_threads = 0).await;
+    let bytes = ggx_merl(0.2);
+    let sha = sha256_hex(&bytes);
+    assert_eq!(srv.upload(bytes).await.status(), 201);
+    let mut conductor = cheap();
+    conductor["fresnel"] = json!("conductor");
+    let mut jobs = Vec::new();
+    for options in [cheap(), conductor] {
+        let body = json!({"material": sha, "models": ["ggx"], "seed": 3, "options": options});
+        let r = srv.post_job(body).await;
+        assert_eq!(r.status(), 202, "a new job for each Fresnel term");
+        let job: serde_json::Value = r.json().await.unwrap();
+        let done = srv
+            .wait_job(job["id"].as_i64().unwrap(), Duration::from_secs(120), |j| {
+                j["status"] == "succeeded" || j["status"] == "failed"
+            })
+            .await;
+        assert_eq!(done["status"], "succeeded", "{done}");
+        jobs.push(done);
+    }
+    assert_eq!(jobs[0]["options"]["fresnel"], "dielectric");
+    assert_eq!(jobs[1]["options"]["fresnel"], "conductor");
+    assert_ne!(jobs[0]["fits"], jobs[1]["fits"]);
+    let fit = |j: &serde_json::Value| j["fits"][0].as_i64().unwrap();
+    let (_, d) = srv.get_json(&format!("/v1/fits/{}", fit(&jobs[0]))).await;
+    let (_, c) = srv.get_json(&format!("/v1/fits/{}", fit(&jobs[1]))).await;
+    assert!(
+        d["ni"].is_f64() && d["eta"].is_null() && d["kappa"].is_null(),
+        "{d}"
+    );
+    assert!(c["ni"].is_null(), "{c}");
+    assert_eq!(c["eta"].as_array().map(Vec::len), Some(3), "{c}");
+    assert_eq!(c["kappa"].as_array().map(Vec::len), Some(3), "{c}");
+    assert_eq!(c["options"]["fresnel"], "conductor");
+    assert!(
+        c["eps"].as_f64().unwrap() <= d["eps"].as_f64().unwrap(),
+        "nesting: {c} {d}"
+    );
+    let csv = srv
+        .get_text(&format!("/v1/fits?material={sha}&format=csv"))
+        .await;
+    let lines: Vec<&str> = csv.lines().collect();
+    let header: Vec<&str> = lines[0].split(',').collect();
+    let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
+    let rows: Vec<Vec<&str>> = lines[1..].iter().map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 2);
+    for row in rows {
+        let conductor = row[col("ni")].is_empty();
+        for name in ["eta_r", "eta_g", "eta_b", "kappa_r", "kappa_g", "kappa_b"] {
+            assert_eq!(
+                row[col(name)].parse::<f64>().is_ok(),
+                conductor,
+                "{name}: {row:?}"
+            );
+        }
+    }
+    // an identical conductor request is answered from the store
+    let mut again = cheap();
+    again["fresnel"] = json!("conductor");
+    let r = srv
+        .post_job(json!({"material": sha, "models": ["ggx"], "seed": 3, "options": again}))
+        .await;
+    assert_eq!(r.status(), 200);
+    assert_eq!(
+        r.json::<serde_json::Value>().await.unwrap()["id"],
+        jobs[1]["id"]
+    );
+    srv.stop().await;
+}

@@ -82,7 +82,10 @@ pub struct JobRequest {
     #[schema(minimum = 0, maximum = 18446744073709551615_u64)]
     pub seed: Option<u64>,
     /// Further fitting options (sample counts, budgets, …) by name; unknown names are
-    /// rejected with the list of known ones.
+    /// rejected with the list of known ones. Among them `fresnel`: `dielectric` (the default,
+    /// the seed's real index ni) or `conductor` (a complex index η + iκ per channel, reported
+    /// as `eta` and `kappa`; the fast preset only), with the search bounds `bounds.eta`
+    /// (default [0.05, 4]) and `bounds.kappa` (default [0, 10]).
     #[serde(default)]
     #[schema(value_type = Option<Object>)]
     pub options: Option<serde_json::Map<String, serde_json::Value>>,

@@ -63,26 +63,36 @@ pub(super) fn fit(ctx: &Ctx, kind: ModelKind, deps: &[&Candidate]) -> Result<Can
     }];
     starts.extend(deps.iter().map(|c| c.shape));
     let (shape, warm) = ctx.fast_red(kind, &starts)?;
-    let mut options: Vec<Candidate> = Vec::new();
+    // (candidate, whether its factors are solved again for its channels' shapes)
+    let mut options: Vec<(Candidate, bool)> = Vec::new();
     let red = [[shape.ni, shape.kappa]; 3];
     if let Some(own) = channel_indices(ctx, kind, &shape, red)? {
-        options.push(shape_polish(ctx, &own));
-        options.push(own);
+        options.push((shape_polish(ctx, &own), true));
+        options.push((own, true));
     }
     if let Some((shared, _)) = ctx.exact_factors(kind, &shape, &warm) {
-        options.push(shared);
+        options.push((shared, false));
     }
+    // the dielectric optimum as it is, so that its ε is the dielectric fit's bit for bit (a
+    // second solve of the same shape may settle elsewhere on a flat stretch of the L1 optimum);
+    // solved again only when ni had to be clamped into the η bounds
+    let clamped = starts[0].ni != anchor.shape.ni;
     let mut base = anchor.clone();
     base.shape.ni = starts[0].ni;
-    options.push(base);
+    options.push((base, clamped));
     for d in deps {
         let mut c = (*d).clone();
         c.kind = kind;
-        options.push(c);
+        options.push((c, true));
     }
     let mut best: Option<(Candidate, f64)> = None;
-    for c in options {
-        let Some((mut c, eps)) = refactor(ctx, c) else {
+    for (c, again) in options {
+        let scored = if again {
+            refactor(ctx, c)
+        } else {
+            ctx.finish(&c).map(|(_, s)| (c, s.eps))
+        };
+        let Some((mut c, eps)) = scored else {
             continue;
         };
         if best.as_ref().is_none_or(|b| eps < b.1) {
