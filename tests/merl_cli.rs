@@ -178,3 +178,84 @@ fn synth_writes_the_model_the_flags_describe() {
     run_ok(facetfit().arg("synth").arg("-o").arg(&noisy).args(args));
     assert_eq!(sha(&noisy), first);
 }
+
+#[test]
+fn a_conductor_file_is_written_fitted_and_scored_by_the_cli() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("gold.binary");
+    run_ok(
+        facetfit()
+            .args([
+                "synth",
+                "--model",
+                "ggx",
+                "--rho",
+                "0.02",
+                "--ks",
+                "0.9,0.7,0.5",
+            ])
+            .args([
+                "--sigma",
+                "0.12",
+                "--eta",
+                "0.18,0.27,1.2",
+                "--kappa",
+                "3.42,3.41,7.26",
+                "-o",
+            ])
+            .arg(&file),
+    );
+    let small = ["--n-incidence", "8", "--n-outgoing", "200"];
+    let fit = |json: bool| {
+        let mut cmd = facetfit();
+        cmd.arg("fit")
+            .arg(&file)
+            .args(["--models", "ggx", "--fresnel", "conductor", "-q"]);
+        cmd.args(small);
+        if json {
+            cmd.arg("--json");
+        }
+        run_ok(&mut cmd)
+    };
+    let table = fit(false);
+    assert!(
+        table.contains("fresnel conductor") && table.contains(" eta ") && table.contains(" kappa "),
+        "{table}"
+    );
+    let fits: serde_json::Value = serde_json::from_str(&fit(true)).unwrap();
+    let f = &fits[0];
+    assert!(
+        f["ni"].is_null() && f["eta"].is_array() && f["kappa"].is_array(),
+        "{f}"
+    );
+    let params = dir.path().join("params.json");
+    let p: serde_json::Map<String, serde_json::Value> =
+        ["model", "rho", "ks", "eta", "kappa", "sigma", "gamma"]
+            .iter()
+            .map(|k| (k.to_string(), f[*k].clone()))
+            .collect();
+    std::fs::write(&params, serde_json::to_string(&p).unwrap()).unwrap();
+    let score = run_ok(
+        facetfit()
+            .arg("score")
+            .arg(&file)
+            .arg("--params")
+            .arg(&params)
+            .args(small),
+    );
+    let eps = f["eps"].as_f64().unwrap();
+    assert!(
+        score.contains(&format!("eps {eps:.6e}")),
+        "{score} vs {eps}"
+    );
+    // the paper preset refuses it, saying what to do
+    let out = facetfit()
+        .arg("fit")
+        .arg(&file)
+        .args(["--fresnel", "conductor", "--preset", "paper"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("fitted by the fast preset"), "{err}");
+}
