@@ -57,8 +57,8 @@ paths:
       - fits
       summary: |-
         The fits table: ρ, specular factor (ρs or A), ni, σ, γ (or B, C), ε, RMSE, N, wall time,
-        evaluations, seed and options key per fit, as JSON or CSV, filtered by material, model,
-        preset, seed, options key and job.
+        evaluations, seed and options key per fit, and a conductor Fresnel term's η and κ per
+        channel, as JSON or CSV, filtered by material, model, preset, seed, options key and job.
       operationId: list_fits
       parameters:
       - name: material
