@@ -84,6 +84,14 @@ fn a_file_of_known_conductor_parameters_is_recovered() {
             ..FitOptions::default()
         };
         let f = &fit(&merl, &opts)[0];
+        if kind == ModelKind::Ggx {
+            // deterministic per seed: the same fit again gives the same bits
+            let again = &fit(&merl, &opts)[0];
+            assert_eq!(
+                (&again.params, again.eps.to_bits()),
+                (&f.params, f.eps.to_bits())
+            );
+        }
         let q = &f.params;
         let tag = format!("{kind}: fitted {q:?}, eps {:e}", f.eps);
         eprintln!("{tag}");

@@ -27,8 +27,9 @@ pub struct EvalArgs {
     /// STD shape γ > 1.5 (std only); `inf` means the Beckmann limit (exact Beckmann code path).
     #[arg(long, allow_negative_numbers = true)]
     pub gamma: Option<String>,
-    /// Refractive index of the dielectric Fresnel term, in [1, 3].
-    #[arg(long, allow_negative_numbers = true)]
+    /// Refractive index of the dielectric Fresnel term, in [1, 3] (required unless --eta and
+    /// --kappa give a conductor's).
+    #[arg(long, allow_negative_numbers = true, required_unless_present_any = ["eta", "kappa"])]
     pub ni: Option<f64>,
     /// Conductor Fresnel: η of the complex index η + iκ, r,g,b or one value, each in [0.05, 4]
     /// (with --kappa, instead of --ni).
@@ -222,7 +223,12 @@ fn json(
         "G1_i": t.g1_i,
         "G1_o": t.g1_o,
         "G": t.g,
-        "F": t.f_fresnel,
+        // one number for a dielectric (the same in every channel), r, g, b for a conductor
+        "F": if t.f_fresnel.iter().all(|f| *f == t.f_fresnel[0]) {
+            serde_json::json!(t.f_fresnel[0])
+        } else {
+            serde_json::json!(t.f_fresnel)
+        },
         "f": t.f,
     });
     if let (Some(s), Some(map)) = (t.s, obj.as_object_mut()) {

@@ -1,5 +1,5 @@
 //! `facetfit fit FILE.binary [--models std,ggx,beckmann,low] [--preset fast|paper] [--seed N]
-//! [--json]`: fit models to a MERL file and print the table (or, with `--json`, an array of
+//! [--fresnel dielectric|conductor] [--json]`: fit models to a MERL file and print the table (or, with `--json`, an array of
 //! objects with the fields of the params JSON plus eps, rmse, n_pairs, wall_s, evaluations,
 //! preset, seed and the options used). On a terminal, stderr shows a progress bar per model
 //! (`super::progress`) unless `--quiet` is given.

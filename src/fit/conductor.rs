@@ -18,10 +18,11 @@
 //!    channel is off the optimum when the channels' indices differ, and with the indices fixed
 //!    the shape does not move (Löw's B and C trade with F; on an L1 objective Nelder–Mead stalls
 //!    at such a kink with steps of 1 % of the ranges, not with 0.2 %);
-//! 5. the result is the best by total ε of step 3's, step 2's (red's index in every channel), the
-//!    anchor's and, for STD, the GGX and Beckmann conductor fits' shapes: so ε(conductor) ≤
-//!    ε(dielectric) whenever ni lies in the η bounds (always with the default bounds), and
-//!    ε(STD) ≤ ε(GGX), ε(Beckmann) as for the dielectric.
+//! 5. the result is the best by total ε of steps 4, 3 and 2 (red's index in every channel), the
+//!    anchor (with its own factors, so that its ε is the dielectric fit's bit for bit) and, for
+//!    STD, the GGX and Beckmann conductor fits' shapes: so ε(conductor) ≤ ε(dielectric) whenever
+//!    ni lies in the η bounds (always with the default bounds), and ε(STD) ≤ ε(GGX),
+//!    ε(Beckmann) as for the dielectric.
 //!
 //! Owns: these steps. Must not touch: the search of a shape (`fast.rs`), the factor solvers.
 
@@ -43,9 +44,9 @@ const CHANNEL_PATIENCE: u32 = 4;
 const CHANNEL_FTOL: f64 = 1e-9;
 /// The initial simplex step of a channel's search, in the unit square of (η, κ).
 const CHANNEL_STEP: f64 = 0.05;
-/// Evaluation budget of the shape's polish with the channels' indices fixed.
+/// Evaluation budget of the joint polish of the shape and the channels' indices.
 const SHAPE_EVALS: u64 = 600;
-/// Iterations per dimension without improvement before the shape's polish stops.
+/// Iterations per dimension without improvement before the joint polish stops.
 const SHAPE_PATIENCE: u32 = 3;
 /// The initial simplex step of the joint polish, in the unit cube of the search space (see the
 /// module doc, step 4).
