@@ -57,8 +57,8 @@ paths:
       - fits
       summary: |-
         The fits table: ρ, specular factor (ρs or A), ni, σ, γ (or B, C), ε, RMSE, N, wall time,
-        evaluations, seed and options key per fit, as JSON or CSV, filtered by material, model,
-        preset, seed, options key and job.
+        evaluations, seed and options key per fit, and a conductor Fresnel term's η and κ per
+        channel, as JSON or CSV, filtered by material, model, preset, seed, options key and job.
       operationId: list_fits
       parameters:
       - name: material
@@ -651,7 +651,6 @@ components:
       - rho
       - specular_kind
       - specular
-      - ni
       - eps
       - rmse
       - n_pairs
@@ -684,6 +683,14 @@ components:
           type: number
           format: double
           description: Normalised distance ε (seed eq. 4).
+        eta:
+          type:
+          - array
+          - 'null'
+          items:
+            type: number
+            format: double
+          description: 'Conductor Fresnel: η of the complex index per channel (null for a dielectric).'
         evaluations:
           type: integer
           format: int64
@@ -704,6 +711,14 @@ components:
           - 'null'
           format: int64
           description: The job that produced it.
+        kappa:
+          type:
+          - array
+          - 'null'
+          items:
+            type: number
+            format: double
+          description: 'Conductor Fresnel: κ of the complex index per channel (null for a dielectric).'
         links:
           $ref: '#/components/schemas/FitLinks'
           description: Related resources.
@@ -718,9 +733,11 @@ components:
           format: int64
           description: Direction pairs used (N).
         ni:
-          type: number
+          type:
+          - number
+          - 'null'
           format: double
-          description: Refractive index of the Fresnel term.
+          description: Refractive index of the dielectric Fresnel term (null for a conductor).
         options:
           type: object
           description: The options the fit ran with (without the model list).
@@ -1028,7 +1045,10 @@ components:
           - 'null'
           description: |-
             Further fitting options (sample counts, budgets, …) by name; unknown names are
-            rejected with the list of known ones.
+            rejected with the list of known ones. Among them `fresnel`: `dielectric` (the default,
+            the seed's real index ni) or `conductor` (a complex index η + iκ per channel, reported
+            as `eta` and `kappa`; the fast preset only), with the search bounds `bounds.eta`
+            (default [0.05, 4]) and `bounds.kappa` (default [0, 10]).
         preset:
           oneOf:
           - $ref: '#/components/schemas/Preset'

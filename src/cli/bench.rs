@@ -16,7 +16,7 @@
 use super::fit::SampleArgs;
 use super::progress::{self, FitBars};
 use crate::brdf::{ModelKind, ModelParams};
-use crate::fit::{FitOptions, ModelFit, Preset, fit_material_reporting};
+use crate::fit::{FitOptions, Fresnel, ModelFit, Preset, fit_material_reporting};
 use crate::merl::{Merl, Nbrdf, SynthOptions};
 use anyhow::Context;
 use std::collections::BTreeMap;
@@ -62,6 +62,10 @@ pub struct BenchArgs {
     /// Seed.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Fresnel term of every fit: dielectric or conductor (fast presets; the `fresnel` column
+    /// of bench.csv records it).
+    #[arg(long, value_enum, default_value_t)]
+    pub fresnel: Fresnel,
     /// Output folder for the CSV files.
     #[arg(long, default_value = "bench-out")]
     pub out: PathBuf,
@@ -139,7 +143,7 @@ fn synth(p: &ModelParams) -> anyhow::Result<Merl> {
 }
 
 enum Source {
-    Analytic(ModelParams),
+    Analytic(Box<ModelParams>),
     Nbrdf(PathBuf),
     File(PathBuf),
 }
@@ -165,7 +169,7 @@ fn materials(args: &BenchArgs) -> anyhow::Result<Vec<(String, Source)>> {
     let mut out = Vec::new();
     if !args.no_analytic {
         for (n, p) in analytic_materials() {
-            out.push((n, Source::Analytic(p)));
+            out.push((n, Source::Analytic(Box::new(p))));
         }
     }
     if !args.no_nbrdf {
@@ -302,7 +306,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
         .with_context(|| format!("creating {}", csv_path.display()))?;
     writeln!(
         csv,
-        "preset,material,model,eps,rmse,n_pairs,wall_s,evaluations,population,generations,comparison,lookup,n_incidence,n_outgoing,theta_i_max_deg,theta_o_max_deg,seed,params"
+        "preset,material,model,eps,rmse,n_pairs,wall_s,evaluations,population,generations,comparison,lookup,n_incidence,n_outgoing,theta_i_max_deg,theta_o_max_deg,seed,params,fresnel"
     )?;
     let spec = args.samples.spec();
     println!(
@@ -334,6 +338,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
                 comparison: args.samples.comparison,
                 lookup: args.samples.lookup,
                 smith: args.samples.smith,
+                fresnel: args.fresnel,
                 population: match preset {
                     Preset::Paper => args.paper_population.or(args.population),
                     Preset::Fast | Preset::Thorough => args.population,
@@ -375,7 +380,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
                 );
                 writeln!(
                     csv,
-                    "{},{},{},{:e},{:e},{},{:.4},{},{},{},{:?},{:?},{},{},{},{},{},\"{}\"",
+                    "{},{},{},{:e},{:e},{},{:.4},{},{},{},{:?},{:?},{},{},{},{},{},\"{}\",{}",
                     preset.name(),
                     name,
                     f.params.model,
@@ -393,7 +398,8 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
                     o.samples.theta_i_max_deg,
                     o.samples.theta_o_max_deg,
                     o.seed,
-                    serde_json::to_string(&f.params)?.replace('"', "'")
+                    serde_json::to_string(&f.params)?.replace('"', "'"),
+                    o.fresnel.name()
                 )?;
             }
             csv.flush()?;

@@ -118,6 +118,33 @@ impl From<SmithForm> for crate::brdf::Smith {
     }
 }
 
+/// The Fresnel term a fit uses (docs/conventions.md, Fresnel).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+#[derive(clap::ValueEnum, utoipa::ToSchema)]
+#[schema(
+    description = "The Fresnel term: `dielectric` (the default, the seed's real index ni) or \
+`conductor` (a complex index η + iκ per channel; fast engine only)."
+)]
+pub enum Fresnel {
+    /// The seed's exact dielectric Fresnel with one real index ni.
+    #[default]
+    Dielectric,
+    /// The exact conductor Fresnel with a complex index η_c + iκ_c per channel; κ = 0 is the
+    /// dielectric.
+    Conductor,
+}
+
+impl Fresnel {
+    /// The lowercase name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Fresnel::Dielectric => "dielectric",
+            Fresnel::Conductor => "conductor",
+        }
+    }
+}
+
 /// How the diffuse ρ is obtained.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -158,6 +185,12 @@ pub struct Bounds {
     /// Upper bound of Löw's C.
     #[serde(default = "b_c")]
     pub c_max: f64,
+    /// Conductor Fresnel: η of every channel [lo, hi].
+    #[serde(default = "b_eta")]
+    pub eta: [f64; 2],
+    /// Conductor Fresnel: κ of every channel [lo, hi].
+    #[serde(default = "b_kappa")]
+    pub kappa: [f64; 2],
 }
 
 fn b_ni() -> [f64; 2] {
@@ -184,6 +217,12 @@ fn b_b() -> f64 {
 fn b_c() -> f64 {
     2.0
 }
+fn b_eta() -> [f64; 2] {
+    [crate::brdf::domain::ETA.0, crate::brdf::domain::ETA.1]
+}
+fn b_kappa() -> [f64; 2] {
+    [crate::brdf::domain::KAPPA.0, crate::brdf::domain::KAPPA.1]
+}
 
 impl Default for Bounds {
     fn default() -> Self {
@@ -196,6 +235,8 @@ impl Default for Bounds {
             a_max: b_a(),
             b_max: b_b(),
             c_max: b_c(),
+            eta: b_eta(),
+            kappa: b_kappa(),
         }
     }
 }
@@ -223,6 +264,8 @@ impl Bounds {
         within("a_max", [0.0, self.a_max], domain::A)?;
         within("b_max", [0.0, self.b_max], domain::B)?;
         within("c_max", [0.0, self.c_max], domain::C)?;
+        within("eta", self.eta, domain::ETA)?;
+        within("kappa", self.kappa, domain::KAPPA)?;
         Ok(())
     }
 }
@@ -263,6 +306,9 @@ pub struct FitOptions {
     /// Smith form of the Cook–Torrance models (default: separable).
     #[serde(default)]
     pub smith: SmithForm,
+    /// The Fresnel term (default: dielectric; options stored without it are dielectric).
+    #[serde(default)]
+    pub fresnel: Fresnel,
     /// Diffuse rule; `None`: the preset's (fast: fitted; paper: the seed's normal-incidence mean).
     #[serde(default)]
     pub rho_rule: Option<RhoRule>,
@@ -307,6 +353,7 @@ impl Default for FitOptions {
             comparison: Comparison::default(),
             lookup: Lookup::default(),
             smith: SmithForm::default(),
+            fresnel: Fresnel::default(),
             rho_rule: None,
             fit_red_ks: None,
             shape_on_all_channels: None,
@@ -359,6 +406,13 @@ impl FitOptions {
         }
         self.samples.validate()?;
         self.bounds.validate()?;
+        if self.fresnel == Fresnel::Conductor && self.preset == Preset::Paper {
+            return bad(
+                "fresnel conductor is fitted by the fast and thorough presets; the paper preset \
+                 is the seed's GA with a real index ni"
+                    .into(),
+            );
+        }
         if self.comparison == Comparison::CellCentre && self.lookup == Lookup::Trilinear {
             return bad("comparison cell-centre needs the nearest-cell lookup".into());
         }
@@ -487,5 +541,64 @@ mod tests {
         }
         .resolved();
         assert_eq!(own.population, Some(50));
+    }
+
+    #[test]
+    fn fresnel_defaults_to_dielectric_and_paper_refuses_a_conductor() {
+        // options stored before the option existed parse, and mean a dielectric
+        let old = r#"{"models":["ggx"],"preset":"fast","seed":3,"bounds":{"ni":[1,2]}}"#;
+        let o: FitOptions = serde_json::from_str(old).unwrap();
+        assert_eq!(o.fresnel, Fresnel::Dielectric);
+        assert_eq!(o.bounds.eta, [0.05, 4.0]);
+        assert_eq!(o.bounds.kappa, [0.0, 10.0]);
+        let c: FitOptions =
+            serde_json::from_str(&old.replace("\"seed\"", "\"fresnel\":\"conductor\",\"seed\""))
+                .unwrap();
+        assert_eq!(c.fresnel, Fresnel::Conductor);
+        assert!(c.validate().is_ok());
+        assert_ne!(
+            c.resolved(),
+            o.resolved(),
+            "conductor and dielectric differ when resolved"
+        );
+        let paper = FitOptions {
+            preset: Preset::Paper,
+            ..c
+        };
+        let e = paper.validate().unwrap_err().to_string();
+        assert!(
+            e.contains("fresnel conductor is fitted by the fast and thorough presets")
+                && e.contains("real index ni"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn conductor_bounds_are_validated() {
+        for (eta, kappa) in [
+            ([0.01, 4.0], [0.0, 10.0]),
+            ([0.05, 4.5], [0.0, 10.0]),
+            ([2.0, 1.0], [0.0, 10.0]),
+            ([0.05, 4.0], [-1.0, 10.0]),
+            ([0.05, 4.0], [0.0, 11.0]),
+            ([0.05, 4.0], [0.0, f64::NAN]),
+        ] {
+            let b = Bounds {
+                eta,
+                kappa,
+                ..Bounds::default()
+            };
+            let e = b.validate().unwrap_err().to_string();
+            assert!(
+                e.contains("bounds.eta") || e.contains("bounds.kappa"),
+                "{e}"
+            );
+        }
+        let narrow = Bounds {
+            eta: [0.1, 3.5],
+            kappa: [0.0, 8.0],
+            ..Bounds::default()
+        };
+        assert!(narrow.validate().is_ok());
     }
 }

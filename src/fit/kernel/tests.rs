@@ -123,21 +123,22 @@ fn dist_of(p: &ModelParams) -> Distribution {
 
 fn shapes(p: &ModelParams, g: &Geometry, smith: Smith, fast: bool) -> Vec<f64> {
     let (mut lam, mut out) = (Vec::new(), Vec::new());
+    let ni = p.ni.unwrap_or_else(|| panic!("a dielectric case"));
     match p.model {
         ModelKind::Low => {
             let (b, c) = (p.b.unwrap_or(0.0), p.c.unwrap_or(0.0));
             if fast {
-                low_shape(g, p.ni, b, c, &mut out)
+                low_shape(g, ni, b, c, &mut out)
             } else {
-                low_reference(g, p.ni, b, c, &mut out)
+                low_reference(g, Some(ni), b, c, &mut out)
             }
         }
         _ => {
             let dist = dist_of(p);
             if fast {
-                ct_shape(g, &dist, p.ni, smith, &mut lam, &mut out)
+                ct_shape(g, &dist, ni, smith, &mut lam, &mut out)
             } else {
-                ct_reference(g, &dist, p.ni, smith, &mut lam, &mut out)
+                ct_reference(g, &dist, Some(ni), smith, &mut lam, &mut out)
             }
         }
     }
@@ -183,6 +184,26 @@ fn fast_path_matches_the_reference_kernel_to_1e_13() {
     }
 }
 
+/// The worst error of the shape `s` (ρ = 0, factor 1) against `model.eval` at every 31st pair,
+/// as a fraction of the bound 1e-12 (see [`bound`]).
+fn worst_against(
+    model: &crate::brdf::Model,
+    p: &ModelParams,
+    s: &[f64],
+    dirs: &[(Vec3, Vec3)],
+) -> f64 {
+    // Löw's lobe (1 + B(1 − cos θh))^(−C) multiplies the last-bit difference of
+    // cos θh (the model core normalises i + o its own way) by up to C·B.
+    let base = 1e-12 * (1.0 + p.b.unwrap_or(0.0) * p.c.unwrap_or(0.0) * 1e-5);
+    let mut worst = 0.0f64;
+    for (k, (i, o)) in dirs.iter().enumerate().step_by(31) {
+        let f = model.eval(*i, *o)[0];
+        let f = if f.is_finite() { f } else { 0.0 };
+        worst = worst.max(err(s[k], f) / bound(base, f));
+    }
+    worst
+}
+
 #[test]
 fn reference_kernel_matches_the_model_core_to_1e_12() {
     let (g, dirs) = set();
@@ -192,15 +213,7 @@ fn reference_kernel_matches_the_model_core_to_1e_12() {
                 .to_model_with(smith)
                 .unwrap_or_else(|e| panic!("{p:?}: {e}"));
             let s = shapes(&p, &g, smith, false);
-            // Löw's lobe (1 + B(1 − cos θh))^(−C) multiplies the last-bit difference of
-            // cos θh (the model core normalises i + o its own way) by up to C·B.
-            let base = 1e-12 * (1.0 + p.b.unwrap_or(0.0) * p.c.unwrap_or(0.0) * 1e-5);
-            let mut worst = 0.0f64;
-            for (k, (i, o)) in dirs.iter().enumerate().step_by(31) {
-                let f = model.eval(*i, *o)[0];
-                let f = if f.is_finite() { f } else { 0.0 };
-                worst = worst.max(err(s[k], f) / bound(base, f));
-            }
+            let worst = worst_against(&model, &p, &s, &dirs);
             assert!(worst <= 1.0, "{p:?} {smith:?}: {worst:e} of the bound");
         }
     }
@@ -265,10 +278,11 @@ fn sums_without_the_shape_have_the_bits_of_the_sum_of_the_shape() {
         for p in &all {
             let s = shapes(p, &g, smith, true);
             let want = l1_sum(&m, &s, 0.01, 0.7);
+            let ni = p.ni.unwrap_or(1.0);
             let got = match p.model {
                 ModelKind::Low => low_l1(
                     &g,
-                    p.ni,
+                    ni,
                     p.b.unwrap_or(0.0),
                     p.c.unwrap_or(0.0),
                     &mut buf,
@@ -277,7 +291,7 @@ fn sums_without_the_shape_have_the_bits_of_the_sum_of_the_shape() {
                 _ => ct_l1(
                     &g,
                     &dist_of(p),
-                    p.ni,
+                    ni,
                     smith,
                     &mut lam,
                     &mut buf,
@@ -327,4 +341,70 @@ fn l1_sum_equals_the_plain_sum() {
     let fast = l1_sum(&m, &s, 0.1, 0.7);
     assert!(rel(fast, plain) < 1e-14, "{fast} {plain}");
     assert_eq!(l1_sum(&[], &[], 0.0, 1.0), 0.0);
+}
+
+#[test]
+fn conductor_shape_matches_the_model_core_to_1e_12() {
+    use crate::brdf::FresnelTerm;
+    use shape::{Shape, fill_shape};
+    let (g, dirs) = set();
+    // gold, aluminium and chromium (red, visible) and a barely absorbing dielectric
+    let metals = [(0.18, 3.42), (1.2, 7.26), (3.18, 3.33), (1.5, 0.01)];
+    let (mut lam, mut s) = (Vec::new(), Vec::new());
+    for smith in [Smith::Separable, Smith::HeightCorrelated] {
+        for p in cases().iter().step_by(3) {
+            for (eta, kappa) in metals {
+                let q = p.clone().with_fresnel(FresnelTerm::Conductor {
+                    eta: [eta; 3],
+                    kappa: [kappa; 3],
+                });
+                let model = q
+                    .to_model_with(smith)
+                    .unwrap_or_else(|e| panic!("{q:?}: {e}"));
+                let sh = Shape {
+                    ni: eta,
+                    kappa,
+                    sigma: p.sigma.unwrap_or(0.1),
+                    gamma: p.gamma,
+                    b: p.b.unwrap_or(0.0),
+                    c: p.c.unwrap_or(0.0),
+                };
+                assert!(fill_shape(p.model, &sh, &g, smith, &mut lam, &mut s));
+                assert!(s.iter().all(|v| v.is_finite() && *v >= 0.0), "{q:?}");
+                let worst = worst_against(&model, p, &s, &dirs);
+                assert!(worst <= 1.0, "{q:?} {smith:?}: {worst:e} of the bound");
+            }
+        }
+    }
+}
+
+#[test]
+fn a_conductor_shape_at_kappa_0_is_the_dielectric_bit_for_bit() {
+    use shape::{Shape, fill_shape};
+    let (g, _) = set();
+    let (mut lam, mut s) = (Vec::new(), Vec::new());
+    for p in cases().iter().step_by(7) {
+        let ni = p.ni.unwrap_or(1.5);
+        let sh = Shape {
+            ni,
+            kappa: 0.0,
+            sigma: p.sigma.unwrap_or(0.1),
+            gamma: p.gamma,
+            b: p.b.unwrap_or(0.0),
+            c: p.c.unwrap_or(0.0),
+        };
+        assert!(fill_shape(
+            p.model,
+            &sh,
+            &g,
+            Smith::Separable,
+            &mut lam,
+            &mut s
+        ));
+        let want = shapes(p, &g, Smith::Separable, true);
+        assert!(
+            s.iter().zip(&want).all(|(a, b)| a.to_bits() == b.to_bits()),
+            "{p:?}"
+        );
+    }
 }
