@@ -251,10 +251,16 @@ impl Ctx<'_> {
             0,
             vals.iter().copied().fold(f64::INFINITY, f64::min),
         );
-        let mut chosen: Vec<usize> = (0..n_anchors).collect();
+        // every anchor is polished on the coarse set but a Beckmann shape (STD's start at
+        // t = 0): that lies on the face STD's other starts reach along t, and it stays a
+        // candidate for STD's result as it is; polishing it changed no fit of the 20 NBRDF
+        // materials × seeds 0–2 and cost STD about a fifth of its time
+        let effort = Effort::of(self.opts.preset);
+        let mut chosen: Vec<usize> = (0..n_anchors)
+            .filter(|&i| effort.all_anchors || i >= anchors.len() || anchors[i].gamma.is_some())
+            .collect();
         // with anchors (STD from the GGX and Beckmann optima) one screened start is enough,
         // since the anchors already cover the basins the two-parameter fits found
-        let effort = Effort::of(self.opts.preset);
         let n_screened = self.opts.polish_starts.unwrap_or(2);
         let n_screened = if n_anchors > 0 {
             n_screened.min(effort.anchored_screened)
@@ -328,11 +334,21 @@ impl Ctx<'_> {
             };
             let mut fine_starts: Vec<(&[f64], f64)> =
                 tops.iter().map(|t| (t.x.as_slice(), 0.01)).collect();
-            // STD's anchors are polished on the full set too, in STD's space: the coarse set
+            // STD's best anchor is polished on the full set too, in STD's space: the coarse set
             // samples a narrow peak sparsely, and its optima near an anchor can lie in another
             // basin than the full set's (chrome: from the GGX optimum at γ = 2 the full set
             // descends to σ ≈ 0.0051, γ ≈ 1.81, 1.4 % lower, which no coarse optimum led to)
-            fine_starts.extend(starts[..n_anchors].iter().map(|a| (a.as_slice(), 0.03)));
+            // (fast: the best anchor on the coarse set is enough, the others' full-set polishes
+            // changed no fit of the 20 NBRDF materials × seeds 0–3; thorough: every anchor)
+            let mut by_value: Vec<usize> = (0..n_anchors).collect();
+            by_value.sort_by(|&a, &b| vals[a].total_cmp(&vals[b]));
+            let n_fine = if effort.all_anchors { n_anchors } else { 1 };
+            fine_starts.extend(
+                by_value
+                    .iter()
+                    .take(n_fine)
+                    .map(|&a| (starts[a].as_slice(), 0.03)),
+            );
             // a fine run starts cold: the coarse run's states (their trust boxes settled on the
             // coarse set's optima) mostly miss the full set's optima, and each miss costs a
             // full descent, more than a cold start
@@ -418,6 +434,9 @@ pub(super) struct Effort {
     coarse_patience: u32,
     /// Full-set patience per dimension.
     fine_patience: u32,
+    /// Whether every anchor of STD is polished on both sets (else the Beckmann anchor is not
+    /// polished, and only the best on the full set).
+    all_anchors: bool,
 }
 
 impl Effort {
@@ -428,12 +447,14 @@ impl Effort {
                 anchored_screened: THOROUGH_FINE_STARTS,
                 coarse_patience: 2 * COARSE_PATIENCE,
                 fine_patience: 3 * FINE_PATIENCE,
+                all_anchors: true,
             },
             Preset::Fast | Preset::Paper => Effort {
                 fine_starts: FINE_STARTS,
                 anchored_screened: 1,
                 coarse_patience: COARSE_PATIENCE,
                 fine_patience: FINE_PATIENCE,
+                all_anchors: false,
             },
         }
     }
