@@ -13,9 +13,10 @@
 //! [`MERGE_DIST`] of a better run's (both are descending into one basin), then Nelder–Mead on
 //! the full set from the best coarse optimum; each run stops when ε stops improving. A run's
 //! factor solves start from those of the nearest shapes it has evaluated ([`super::nearby`]).
-//! STD's search also starts from the GGX and Beckmann optima and from GGX's moved to the face
-//! γ = γmin, on both sets, and STD's result is the best of its own optimum and the GGX and
-//! Beckmann shapes by the total ε, which guarantees ε(STD) ≤ ε(GGX), ε(Beckmann). t below [`T_SNAP`] (γ above 1e7) is
+//! STD's search also starts from the GGX optimum and from it moved to the face γ = γmin (the
+//! best of these also on the full set; thorough: every one, and the Beckmann optimum), and
+//! STD's result is the best of its own optimum and the GGX and Beckmann shapes by the total ε,
+//! which guarantees ε(STD) ≤ ε(GGX), ε(Beckmann). t below [`T_SNAP`] (γ above 1e7) is
 //! snapped to 0 (Beckmann): the two differ there by |ΔG1| ≲ 1.5e-8 (docs/std-math.md §4).
 //!
 //! Owns: the search space, the screen, the polishes and STD's nesting. Must not touch: the
