@@ -84,7 +84,7 @@ pub struct JobRequest {
     /// Further fitting options (sample counts, budgets, …) by name; unknown names are
     /// rejected with the list of known ones. Among them `fresnel`: `dielectric` (the default,
     /// the seed's real index ni) or `conductor` (a complex index η + iκ per channel, reported
-    /// as `eta` and `kappa`; the fast preset only), with the search bounds `bounds.eta`
+    /// as `eta` and `kappa`; the fast and thorough presets), with the search bounds `bounds.eta`
     /// (default [0.05, 4]) and `bounds.kappa` (default [0, 10]).
     #[serde(default)]
     #[schema(value_type = Option<Object>)]

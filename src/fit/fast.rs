@@ -231,10 +231,10 @@ impl Ctx<'_> {
         if kind == ModelKind::Std
             && let Some(first) = starts.first()
         {
-            // one more anchor: the first (GGX's optimum) moved to the face γ = γmin, where a
-            // heavy-tailed basin can lie that neither two-parameter fit leads to and the screen
-            // rarely reaches (blue-acrylic: ε 9 % lower at γ ≈ 1.504, ni ≈ 1.15, ρs ≈ 1.9, which
-            // seeds 1–4 missed without it)
+            // one more anchor: the first (GGX's optimum; for a conductor the dielectric STD
+            // optimum) moved to the face γ = γmin, where a heavy-tailed basin can lie that
+            // neither two-parameter fit leads to and the screen rarely reaches (blue-acrylic:
+            // ε 9 % lower at γ ≈ 1.504, ni ≈ 1.15, ρs ≈ 1.9, which seeds 1–4 missed without it)
             let mut u = first.clone();
             u[2] = 1.0;
             starts.push(u);
