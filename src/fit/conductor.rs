@@ -143,8 +143,9 @@ fn solve_channels(ctx: &Ctx, cand: &mut Candidate) -> Option<f64> {
     let shapes = ctx.channel_shapes(cand)?;
     let mut sc = Scratch::default();
     let mut total = 0.0;
-    for (c, s) in shapes.into_iter().enumerate() {
-        sc.s = s;
+    for (c, s) in shapes.all().into_iter().enumerate() {
+        sc.s.clear();
+        sc.s.extend_from_slice(s);
         let lad = solve(&ctx.prep.m[c], channel_rule(ctx, cand.kind, c), &mut sc);
         (cand.a[c], cand.b[c]) = (lad.a, lad.b);
         total += lad.sum_abs;

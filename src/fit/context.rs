@@ -180,6 +180,24 @@ impl Candidate {
     }
 }
 
+/// The shape s_k of each channel of a candidate ([`Ctx::channel_shapes`]): one vector shared
+/// by the channels, and a channel's own where its Fresnel term differs (a conductor's).
+pub(super) struct ChannelShapes {
+    shared: Vec<f64>,
+    own: [Option<Vec<f64>>; 2],
+}
+
+impl ChannelShapes {
+    /// The shape of each channel, red, green, blue.
+    pub(super) fn all(&self) -> [&[f64]; 3] {
+        [
+            &self.shared,
+            self.own[0].as_deref().unwrap_or(&self.shared),
+            self.own[1].as_deref().unwrap_or(&self.shared),
+        ]
+    }
+}
+
 pub(super) struct Ctx<'a> {
     pub(super) prep: &'a Prepared,
     /// The coarse set of the fast preset's global phase (every 4th pair), when the set is large.
@@ -320,7 +338,8 @@ impl Ctx<'_> {
         }
         .with_fresnel(self.fresnel_term(cand))
         .without_negative_zeros();
-        let s = self.channel_shapes(cand)?;
+        let shapes = self.channel_shapes(cand)?;
+        let s = shapes.all();
         let a: [f64; 3] = std::array::from_fn(|c| rho[c] / PI);
         let score = metrics::score(&self.prep.m, |c, k| a[c] + cand.b[c] * s[c][k]);
         (score.eps.is_finite() && score.rmse.is_finite()).then_some((params, score))
@@ -342,23 +361,22 @@ impl Ctx<'_> {
 
     /// The shape s_k of every channel of a candidate on the full set: one fill shared by the
     /// channels unless they have Fresnel terms of their own; `None` when not evaluable.
-    pub(super) fn channel_shapes(&self, cand: &Candidate) -> Option<[Vec<f64>; 3]> {
+    pub(super) fn channel_shapes(&self, cand: &Candidate) -> Option<ChannelShapes> {
         let mut sc = Scratch::default();
         let shapes: [Shape; 3] = std::array::from_fn(|c| cand.channel_shape(c));
         if !sc.fill(cand.kind, &shapes[0], &self.prep.geom, self.smith) {
             return None;
         }
-        let first = std::mem::take(&mut sc.s);
-        let mut out = [first.clone(), Vec::new(), Vec::new()];
+        let shared = std::mem::take(&mut sc.s);
+        let mut own = [None, None];
         for c in 1..3 {
-            out[c] = if shapes[c] == shapes[0] {
-                first.clone()
-            } else if sc.fill(cand.kind, &shapes[c], &self.prep.geom, self.smith) {
-                std::mem::take(&mut sc.s)
-            } else {
-                return None;
-            };
+            if shapes[c] != shapes[0] {
+                if !sc.fill(cand.kind, &shapes[c], &self.prep.geom, self.smith) {
+                    return None;
+                }
+                own[c - 1] = Some(std::mem::take(&mut sc.s));
+            }
         }
-        Some(out)
+        Some(ChannelShapes { shared, own })
     }
 }

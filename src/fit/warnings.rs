@@ -277,7 +277,8 @@ fn scale_warning(
     if pinned.iter().all(Vec::is_empty) {
         return None;
     }
-    let s = ctx.channel_shapes(cand)?;
+    let shapes = ctx.channel_shapes(cand)?;
+    let s = shapes.all();
     let factor = p.ks.or(p.a).unwrap_or([0.0; 3]);
     let n = ctx.prep.geom.len();
     let mut parts = Vec::new();
