@@ -16,6 +16,7 @@
 //! | [`fit`] | sample sets, metrics, the GA, the fast path, presets (CPU-parallel, rayon) | async runtimes, storage, HTTP |
 //! | [`store`] | the database (sqlx, SQLite) and the content-addressed material bytes | fitting, HTTP |
 //! | [`jobs`] | job submission (normalisation, dedupe, pending models), the queue (lease, heartbeat, retry, cancel, recovery), the worker pool, the demo material | HTTP |
+//! | [`viz`] | in-plane curves, summary plots, sphere renders, relative differences, the material's HTML report; PNG, SVG and EXR encoding | storage, HTTP, the async runtime |
 //! | [`api`] | axum routes, problem+json errors, OpenAPI | fitting internals, SQL |
 //! | [`cli`] | the `facetfit` subcommands (thin: parse arguments, call the library, print) | library logic |
 
@@ -26,3 +27,4 @@ pub mod fit;
 pub mod jobs;
 pub mod merl;
 pub mod store;
+pub mod viz;

@@ -1,5 +1,5 @@
 //! The house rules, checked on the tree itself: no source file over 900 lines; the layers
-//! import one way (cli → api → jobs → fit → merl → brdf, store beside jobs); no import cycle
+//! import one way (cli → api → jobs → fit → merl → brdf, store beside jobs, viz beside jobs above fit); no import cycle
 //! between the files of `fit/`; nothing points outside the repository (`../shared`); no commit
 //! hash in the README or `docs/` (history belongs to git); job status is never compared as a
 //! string outside `store/`.
@@ -79,9 +79,13 @@ fn the_layers_import_one_way() {
         ("merl", &["brdf"][..]),
         ("fit", &["merl", "brdf"][..]),
         ("store", &[][..]),
+        ("viz", &["fit", "merl", "brdf"][..]),
         ("jobs", &["fit", "merl", "brdf", "store"][..]),
-        ("api", &["jobs", "fit", "merl", "brdf", "store"][..]),
-        ("cli", &["api", "jobs", "fit", "merl", "brdf", "store"][..]),
+        ("api", &["jobs", "viz", "fit", "merl", "brdf", "store"][..]),
+        (
+            "cli",
+            &["api", "jobs", "viz", "fit", "merl", "brdf", "store"][..],
+        ),
     ]);
     let mut wrong = Vec::new();
     for (module, ok) in &allowed {
