@@ -246,12 +246,15 @@ async fn jobs_are_listed_newest_first_by_status_and_material_in_cursor_pages() {
             .await;
         ids.push(job["id"].as_i64().unwrap());
     }
-    // a fourth job waits in the queue: cancel it there
+    // a fourth job is cancelled at once: still queued (200) or already claimed by the idle
+    // worker (202, it stops within a generation), as the race goes; either way it ends
+    // cancelled
     let q = srv
         .post_job_json(json!({"material": b, "models": ["ggx"], "seed": 1000}))
         .await;
     let q_id = q["id"].as_i64().unwrap();
-    assert_eq!(srv.delete(&format!("/v1/jobs/{q_id}")).await.status(), 202);
+    let cancel = srv.delete(&format!("/v1/jobs/{q_id}")).await.status();
+    assert!(cancel == 200 || cancel == 202, "cancel answered {cancel}");
     srv.wait_job(q_id, Duration::from_secs(10), |j| {
         j["status"] == "cancelled"
     })

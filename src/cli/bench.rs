@@ -2,7 +2,8 @@
 //! on analytic materials it synthesises and on the NBRDF materials of `data/nbrdf/`
 //! (written through the MERL writer in memory), and prints wall time against ε per preset, model
 //! and material, writing the same as `bench.csv` (and `summary.csv`: per material and model,
-//! each preset's ε and wall time of all models, and the ε ratios fast/thorough and fast/paper). On a
+//! each preset's ε and wall time of all models, and the ε ratios fast/thorough and fast/paper;
+//! `wall_eps.svg` and `wall_eps.png`: each model's wall time against its ε, per preset). On a
 //! terminal, stderr shows a progress bar per model while a material is fitted (`--quiet`: none).
 //!
 //! The "all models" wall and CPU times are those of a user's fit of a file: parsing the file's
@@ -18,6 +19,7 @@ use super::progress::{self, FitBars};
 use crate::brdf::{ModelKind, ModelParams};
 use crate::fit::{FitOptions, Fresnel, ModelFit, Preset, fit_material_reporting};
 use crate::merl::{Merl, Nbrdf, SynthOptions};
+use crate::viz::summary::{BenchPoint, bench_png, bench_svg};
 use anyhow::Context;
 use std::collections::BTreeMap;
 use std::io::Write;
@@ -319,6 +321,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
     // (material, preset) -> (total wall, [(model, eps)])
     let mut summary: BTreeMap<(String, Preset), Summary> = BTreeMap::new();
     let show_bars = progress::wanted(args.quiet);
+    let mut points: Vec<BenchPoint> = Vec::new();
     for (name, src) in &mats {
         let t = std::time::Instant::now();
         let bytes = match load(src) {
@@ -366,6 +369,13 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
             drop(merl);
             let total = t.elapsed().as_secs_f64();
             let cpu = cpu_seconds() - cpu0;
+            points.extend(fits.iter().map(|f| BenchPoint {
+                preset: preset.name().to_string(),
+                model: f.params.model.name().to_string(),
+                material: name.clone(),
+                wall_s: f.wall_s,
+                eps: f.eps,
+            }));
             for f in &fits {
                 let o = &f.options;
                 println!(
@@ -431,6 +441,18 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
     let sum_path = args.out.join("summary.csv");
     let names: Vec<String> = mats.iter().map(|(n, _)| n.clone()).collect();
     write_summary(&sum_path, &names, &summary)?;
-    eprintln!("wrote {} and {}", csv_path.display(), sum_path.display());
+    let svg_path = args.out.join("wall_eps.svg");
+    let png_path = args.out.join("wall_eps.png");
+    std::fs::write(&svg_path, bench_svg(&points)?)
+        .with_context(|| format!("writing {}", svg_path.display()))?;
+    std::fs::write(&png_path, bench_png(&points)?)
+        .with_context(|| format!("writing {}", png_path.display()))?;
+    eprintln!(
+        "wrote {}, {}, {} and {}",
+        csv_path.display(),
+        sum_path.display(),
+        svg_path.display(),
+        png_path.display()
+    );
     Ok(())
 }

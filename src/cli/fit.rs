@@ -65,7 +65,7 @@ pub struct FitArgs {
     /// Models, comma-separated.
     #[arg(long, value_delimiter = ',', default_value = "std,ggx,beckmann,low")]
     pub models: Vec<ModelKind>,
-    /// Preset: fast (default) or paper (the seed's GA).
+    /// Preset: fast (default), thorough (about 10× fast's effort) or paper (the seed's GA).
     #[arg(long, value_enum, default_value_t)]
     pub preset: Preset,
     /// Seed of every random stream.

@@ -7,7 +7,9 @@ pub mod args;
 pub mod bench;
 pub mod eval;
 pub mod fit;
+pub mod fitfile;
 pub mod info;
+pub mod plot;
 pub mod progress;
 pub mod score;
 pub mod serve;
@@ -38,6 +40,8 @@ pub enum Command {
     Fit(fit::FitArgs),
     /// Benchmark presets: wall time against ε per preset, model and material.
     Bench(bench::BenchArgs),
+    /// Write a fit's in-plane curves against the measured table (SVG, PNG, JSON).
+    Plot(plot::PlotArgs),
     /// Run the HTTP fitting service.
     Serve(serve::ServeArgs),
 }
@@ -51,6 +55,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Score(a) => score::run(a),
         Command::Fit(a) => fit::run(a),
         Command::Bench(a) => bench::run(a),
+        Command::Plot(a) => plot::run(a),
         Command::Serve(a) => serve::run(a),
     }
 }
