@@ -1,6 +1,6 @@
 //! Pure microfacet math: the STD, GGX and Beckmann normal distributions (D, Smith Λ and G1,
 //! importance sampling and pdfs), exact dielectric Fresnel, the Torrance–Sparrow V-cavity term,
-//! and the Cook–Torrance and Löw (ABC) models built from them.
+//! the Cook–Torrance and Löw (ABC) models built from them, and the sampler of Löw's lobe.
 //!
 //! Owns: every formula of `docs/std-math.md`. Must not touch: I/O, files, or any other module of
 //! the crate — everything here is a pure function of its arguments.
@@ -10,6 +10,7 @@
 //! divided by π.
 
 mod fresnel;
+mod low_sample;
 mod model;
 mod ndf;
 mod params;
