@@ -7,8 +7,10 @@
 //! HTTP or the async runtime — every function here is a pure, CPU-bound function of its
 //! arguments, which the service runs on its fit pool and the CLI runs in place.
 
+pub mod difference;
 pub mod font;
 pub mod image;
+pub mod render;
 
 /// Why a picture could not be made.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
