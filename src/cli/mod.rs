@@ -9,6 +9,7 @@ pub mod eval;
 pub mod fit;
 pub mod info;
 pub mod progress;
+pub mod render;
 pub mod score;
 pub mod serve;
 pub mod synth;
@@ -36,6 +37,8 @@ pub enum Command {
     Score(score::ScoreArgs),
     /// Fit models to a MERL file.
     Fit(fit::FitArgs),
+    /// Render a sphere with a MERL table and its fitted models (PNG, OpenEXR, differences).
+    Render(render::RenderArgs),
     /// Benchmark presets: wall time against ε per preset, model and material.
     Bench(bench::BenchArgs),
     /// Run the HTTP fitting service.
@@ -50,6 +53,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Info(a) => info::run(a),
         Command::Score(a) => score::run(a),
         Command::Fit(a) => fit::run(a),
+        Command::Render(a) => render::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Serve(a) => serve::run(a),
     }
