@@ -11,6 +11,7 @@ pub mod fitfile;
 pub mod info;
 pub mod plot;
 pub mod progress;
+pub mod render;
 pub mod score;
 pub mod serve;
 pub mod synth;
@@ -38,6 +39,8 @@ pub enum Command {
     Score(score::ScoreArgs),
     /// Fit models to a MERL file.
     Fit(fit::FitArgs),
+    /// Render a sphere with a MERL table and its fitted models (PNG, OpenEXR, differences).
+    Render(render::RenderArgs),
     /// Benchmark presets: wall time against ε per preset, model and material.
     Bench(bench::BenchArgs),
     /// Write a fit's in-plane curves against the measured table (SVG, PNG, JSON).
@@ -54,6 +57,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Info(a) => info::run(a),
         Command::Score(a) => score::run(a),
         Command::Fit(a) => fit::run(a),
+        Command::Render(a) => render::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Plot(a) => plot::run(a),
         Command::Serve(a) => serve::run(a),

@@ -8,9 +8,11 @@
 //! arguments, which the service runs on its fit pool and the CLI runs in place.
 
 pub mod curves;
+pub mod difference;
 pub mod font;
 pub mod image;
 pub mod plot;
+pub mod render;
 pub mod summary;
 
 /// Why a picture could not be made.
