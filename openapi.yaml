@@ -6,6 +6,19 @@ info:
     name: MIT OR Apache-2.0
   version: 0.1.0
 paths:
+  /:
+    get:
+      tags:
+      - pictures
+      summary: 'The index page: every stored material (newest first, up to 500) linked to its page.'
+      operationId: index
+      responses:
+        '200':
+          description: The index page (plain HTML)
+          content:
+            text/html:
+              schema:
+                type: string
   /healthz:
     get:
       tags:
@@ -188,6 +201,348 @@ paths:
                 $ref: '#/components/schemas/Fit'
         '404':
           description: No such resource
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+  /v1/fits/{id}/curves.json:
+    get:
+      tags:
+      - pictures
+      summary: The numbers behind a fit's in-plane curves.
+      operationId: curves_json
+      parameters:
+      - name: id
+        in: path
+        description: Fit id
+        required: true
+        schema:
+          type: integer
+          format: int64
+      responses:
+        '200':
+          description: θo and, per incidence angle and channel, the measured and the model's BRDF values (null where the measured cell is invalid)
+          content:
+            application/json:
+              schema:
+                type: object
+        '304':
+          description: Not modified (If-None-Match named the ETag)
+        '404':
+          description: No such fit
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+  /v1/fits/{id}/difference.png:
+    get:
+      tags:
+      - pictures
+      summary: The false-colour relative difference of a fit's render from the measured render.
+      operationId: fit_difference_png
+      parameters:
+      - name: id
+        in: path
+        description: Fit id
+        required: true
+        schema:
+          type: integer
+          format: int64
+      - name: size
+        in: query
+        description: Width and height in pixels, 16–1024 (default 256).
+        required: false
+        schema:
+          type: integer
+          format: int32
+          maximum: 1024
+          minimum: 16
+      - name: spp
+        in: query
+        description: Samples per pixel, 1–1024 (default 64).
+        required: false
+        schema:
+          type: integer
+          format: int32
+          maximum: 1024
+          minimum: 1
+      - name: env
+        in: query
+        description: 'The lighting: `sky` (default) or `studio`.'
+        required: false
+        schema:
+          type: string
+          description: The lighting of a render request.
+          enum:
+          - sky
+          - studio
+      responses:
+        '200':
+          description: '|model − measured| / measured per pixel in false colour, with its colour bar'
+          content:
+            image/png:
+              schema:
+                type: array
+                items:
+                  type: integer
+                  format: int32
+                  minimum: 0
+        '304':
+          description: Not modified (If-None-Match named the ETag)
+        '400':
+          description: A query parameter the route does not take
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '404':
+          description: No such fit
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '422':
+          description: size or spp out of bounds, named
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+  /v1/fits/{id}/plot.png:
+    get:
+      tags:
+      - pictures
+      summary: A fit's in-plane curves as PNG (text in the embedded font).
+      operationId: plot_png
+      parameters:
+      - name: id
+        in: path
+        description: Fit id
+        required: true
+        schema:
+          type: integer
+          format: int64
+      - name: scale
+        in: query
+        description: '`log` (the default) or `linear`.'
+        required: false
+        schema:
+          type: string
+          description: The vertical scale of a curve plot.
+          enum:
+          - log
+          - linear
+      responses:
+        '200':
+          description: The plot of plot.svg as a 1200×420 PNG
+          content:
+            image/png:
+              schema:
+                type: array
+                items:
+                  type: integer
+                  format: int32
+                  minimum: 0
+        '304':
+          description: Not modified (If-None-Match named the ETag)
+        '400':
+          description: A query parameter the route does not take
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '404':
+          description: No such fit
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+  /v1/fits/{id}/plot.svg:
+    get:
+      tags:
+      - pictures
+      summary: A fit's in-plane curves as SVG.
+      operationId: plot_svg
+      parameters:
+      - name: id
+        in: path
+        description: Fit id
+        required: true
+        schema:
+          type: integer
+          format: int64
+      - name: scale
+        in: query
+        description: '`log` (the default) or `linear`.'
+        required: false
+        schema:
+          type: string
+          description: The vertical scale of a curve plot.
+          enum:
+          - log
+          - linear
+      responses:
+        '200':
+          description: The measured table and the model in the plane of incidence at θi = 10°, 45° and 80°, one panel per channel
+          content:
+            image/svg+xml:
+              schema:
+                type: string
+        '304':
+          description: Not modified (If-None-Match named the ETag)
+        '400':
+          description: A query parameter the route does not take
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '404':
+          description: No such fit
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+  /v1/fits/{id}/render.exr:
+    get:
+      tags:
+      - pictures
+      summary: The sphere rendered with a fitted model, linear OpenEXR.
+      operationId: fit_render_exr
+      parameters:
+      - name: id
+        in: path
+        description: Fit id
+        required: true
+        schema:
+          type: integer
+          format: int64
+      - name: size
+        in: query
+        description: Width and height in pixels, 16–1024 (default 256).
+        required: false
+        schema:
+          type: integer
+          format: int32
+          maximum: 1024
+          minimum: 16
+      - name: spp
+        in: query
+        description: Samples per pixel, 1–1024 (default 64).
+        required: false
+        schema:
+          type: integer
+          format: int32
+          maximum: 1024
+          minimum: 1
+      - name: env
+        in: query
+        description: 'The lighting: `sky` (default) or `studio`.'
+        required: false
+        schema:
+          type: string
+          description: The lighting of a render request.
+          enum:
+          - sky
+          - studio
+      responses:
+        '200':
+          description: Linear RGB (32-bit float, uncompressed) OpenEXR of the render
+          content:
+            image/x-exr:
+              schema:
+                type: array
+                items:
+                  type: integer
+                  format: int32
+                  minimum: 0
+        '304':
+          description: Not modified (If-None-Match named the ETag)
+        '400':
+          description: A query parameter the route does not take
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '404':
+          description: No such fit
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '422':
+          description: size or spp out of bounds, named
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+  /v1/fits/{id}/render.png:
+    get:
+      tags:
+      - pictures
+      summary: The sphere rendered with a fitted model, PNG.
+      operationId: fit_render_png
+      parameters:
+      - name: id
+        in: path
+        description: Fit id
+        required: true
+        schema:
+          type: integer
+          format: int64
+      - name: size
+        in: query
+        description: Width and height in pixels, 16–1024 (default 256).
+        required: false
+        schema:
+          type: integer
+          format: int32
+          maximum: 1024
+          minimum: 16
+      - name: spp
+        in: query
+        description: Samples per pixel, 1–1024 (default 64).
+        required: false
+        schema:
+          type: integer
+          format: int32
+          maximum: 1024
+          minimum: 1
+      - name: env
+        in: query
+        description: 'The lighting: `sky` (default) or `studio`.'
+        required: false
+        schema:
+          type: string
+          description: The lighting of a render request.
+          enum:
+          - sky
+          - studio
+      responses:
+        '200':
+          description: Tone-mapped sRGB PNG of the sphere shaded by the model (its own importance sampling, MIS with the light)
+          content:
+            image/png:
+              schema:
+                type: array
+                items:
+                  type: integer
+                  format: int32
+                  minimum: 0
+        '304':
+          description: Not modified (If-None-Match named the ETag)
+        '400':
+          description: A query parameter the route does not take
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '404':
+          description: No such fit
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '422':
+          description: size or spp out of bounds, named
           content:
             application/problem+json:
               schema:
@@ -610,6 +965,157 @@ paths:
             application/problem+json:
               schema:
                 $ref: '#/components/schemas/Problem'
+  /v1/materials/{id}/render.png:
+    get:
+      tags:
+      - pictures
+      summary: The sphere rendered with a material's measured table.
+      operationId: material_render_png
+      parameters:
+      - name: id
+        in: path
+        description: Material sha256
+        required: true
+        schema:
+          type: string
+      - name: size
+        in: query
+        description: Width and height in pixels, 16–1024 (default 256).
+        required: false
+        schema:
+          type: integer
+          format: int32
+          maximum: 1024
+          minimum: 16
+      - name: spp
+        in: query
+        description: Samples per pixel, 1–1024 (default 64).
+        required: false
+        schema:
+          type: integer
+          format: int32
+          maximum: 1024
+          minimum: 1
+      - name: env
+        in: query
+        description: 'The lighting: `sky` (default) or `studio`.'
+        required: false
+        schema:
+          type: string
+          description: The lighting of a render request.
+          enum:
+          - sky
+          - studio
+      responses:
+        '200':
+          description: Tone-mapped sRGB PNG of the sphere lit by the environment, shaded by the table's nearest-cell lookup
+          content:
+            image/png:
+              schema:
+                type: array
+                items:
+                  type: integer
+                  format: int32
+                  minimum: 0
+        '304':
+          description: Not modified (If-None-Match named the ETag)
+        '400':
+          description: A query parameter the route does not take
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '404':
+          description: No such material
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '422':
+          description: size or spp out of bounds, named
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+  /v1/materials/{id}/report.html:
+    get:
+      tags:
+      - pictures
+      summary: 'A material''s page: the curves of each model fitted, the parameters, the renders.'
+      operationId: report_html
+      parameters:
+      - name: id
+        in: path
+        description: Material sha256
+        required: true
+        schema:
+          type: string
+      - name: preset
+        in: query
+        description: 'Only fits of this preset (default: each model''s best fit of any preset).'
+        required: false
+        schema:
+          type: string
+          description: 'A preset name: `fast` (the default), `thorough` (the fast engine spending about 10 times more) or `paper` (the seed''s GA).'
+          enum:
+          - fast
+          - thorough
+          - paper
+      - name: size
+        in: query
+        description: Render size in pixels (see the render routes).
+        required: false
+        schema:
+          type: integer
+          format: int32
+          maximum: 1024
+          minimum: 16
+      - name: spp
+        in: query
+        description: Render samples per pixel.
+        required: false
+        schema:
+          type: integer
+          format: int32
+          maximum: 1024
+          minimum: 1
+      - name: env
+        in: query
+        description: Render environment.
+        required: false
+        schema:
+          type: string
+          description: The lighting of a render request.
+          enum:
+          - sky
+          - studio
+      responses:
+        '200':
+          description: The page (plain HTML; its pictures load from this server)
+          content:
+            text/html:
+              schema:
+                type: string
+        '304':
+          description: Not modified (If-None-Match named the ETag)
+        '400':
+          description: A query parameter the route does not take
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '404':
+          description: No such material
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '422':
+          description: A render setting out of bounds, named
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
   /v1/options/{key}:
     get:
       tags:
@@ -634,6 +1140,190 @@ paths:
                 $ref: '#/components/schemas/OptionsView'
         '404':
           description: No such resource
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+  /v1/summary/eps.png:
+    get:
+      tags:
+      - pictures
+      summary: ε per material for each model (the best stored fit of each), PNG
+      operationId: summary_eps_png
+      parameters:
+      - name: preset
+        in: query
+        description: 'Only fits of this preset (default: the best fit of any preset).'
+        required: false
+        schema:
+          type: string
+          description: 'A preset name: `fast` (the default), `thorough` (the fast engine spending about 10 times more) or `paper` (the seed''s GA).'
+          enum:
+          - fast
+          - thorough
+          - paper
+      - name: material
+        in: query
+        description: Only this material (its sha256).
+        required: false
+        schema:
+          type: string
+          pattern: ^[0-9a-f]{64}$
+      responses:
+        '200':
+          description: ε per material for each model (the best stored fit of each), PNG
+          content:
+            image/png:
+              schema:
+                type: string
+        '304':
+          description: Not modified (If-None-Match named the ETag)
+        '400':
+          description: A query parameter the route does not take
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '422':
+          description: Invalid request, with the reason
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+  /v1/summary/eps.svg:
+    get:
+      tags:
+      - pictures
+      summary: ε per material for each model (the best stored fit of each), SVG
+      operationId: summary_eps_svg
+      parameters:
+      - name: preset
+        in: query
+        description: 'Only fits of this preset (default: the best fit of any preset).'
+        required: false
+        schema:
+          type: string
+          description: 'A preset name: `fast` (the default), `thorough` (the fast engine spending about 10 times more) or `paper` (the seed''s GA).'
+          enum:
+          - fast
+          - thorough
+          - paper
+      - name: material
+        in: query
+        description: Only this material (its sha256).
+        required: false
+        schema:
+          type: string
+          pattern: ^[0-9a-f]{64}$
+      responses:
+        '200':
+          description: ε per material for each model (the best stored fit of each), SVG
+          content:
+            image/svg+xml:
+              schema:
+                type: string
+        '304':
+          description: Not modified (If-None-Match named the ETag)
+        '400':
+          description: A query parameter the route does not take
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '422':
+          description: Invalid request, with the reason
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+  /v1/summary/rmse.png:
+    get:
+      tags:
+      - pictures
+      summary: RMSE per material for each model (the best stored fit of each), PNG
+      operationId: summary_rmse_png
+      parameters:
+      - name: preset
+        in: query
+        description: 'Only fits of this preset (default: the best fit of any preset).'
+        required: false
+        schema:
+          type: string
+          description: 'A preset name: `fast` (the default), `thorough` (the fast engine spending about 10 times more) or `paper` (the seed''s GA).'
+          enum:
+          - fast
+          - thorough
+          - paper
+      - name: material
+        in: query
+        description: Only this material (its sha256).
+        required: false
+        schema:
+          type: string
+          pattern: ^[0-9a-f]{64}$
+      responses:
+        '200':
+          description: RMSE per material for each model (the best stored fit of each), PNG
+          content:
+            image/png:
+              schema:
+                type: string
+        '304':
+          description: Not modified (If-None-Match named the ETag)
+        '400':
+          description: A query parameter the route does not take
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '422':
+          description: Invalid request, with the reason
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+  /v1/summary/rmse.svg:
+    get:
+      tags:
+      - pictures
+      summary: RMSE per material for each model (the best stored fit of each), SVG
+      operationId: summary_rmse_svg
+      parameters:
+      - name: preset
+        in: query
+        description: 'Only fits of this preset (default: the best fit of any preset).'
+        required: false
+        schema:
+          type: string
+          description: 'A preset name: `fast` (the default), `thorough` (the fast engine spending about 10 times more) or `paper` (the seed''s GA).'
+          enum:
+          - fast
+          - thorough
+          - paper
+      - name: material
+        in: query
+        description: Only this material (its sha256).
+        required: false
+        schema:
+          type: string
+          pattern: ^[0-9a-f]{64}$
+      responses:
+        '200':
+          description: RMSE per material for each model (the best stored fit of each), SVG
+          content:
+            image/svg+xml:
+              schema:
+                type: string
+        '304':
+          description: Not modified (If-None-Match named the ETag)
+        '400':
+          description: A query parameter the route does not take
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '422':
+          description: Invalid request, with the reason
           content:
             application/problem+json:
               schema:
@@ -1259,5 +1949,7 @@ tags:
   description: 'Fit jobs: queue, progress, events, cancel'
 - name: fits
   description: The stored fits table
+- name: pictures
+  description: Plots, renders and pages of materials and fits, made on first request and cached by content
 - name: ops
   description: Health, metrics, this document

@@ -36,6 +36,19 @@ fn every_operation_is_documented() {
         ("/healthz", "get"),
         ("/metrics", "get"),
         ("/openapi.yaml", "get"),
+        ("/v1/fits/{id}/plot.svg", "get"),
+        ("/v1/fits/{id}/plot.png", "get"),
+        ("/v1/fits/{id}/curves.json", "get"),
+        ("/v1/fits/{id}/render.png", "get"),
+        ("/v1/fits/{id}/render.exr", "get"),
+        ("/v1/fits/{id}/difference.png", "get"),
+        ("/v1/materials/{id}/render.png", "get"),
+        ("/v1/materials/{id}/report.html", "get"),
+        ("/v1/summary/eps.svg", "get"),
+        ("/v1/summary/eps.png", "get"),
+        ("/v1/summary/rmse.svg", "get"),
+        ("/v1/summary/rmse.png", "get"),
+        ("/", "get"),
     ];
     for (p, m) in expected {
         let op = &paths[p][m];

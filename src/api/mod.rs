@@ -6,12 +6,16 @@
 //! [`crate::store`] and [`crate::jobs`]).
 
 mod body_rate;
+mod cache;
 mod drain;
 pub mod error;
 mod fits;
 mod jobs;
 mod listen;
 mod materials;
+mod pages;
+mod pictures;
+mod renders;
 pub mod types;
 
 use crate::jobs::{Fitter, JobsConfig, Metrics, Runner};
@@ -45,6 +49,10 @@ pub struct AppState {
     /// Uploads parsed, validated and hashed at the same time (the CPU step; the bodies of all
     /// uploads stream to their temporary files meanwhile).
     upload_permits: Arc<tokio::sync::Semaphore>,
+    /// Plots, renders and pages made so far, on disk under the data directory.
+    pictures: Arc<cache::Pictures>,
+    /// Parsed tables of the materials pictured last.
+    tables: Arc<pictures::Tables>,
 }
 
 /// Configuration of one service instance.
@@ -138,6 +146,7 @@ pub enum ServeError {
         (name = "materials", description = "MERL files, content-addressed by sha256"),
         (name = "jobs", description = "Fit jobs: queue, progress, events, cancel"),
         (name = "fits", description = "The stored fits table"),
+        (name = "pictures", description = "Plots, renders and pages of materials and fits, made on first request and cached by content"),
         (name = "ops", description = "Health, metrics, this document"),
     )
 )]
@@ -157,6 +166,19 @@ fn routes() -> (Router<AppState>, utoipa::openapi::OpenApi) {
         .routes(routes!(fits::list_fits))
         .routes(routes!(fits::get_fit))
         .routes(routes!(fits::get_options))
+        .routes(routes!(pictures::plot_svg))
+        .routes(routes!(pictures::plot_png))
+        .routes(routes!(pictures::curves_json))
+        .routes(routes!(renders::fit_render_png))
+        .routes(routes!(renders::fit_render_exr))
+        .routes(routes!(renders::fit_difference_png))
+        .routes(routes!(renders::material_render_png))
+        .routes(routes!(pages::report_html))
+        .routes(routes!(pages::summary_eps_svg))
+        .routes(routes!(pages::summary_eps_png))
+        .routes(routes!(pages::summary_rmse_svg))
+        .routes(routes!(pages::summary_rmse_png))
+        .routes(routes!(pages::index))
         .routes(routes!(healthz))
         .routes(routes!(metrics))
         .routes(routes!(openapi_yaml))
@@ -294,6 +316,7 @@ async fn metrics(State(st): State<AppState>) -> Result<Response, ApiError> {
             "facetfit_job_attempts_total{{outcome=\"{outcome}\"}} {n}"
         );
     }
+    st.pictures.write_metrics(w);
     Ok((
         [(
             header::CONTENT_TYPE,
@@ -369,6 +392,8 @@ pub async fn serve(
         upload_deadline: cfg.upload_deadline,
         sse_poll: cfg.sse_poll,
         upload_permits: Arc::new(tokio::sync::Semaphore::new(cfg.concurrent_uploads.max(1))),
+        pictures: Arc::new(cache::Pictures::new(cfg.data_dir.join("cache"))),
+        tables: Arc::default(),
     };
     if cfg.demo {
         match crate::jobs::demo::seed(&state.store, &state.runner).await {

@@ -139,6 +139,30 @@ impl Runner {
         Ok(submitted)
     }
 
+    /// Run CPU work `f` (a render, a plot) on the fit pool, at the fit threads' priority, and
+    /// await its result without holding a runtime thread; rayon calls inside `f` use the same
+    /// pool. `None` when `f` panicked (the panic is logged).
+    pub async fn compute<T, F>(&self, f: F) -> Option<T>
+    where
+        T: Send + 'static,
+        F: FnOnce() -> T + Send + 'static,
+    {
+        let (tx, rx) = oneshot::channel();
+        self.inner.pool.spawn(move || {
+            let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(f));
+            // the receiver is gone only if the request was dropped; nothing to do then
+            let _ = tx.send(result);
+        });
+        match rx.await {
+            Ok(Ok(v)) => Some(v),
+            Ok(Err(_)) => {
+                tracing::error!("work on the fit pool panicked");
+                None
+            }
+            Err(_) => None,
+        }
+    }
+
     /// Raise the cancel flag of job `id` if it runs in this process (the store's
     /// `cancel_requested` reaches workers elsewhere through their heartbeat).
     pub fn cancel_local(&self, id: i64) {

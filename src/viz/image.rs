@@ -145,10 +145,28 @@ pub fn encode_exr(image: &Image) -> Result<Vec<u8>, VizError> {
     Ok(out.into_inner())
 }
 
+/// Decode an RGB OpenEXR file (what [`encode_exr`] writes) back into an image.
+pub fn decode_exr(bytes: &[u8]) -> Result<Image, VizError> {
+    use exr::prelude::{ReadChannels, ReadLayers};
+    let read = exr::prelude::read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .rgb_channels(
+            |res, _| Image::new(res.width() as u32, res.height() as u32),
+            |img: &mut Image, pos, (r, g, b): (f32, f32, f32)| {
+                img.set(pos.x() as u32, pos.y() as u32, [r, g, b])
+            },
+        )
+        .first_valid_layer()
+        .all_attributes()
+        .from_buffered(std::io::Cursor::new(bytes))
+        .map_err(|e| VizError::Encode(e.to_string()))?;
+    Ok(read.layer_data.channel_data.pixels)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use exr::prelude::{ReadChannels, ReadLayers};
 
     #[test]
     fn srgb_curve_hits_its_fixed_points() {
@@ -180,22 +198,9 @@ mod tests {
         let mut img = Image::new(4, 3);
         img.set(1, 2, [2.5, 0.25, 7.0]);
         let bytes = encode_exr(&img).expect("encodes");
-        let read = exr::prelude::read()
-            .no_deep_data()
-            .largest_resolution_level()
-            .rgb_channels(
-                |res, _| (res.width(), vec![[0f32; 3]; res.width() * res.height()]),
-                |px: &mut (usize, Vec<[f32; 3]>), pos, (r, g, b): (f32, f32, f32)| {
-                    px.1[pos.y() * px.0 + pos.x()] = [r, g, b]
-                },
-            )
-            .first_valid_layer()
-            .all_attributes()
-            .from_buffered(std::io::Cursor::new(bytes))
-            .expect("decodes");
-        let (w, px) = &read.layer_data.channel_data.pixels;
-        assert_eq!((*w, px.len()), (4, 12));
-        assert_eq!(px[2 * 4 + 1], [2.5, 0.25, 7.0]);
-        assert_eq!(px[0], [0.0; 3]);
+        let back = decode_exr(&bytes).expect("decodes");
+        assert_eq!((back.width, back.height), (4, 3));
+        assert_eq!(back.get(1, 2), [2.5, 0.25, 7.0]);
+        assert_eq!(back.get(0, 0), [0.0; 3]);
     }
 }

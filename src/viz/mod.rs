@@ -10,6 +10,7 @@
 pub mod curves;
 pub mod difference;
 pub mod font;
+pub mod html;
 pub mod image;
 pub mod plot;
 pub mod render;

@@ -13,7 +13,7 @@ use plotters::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// The vertical scale of a curve plot.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum Scale {
     /// log10 of the BRDF: a narrow specular peak and the diffuse floor both stay visible.
