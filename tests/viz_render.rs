@@ -441,3 +441,91 @@ fn renders_are_bit_identical_for_any_thread_count() {
     let other = render_model(&std, &RenderSettings { seed: 43, ..s }).expect("renders");
     assert_ne!(bits(&a.0), bits(&other), "the seed changes the streams");
 }
+
+fn facetfit() -> std::process::Command {
+    std::process::Command::new(env!("CARGO_BIN_EXE_facetfit"))
+}
+
+#[test]
+fn facetfit_render_writes_every_file_and_names_bad_input() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let material = dir.path().join("ggx.binary");
+    ggx_merl().write_file(&material).expect("writes");
+    // what `fit --json` prints: parameter sets with extra fields
+    let fits = dir.path().join("fits.json");
+    let mut ggx = serde_json::to_value(ggx_params()).expect("json");
+    ggx["eps"] = serde_json::json!(0.01);
+    ggx["preset"] = serde_json::json!("fast");
+    let low = serde_json::to_value(ModelParams::low([0.15; 3], [10.0; 3], 1.5, 100.0, 0.9))
+        .expect("json");
+    std::fs::write(&fits, serde_json::to_string(&[ggx, low]).expect("json")).expect("writes");
+    let out = dir.path().join("renders");
+    let run = facetfit()
+        .arg("render")
+        .arg(&material)
+        .arg("--fit")
+        .arg(&fits)
+        .args(["--size", "32", "--spp", "4", "--env", "studio", "--out"])
+        .arg(&out)
+        .output()
+        .expect("runs");
+    let stdout = String::from_utf8_lossy(&run.stdout);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let names = [
+        "measured.png",
+        "measured.exr",
+        "ggx.png",
+        "ggx.exr",
+        "ggx-difference.png",
+        "low.png",
+        "low.exr",
+        "low-difference.png",
+    ];
+    assert_eq!(stdout.lines().count(), names.len(), "{stdout}");
+    for name in names {
+        assert!(stdout.contains(name), "{name} not reported: {stdout}");
+        let bytes = std::fs::read(out.join(name)).expect("written");
+        if name.ends_with("difference.png") {
+            assert_eq!(decode_png(&bytes).0, 32 + BAR_PANEL);
+        } else if name.ends_with(".png") {
+            assert_eq!(decode_png(&bytes).0, 32);
+        } else {
+            assert_eq!(decode_exr(bytes).1.len(), 32 * 32);
+        }
+    }
+    // the studio render is the library's, bit for bit
+    let s = RenderSettings {
+        env: Environment::Studio,
+        ..settings(32, 4, 0, Strategy::Mis)
+    };
+    let lib = render_measured(ggx_merl(), &s).expect("renders");
+    let (_, px) = decode_exr(std::fs::read(out.join("measured.exr")).expect("written"));
+    assert_eq!(px, lib.pixels);
+
+    // bad input: each error names what is wrong
+    let fail = |args: &[&str], needle: &str| {
+        let r = facetfit()
+            .arg("render")
+            .args(args)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .expect("runs");
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert!(!r.status.success(), "{args:?} succeeded");
+        assert!(err.contains(needle), "{args:?}: {err}");
+    };
+    let m = material.to_str().expect("utf-8");
+    fail(&[m, "--size", "2000"], "size = 2000");
+    fail(&[m, "--spp", "0"], "spp = 0");
+    fail(&["missing.binary"], "missing.binary");
+    let bad = dir.path().join("bad.json");
+    std::fs::write(&bad, "[{\"model\": \"ggx\", \"rho\": [0.1, 0.1]}]").expect("writes");
+    fail(&[m, "--fit", bad.to_str().expect("utf-8")], "item 0");
+    let fits = fits.to_str().expect("utf-8");
+    fail(&[m, "--fit", fits, "--model", "std"], "no fit of model std");
+}

@@ -6,8 +6,12 @@
 //! The sphere is convex and the environment distant, so a light direction below the local
 //! tangent plane is occluded (contributes 0) and nothing is traced further.
 //!
-//! Determinism: each pixel's random stream is a function of (seed, pixel index) only, and rows
-//! are independent, so the image is bit-identical for any rayon thread count.
+//! Determinism: each pixel's random streams are functions of (seed, pixel index) only, and rows
+//! are independent, so the image is bit-identical for any rayon thread count. A pixel has two
+//! streams: one for the sub-pixel positions and the light samples, one for the BRDF samples.
+//! The first draws the same numbers whatever the material, so renders of the measured table
+//! and of a model with the same seed share their positions and light directions, and their
+//! difference image shows the models' differences rather than independent noise.
 //!
 //! Owns: the camera, the pixel loop, the estimators. Must not touch: how a material samples or
 //! what the environment looks like (material.rs, env.rs).
@@ -50,9 +54,10 @@ fn mix(mut z: u64) -> u64 {
     z ^ (z >> 31)
 }
 
-/// The random stream of one pixel, a function of (seed, pixel index) only.
-fn pixel_rng(seed: u64, pixel: u64) -> Xoshiro256PlusPlus {
-    Xoshiro256PlusPlus::seed_from_u64(mix(seed ^ mix(pixel.wrapping_add(0x9E37_79B9_7F4A_7C15))))
+/// A random stream of one pixel, a function of (seed, pixel index, stream) only.
+fn pixel_rng(seed: u64, pixel: u64, stream: u64) -> Xoshiro256PlusPlus {
+    let key = mix(pixel.wrapping_mul(2).wrapping_add(stream) ^ 0x9E37_79B9_7F4A_7C15);
+    Xoshiro256PlusPlus::seed_from_u64(mix(seed ^ key))
 }
 
 /// The power heuristic's weight of a strategy with pdf `a` against one with pdf `b`, written as
@@ -93,14 +98,17 @@ fn contribution<M: Material>(
 }
 
 /// One estimate of the radiance reflected towards the camera at a point with world normal
-/// `n`, for the view (0, 0, 1).
+/// `n`, for the view (0, 0, 1): light samples from `light_rng`, BRDF samples from `bsdf_rng`.
 fn shade<M: Material>(
     m: &M,
     env: &EnvLight,
     strategy: Strategy,
     n: Vec3,
-    rng: &mut Xoshiro256PlusPlus,
+    light_rng: &mut Xoshiro256PlusPlus,
+    bsdf_rng: &mut Xoshiro256PlusPlus,
 ) -> [f64; 3] {
+    // drawn first, so the light stream advances the same way whatever the material does
+    let light_u: [f64; 3] = std::array::from_fn(|_| light_rng.random::<f64>());
     let (t, b) = tangents(n);
     let to_world = |v: Vec3| t * v.x + b * v.y + n * v.z;
     // the view (0, 0, 1) in the local frame
@@ -115,7 +123,7 @@ fn shade<M: Material>(
         }
     };
     if matches!(strategy, Strategy::Bsdf | Strategy::Mis) {
-        let i = m.sample(o, rng);
+        let i = m.sample(o, bsdf_rng);
         if i.z > 0.0 {
             let w = to_world(i).normalize();
             let pb = m.pdf(o, i);
@@ -129,11 +137,7 @@ fn shade<M: Material>(
         }
     }
     if matches!(strategy, Strategy::Light | Strategy::Mis) {
-        let w = env.sample(
-            rng.random::<f64>(),
-            rng.random::<f64>(),
-            rng.random::<f64>(),
-        );
+        let w = env.sample(light_u[0], light_u[1], light_u[2]);
         let i = Vec3::new(w.dot(t), w.dot(b), w.dot(n));
         if i.z > 0.0 {
             let pl = env.pdf(w);
@@ -166,7 +170,8 @@ pub(super) fn render<M: Material>(
         .for_each(|(y, row)| {
             for (x, px) in row.iter_mut().enumerate() {
                 let index = (y * width + x) as u64;
-                let mut rng = pixel_rng(seed, index);
+                let mut rng = pixel_rng(seed, index, 0);
+                let mut bsdf_rng = pixel_rng(seed, index, 1);
                 let mut sum = [0.0f64; 3];
                 let mut hits = 0u32;
                 for _ in 0..spp {
@@ -179,7 +184,7 @@ pub(super) fn render<M: Material>(
                     }
                     hits += 1;
                     let n = Vec3::new(wx, wy, (1.0 - r2).sqrt());
-                    let v = shade(m, env, strategy, n, &mut rng);
+                    let v = shade(m, env, strategy, n, &mut rng, &mut bsdf_rng);
                     for (s, c) in sum.iter_mut().zip(v) {
                         *s += c;
                     }
