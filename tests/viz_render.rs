@@ -189,7 +189,11 @@ fn a_specular_sphere_in_the_white_furnace_renders_its_quadrature_albedo() {
 
 /// Per-pixel noise variance of a render setting, from two seeds, and the pair's mean image.
 fn noise(render: &dyn Fn(u64) -> Image) -> (Vec<f64>, f64) {
-    let (a, b) = two_seeds(render);
+    noise_of(&two_seeds(render))
+}
+
+/// [`noise`] of a pair of renders.
+fn noise_of((a, b): &(Image, Image)) -> (Vec<f64>, f64) {
     let mut means = Vec::with_capacity(a.pixels.len());
     let mut var = 0.0;
     for (pa, pb) in a.pixels.iter().zip(&b.pixels) {
@@ -204,23 +208,21 @@ fn noise(render: &dyn Fn(u64) -> Image) -> (Vec<f64>, f64) {
 #[test]
 fn a_merl_table_written_from_a_model_renders_like_the_model() {
     // σ = 0.3: the nearest-cell lookup's binning (θh bins of ≤ 2°, θd and φd bins of 1°) is
-    // small against the lobe's width, so the two renders differ by less than 2 % of the mean
-    // beyond the noise (the allowance); measured here 0.2–0.5 %.
+    // small against the lobe's width, so the two renders differ by less than 2 % of the image
+    // mean (3 % of a block's) beyond the noise: the allowance. Measured: image means 0.3 %
+    // apart, blocks under 1.5 %, within their noise.
     let merl = ggx_merl();
     let p = ggx_params();
     let s = |seed| settings(48, 64, seed, Strategy::Mis);
-    let (mm, vm) = noise(&|seed| render_measured(merl, &s(seed)).expect("renders"));
-    let (ma, va) = noise(&|seed| render_model(&p, &s(seed)).expect("renders"));
+    let ra = two_seeds(&|seed| render_measured(merl, &s(seed)).expect("renders"));
+    let rb = two_seeds(&|seed| render_model(&p, &s(seed)).expect("renders"));
+    let ((mm, vm), (ma, va)) = (noise_of(&ra), noise_of(&rb));
     let n = mm.len() as f64;
     let (a, b) = (mm.iter().sum::<f64>() / n, ma.iter().sum::<f64>() / n);
     let se = ((vm + va) / (2.0 * n)).sqrt();
     eprintln!("measured {a:.5} model {b:.5} se {se:.2e}");
     assert!((a - b).abs() < K * se + 0.02 * b, "{a} vs {b} (se {se})");
     // and region by region: 12×12-pixel blocks, each block's noise from its own pixels
-    let (ra, rb) = (
-        two_seeds(&|seed| render_measured(merl, &s(seed)).expect("renders")),
-        two_seeds(&|seed| render_model(&p, &s(seed)).expect("renders")),
-    );
     let mut checked = 0;
     for by in 0..4 {
         for bx in 0..4 {
