@@ -77,16 +77,16 @@ fn power_weight(a: f64, b: f64) -> f64 {
 #[inline]
 fn contribution<M: Material>(
     m: &M,
+    view: &M::View,
     env: &EnvLight,
     i: Vec3,
     w: Vec3,
-    o: Vec3,
     scale: f64,
 ) -> [f64; 3] {
     if i.z <= 0.0 || !(scale > 0.0 && scale.is_finite()) {
         return [0.0; 3];
     }
-    let f = m.eval(i, o);
+    let f = m.eval(view, i);
     let l = env.radiance(w);
     let k = i.z * scale;
     let v: [f64; 3] = std::array::from_fn(|c| f[c] * l[c] * k);
@@ -116,6 +116,7 @@ fn shade<M: Material>(
     if o.z <= 0.0 {
         return [0.0; 3];
     }
+    let view = m.view(o);
     let mut out = [0.0; 3];
     let mut add = |v: [f64; 3]| {
         for (a, x) in out.iter_mut().zip(v) {
@@ -123,16 +124,16 @@ fn shade<M: Material>(
         }
     };
     if matches!(strategy, Strategy::Bsdf | Strategy::Mis) {
-        let i = m.sample(o, bsdf_rng);
+        let i = m.sample(&view, bsdf_rng);
         if i.z > 0.0 {
             let w = to_world(i).normalize();
-            let pb = m.pdf(o, i);
+            let pb = m.pdf(&view, i);
             let weight = match strategy {
                 Strategy::Mis => power_weight(pb, env.pdf(w)),
                 _ => 1.0,
             };
             if pb > 0.0 {
-                add(contribution(m, env, i, w, o, weight / pb));
+                add(contribution(m, &view, env, i, w, weight / pb));
             }
         }
     }
@@ -142,11 +143,11 @@ fn shade<M: Material>(
         if i.z > 0.0 {
             let pl = env.pdf(w);
             let weight = match strategy {
-                Strategy::Mis => power_weight(pl, m.pdf(o, i)),
+                Strategy::Mis => power_weight(pl, m.pdf(&view, i)),
                 _ => 1.0,
             };
             if pl > 0.0 {
-                add(contribution(m, env, i, w, o, weight / pl));
+                add(contribution(m, &view, env, i, w, weight / pl));
             }
         }
     }

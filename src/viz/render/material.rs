@@ -14,16 +14,22 @@ use crate::merl::Merl;
 use rand::{Rng, RngExt};
 use std::f64::consts::{FRAC_1_PI, PI};
 
-/// A BRDF with a sampler: f, a direction drawn for a view, and the pdf of any direction.
+/// A BRDF with a sampler: f, a direction drawn for a view, and the pdf of any direction. What
+/// depends on the view alone (Smith's Λ(o), the strategies' mixture weight) is computed once
+/// per sample position in [`Material::view`].
 pub(super) trait Material: Sync {
+    /// The per-view quantities.
+    type View;
+    /// Prepare the view `o` (o_z > 0).
+    fn view(&self, o: Vec3) -> Self::View;
     /// f(i, o) per channel (1/sr, no cosine); 0 at or below the horizon.
-    fn eval(&self, i: Vec3, o: Vec3) -> [f64; 3];
-    /// A light direction for the view `o` (o_z > 0). It may lie below the horizon (a wasted
-    /// sample, whose contribution is 0); its pdf is [`Material::pdf`].
-    fn sample<R: Rng>(&self, o: Vec3, rng: &mut R) -> Vec3;
-    /// The pdf w.r.t. solid angle of `i` under [`Material::sample`] for the view `o`, for i
-    /// above the horizon (0 below it).
-    fn pdf(&self, o: Vec3, i: Vec3) -> f64;
+    fn eval(&self, v: &Self::View, i: Vec3) -> [f64; 3];
+    /// A light direction for the view. It may lie below the horizon (a wasted sample, whose
+    /// contribution is 0); its pdf is [`Material::pdf`].
+    fn sample<R: Rng>(&self, v: &Self::View, rng: &mut R) -> Vec3;
+    /// The pdf w.r.t. solid angle of `i` under [`Material::sample`], for i above the horizon
+    /// (0 below it).
+    fn pdf(&self, v: &Self::View, i: Vec3) -> f64;
 }
 
 /// A cosine-weighted direction of the upper hemisphere, pdf i_z/π.
@@ -38,15 +44,21 @@ fn cosine_hemisphere(u1: f64, u2: f64) -> Vec3 {
 pub(super) struct Measured<'a>(pub &'a Merl);
 
 impl Material for Measured<'_> {
-    fn eval(&self, i: Vec3, o: Vec3) -> [f64; 3] {
-        self.0.lookup(i, o).unwrap_or([0.0; 3])
+    type View = Vec3;
+
+    fn view(&self, o: Vec3) -> Vec3 {
+        o
     }
 
-    fn sample<R: Rng>(&self, _o: Vec3, rng: &mut R) -> Vec3 {
+    fn eval(&self, o: &Vec3, i: Vec3) -> [f64; 3] {
+        self.0.lookup(i, *o).unwrap_or([0.0; 3])
+    }
+
+    fn sample<R: Rng>(&self, _o: &Vec3, rng: &mut R) -> Vec3 {
         cosine_hemisphere(rng.random::<f64>(), rng.random::<f64>())
     }
 
-    fn pdf(&self, _o: Vec3, i: Vec3) -> f64 {
+    fn pdf(&self, _o: &Vec3, i: Vec3) -> f64 {
         i.z.max(0.0) * FRAC_1_PI
     }
 }
@@ -71,77 +83,120 @@ fn mean(v: [f64; 3]) -> f64 {
 /// An analytic model with its own importance sampling.
 pub(super) struct Analytic(pub Model);
 
-impl Analytic {
-    /// The specular strategy's probability for the view `o`: diffuse albedo mean(ρ) against
-    /// the specular lobe's rough albedo, mean(ks·F(o_z)) for Cook–Torrance and
-    /// mean(A·F(o_z))·8I for Löw (∫ f_s cos dω_i ≈ 4A·F·∫S dω_h/π, with ∫S dω_h = 2πI).
-    fn share(&self, o: Vec3) -> f64 {
+/// The view of an analytic model: o, the specular strategy's probability, and Λ(o) for
+/// Cook–Torrance (0 for Löw, unused).
+pub(super) struct ModelView {
+    o: Vec3,
+    share: f64,
+    lambda_o: f64,
+}
+
+impl Material for Analytic {
+    type View = ModelView;
+
+    /// The specular strategy's probability: diffuse albedo mean(ρ) against the specular lobe's
+    /// rough albedo, mean(ks·F(o_z)) for Cook–Torrance and mean(A·F(o_z))·8I for Löw
+    /// (∫ f_s cos dω_i ≈ 4A·F·∫S dω_h/π, with ∫S dω_h = 2πI).
+    fn view(&self, o: Vec3) -> ModelView {
         match &self.0 {
             Model::CookTorrance(m) => {
                 let f = m.fresnel.eval(o.z);
                 let s = mean(std::array::from_fn(|c| m.ks[c] * f[c]));
-                specular_share(mean(m.rho), s)
+                ModelView {
+                    o,
+                    share: specular_share(mean(m.rho), s),
+                    lambda_o: m.dist.lambda(o),
+                }
             }
             Model::Low(m) => {
                 let f = m.fresnel.eval(o.z);
                 let s = mean(std::array::from_fn(|c| m.a[c] * f[c])) * 8.0 * m.lobe_integral();
-                specular_share(mean(m.rho), s)
+                ModelView {
+                    o,
+                    share: specular_share(mean(m.rho), s),
+                    lambda_o: 0.0,
+                }
             }
         }
     }
-}
 
-/// The half vector of the specular strategy of each model.
-fn sample_half<R: Rng>(model: &Model, o: Vec3, rng: &mut R) -> Vec3 {
-    match model {
-        Model::CookTorrance(CookTorrance { dist, .. }) => dist.sample_visible(o, rng),
-        Model::Low(l) => l.sample_lobe(rng.random::<f64>(), rng.random::<f64>()),
-    }
-}
-
-/// The pdf of that half vector.
-fn pdf_half(model: &Model, o: Vec3, h: Vec3) -> f64 {
-    match model {
-        Model::CookTorrance(CookTorrance { dist, .. }) => dist.pdf_visible(o, h),
-        Model::Low(l @ Low { .. }) => l.pdf_lobe(h),
-    }
-}
-
-impl Material for Analytic {
-    fn eval(&self, i: Vec3, o: Vec3) -> [f64; 3] {
-        self.0.eval(i, o)
+    /// `Model::eval`, with Λ(o) from the view for Cook–Torrance (the same value it computes).
+    fn eval(&self, v: &ModelView, i: Vec3) -> [f64; 3] {
+        let o = v.o;
+        match &self.0 {
+            Model::CookTorrance(m) => {
+                if i.z <= 0.0 || o.z <= 0.0 {
+                    return [0.0; 3];
+                }
+                let h = (i + o).normalize();
+                let spec = m.specular(i, o, h, m.dist.lambda(i), v.lambda_o);
+                std::array::from_fn(|c| m.rho[c] * FRAC_1_PI + m.ks[c] * spec[c])
+            }
+            Model::Low(m) => m.eval(i, o),
+        }
     }
 
-    fn sample<R: Rng>(&self, o: Vec3, rng: &mut R) -> Vec3 {
-        let p = self.share(o);
-        if rng.random::<f64>() < p {
-            let h = sample_half(&self.0, o, rng);
-            o.reflect(h)
+    fn sample<R: Rng>(&self, v: &ModelView, rng: &mut R) -> Vec3 {
+        if rng.random::<f64>() < v.share {
+            let h = match &self.0 {
+                Model::CookTorrance(CookTorrance { dist, .. }) => dist.sample_visible(v.o, rng),
+                Model::Low(l) => l.sample_lobe(rng.random::<f64>(), rng.random::<f64>()),
+            };
+            v.o.reflect(h)
         } else {
             cosine_hemisphere(rng.random::<f64>(), rng.random::<f64>())
         }
     }
 
-    fn pdf(&self, o: Vec3, i: Vec3) -> f64 {
+    fn pdf(&self, v: &ModelView, i: Vec3) -> f64 {
+        let (o, p) = (v.o, v.share);
         if i.z <= 0.0 || o.z <= 0.0 {
             return 0.0;
         }
-        let p = self.share(o);
         let diffuse = (1.0 - p) * i.z * FRAC_1_PI;
         if p == 0.0 {
             return diffuse;
         }
         // i = reflect(o, h) exactly when h = normalize(i + o) (i + o ≠ 0 above the horizon).
         let h = (i + o).normalize();
-        if o.dot(h) <= 0.0 {
+        let oh = o.dot(h);
+        if oh <= 0.0 {
             return diffuse;
         }
-        diffuse + p * pdf_reflected(pdf_half(&self.0, o, h), o, h)
+        let pdf_h = match &self.0 {
+            // the visible-normal pdf G1(o, h)·(o·h)·D(h)/o_z with G1 = 1/(1 + Λ(o))
+            Model::CookTorrance(CookTorrance { dist, .. }) => {
+                oh * dist.d(h) / ((1.0 + v.lambda_o) * o.z)
+            }
+            Model::Low(l @ Low { .. }) => l.pdf_lobe(h),
+        };
+        diffuse + p * pdf_reflected(pdf_h, o, h)
     }
 }
 
 #[cfg(test)]
 mod tests {
+    /// The cached-Λ(o) evaluation is `Model::eval` bit for bit, and the cached visible-normal
+    /// pdf is `pdf_visible`'s to rounding.
+    #[test]
+    fn the_view_cache_changes_no_value() {
+        let m = ModelParams::cook_torrance(ModelKind::Std, [0.1; 3], [1.0; 3], 1.5, 0.3, Some(2.5));
+        let a = Analytic(m.to_model().expect("valid"));
+        let Model::CookTorrance(ct) = a.0 else {
+            panic!("Cook–Torrance")
+        };
+        for (to, ti, pi) in [(10.0, 20.0, 180.0), (60.0, 55.0, 10.0), (85.0, 30.0, 90.0)] {
+            let o = Vec3::from_spherical_deg(to, 0.0);
+            let i = Vec3::from_spherical_deg(ti, pi);
+            let v = a.view(o);
+            assert_eq!(a.eval(&v, i), a.0.eval(i, o));
+            let h = (i + o).normalize();
+            let want = (1.0 - v.share) * i.z * FRAC_1_PI
+                + v.share * pdf_reflected(ct.dist.pdf_visible(o, h), o, h);
+            assert!((a.pdf(&v, i) - want).abs() <= 1e-14 * want);
+        }
+    }
+
     use super::*;
     use crate::brdf::ModelKind;
     use crate::brdf::ModelParams;
@@ -171,18 +226,19 @@ mod tests {
                 for b in 0..np {
                     let ph = (b as f64 + 0.5) * 2.0 * PI / np as f64;
                     let i = Vec3::new(st * ph.cos(), st * ph.sin(), ct);
-                    want += m.eval(i, o)[0] * ct;
+                    want += m.0.eval(i, o)[0] * ct;
                 }
             }
             want *= (1.0 / nt as f64) * (2.0 * PI / np as f64);
             let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(5);
             let n = 400_000;
             let (mut s, mut s2) = (0.0, 0.0);
+            let view = m.view(o);
             for _ in 0..n {
-                let i = m.sample(o, &mut rng);
-                let pdf = m.pdf(o, i);
+                let i = m.sample(&view, &mut rng);
+                let pdf = m.pdf(&view, i);
                 let v = if i.z > 0.0 && pdf > 0.0 {
-                    m.eval(i, o)[0] * i.z / pdf
+                    m.eval(&view, i)[0] * i.z / pdf
                 } else {
                     0.0
                 };
