@@ -189,7 +189,11 @@ fn a_specular_sphere_in_the_white_furnace_renders_its_quadrature_albedo() {
 
 /// Per-pixel noise variance of a render setting, from two seeds, and the pair's mean image.
 fn noise(render: &dyn Fn(u64) -> Image) -> (Vec<f64>, f64) {
-    let (a, b) = two_seeds(render);
+    noise_of(&two_seeds(render))
+}
+
+/// [`noise`] of a pair of renders.
+fn noise_of((a, b): &(Image, Image)) -> (Vec<f64>, f64) {
     let mut means = Vec::with_capacity(a.pixels.len());
     let mut var = 0.0;
     for (pa, pb) in a.pixels.iter().zip(&b.pixels) {
@@ -204,23 +208,21 @@ fn noise(render: &dyn Fn(u64) -> Image) -> (Vec<f64>, f64) {
 #[test]
 fn a_merl_table_written_from_a_model_renders_like_the_model() {
     // σ = 0.3: the nearest-cell lookup's binning (θh bins of ≤ 2°, θd and φd bins of 1°) is
-    // small against the lobe's width, so the two renders differ by less than 2 % of the mean
-    // beyond the noise (the allowance); measured here 0.2–0.5 %.
+    // small against the lobe's width, so the two renders differ by less than 2 % of the image
+    // mean (3 % of a block's) beyond the noise: the allowance. Measured: image means 0.3 %
+    // apart, blocks under 1.5 %, within their noise.
     let merl = ggx_merl();
     let p = ggx_params();
     let s = |seed| settings(48, 64, seed, Strategy::Mis);
-    let (mm, vm) = noise(&|seed| render_measured(merl, &s(seed)).expect("renders"));
-    let (ma, va) = noise(&|seed| render_model(&p, &s(seed)).expect("renders"));
+    let ra = two_seeds(&|seed| render_measured(merl, &s(seed)).expect("renders"));
+    let rb = two_seeds(&|seed| render_model(&p, &s(seed)).expect("renders"));
+    let ((mm, vm), (ma, va)) = (noise_of(&ra), noise_of(&rb));
     let n = mm.len() as f64;
     let (a, b) = (mm.iter().sum::<f64>() / n, ma.iter().sum::<f64>() / n);
     let se = ((vm + va) / (2.0 * n)).sqrt();
     eprintln!("measured {a:.5} model {b:.5} se {se:.2e}");
     assert!((a - b).abs() < K * se + 0.02 * b, "{a} vs {b} (se {se})");
     // and region by region: 12×12-pixel blocks, each block's noise from its own pixels
-    let (ra, rb) = (
-        two_seeds(&|seed| render_measured(merl, &s(seed)).expect("renders")),
-        two_seeds(&|seed| render_model(&p, &s(seed)).expect("renders")),
-    );
     let mut checked = 0;
     for by in 0..4 {
         for bx in 0..4 {
@@ -440,4 +442,92 @@ fn renders_are_bit_identical_for_any_thread_count() {
     assert_eq!(bits(&a.1), bits(&b.1));
     let other = render_model(&std, &RenderSettings { seed: 43, ..s }).expect("renders");
     assert_ne!(bits(&a.0), bits(&other), "the seed changes the streams");
+}
+
+fn facetfit() -> std::process::Command {
+    std::process::Command::new(env!("CARGO_BIN_EXE_facetfit"))
+}
+
+#[test]
+fn facetfit_render_writes_every_file_and_names_bad_input() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let material = dir.path().join("ggx.binary");
+    ggx_merl().write_file(&material).expect("writes");
+    // what `fit --json` prints: parameter sets with extra fields
+    let fits = dir.path().join("fits.json");
+    let mut ggx = serde_json::to_value(ggx_params()).expect("json");
+    ggx["eps"] = serde_json::json!(0.01);
+    ggx["preset"] = serde_json::json!("fast");
+    let low = serde_json::to_value(ModelParams::low([0.15; 3], [10.0; 3], 1.5, 100.0, 0.9))
+        .expect("json");
+    std::fs::write(&fits, serde_json::to_string(&[ggx, low]).expect("json")).expect("writes");
+    let out = dir.path().join("renders");
+    let run = facetfit()
+        .arg("render")
+        .arg(&material)
+        .arg("--fit")
+        .arg(&fits)
+        .args(["--size", "32", "--spp", "4", "--env", "studio", "--out"])
+        .arg(&out)
+        .output()
+        .expect("runs");
+    let stdout = String::from_utf8_lossy(&run.stdout);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let names = [
+        "measured.png",
+        "measured.exr",
+        "ggx.png",
+        "ggx.exr",
+        "ggx-difference.png",
+        "low.png",
+        "low.exr",
+        "low-difference.png",
+    ];
+    assert_eq!(stdout.lines().count(), names.len(), "{stdout}");
+    for name in names {
+        assert!(stdout.contains(name), "{name} not reported: {stdout}");
+        let bytes = std::fs::read(out.join(name)).expect("written");
+        if name.ends_with("difference.png") {
+            assert_eq!(decode_png(&bytes).0, 32 + BAR_PANEL);
+        } else if name.ends_with(".png") {
+            assert_eq!(decode_png(&bytes).0, 32);
+        } else {
+            assert_eq!(decode_exr(bytes).1.len(), 32 * 32);
+        }
+    }
+    // the studio render is the library's, bit for bit
+    let s = RenderSettings {
+        env: Environment::Studio,
+        ..settings(32, 4, 0, Strategy::Mis)
+    };
+    let lib = render_measured(ggx_merl(), &s).expect("renders");
+    let (_, px) = decode_exr(std::fs::read(out.join("measured.exr")).expect("written"));
+    assert_eq!(px, lib.pixels);
+
+    // bad input: each error names what is wrong
+    let fail = |args: &[&str], needle: &str| {
+        let r = facetfit()
+            .arg("render")
+            .args(args)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .expect("runs");
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert!(!r.status.success(), "{args:?} succeeded");
+        assert!(err.contains(needle), "{args:?}: {err}");
+    };
+    let m = material.to_str().expect("utf-8");
+    fail(&[m, "--size", "2000"], "size = 2000");
+    fail(&[m, "--spp", "0"], "spp = 0");
+    fail(&["missing.binary"], "missing.binary");
+    let bad = dir.path().join("bad.json");
+    std::fs::write(&bad, "[{\"model\": \"ggx\", \"rho\": [0.1, 0.1]}]").expect("writes");
+    fail(&[m, "--fit", bad.to_str().expect("utf-8")], "item 0");
+    let fits = fits.to_str().expect("utf-8");
+    fail(&[m, "--fit", fits, "--model", "std"], "no fit of model std");
 }
