@@ -527,7 +527,10 @@ fn facetfit_render_writes_every_file_and_names_bad_input() {
     fail(&["missing.binary"], "missing.binary");
     let bad = dir.path().join("bad.json");
     std::fs::write(&bad, "[{\"model\": \"ggx\", \"rho\": [0.1, 0.1]}]").expect("writes");
-    fail(&[m, "--fit", bad.to_str().expect("utf-8")], "item 0");
+    fail(&[m, "--fit", bad.to_str().expect("utf-8")], "fit 1");
     let fits = fits.to_str().expect("utf-8");
-    fail(&[m, "--fit", fits, "--model", "std"], "no fit of model std");
+    fail(
+        &[m, "--fit", fits, "--model", "std"],
+        "no fit of the model(s) asked for (std)",
+    );
 }

@@ -12,10 +12,10 @@ use super::cache::{self, Freshness, Key};
 use super::error::{ApiError, Query};
 use super::pictures::{StoredFit, material_name, on_pool};
 use super::renders::RenderQuery;
-use crate::brdf::{ModelKind, ModelParams};
+use crate::brdf::ModelKind;
 use crate::fit::Preset;
 use crate::store::FitFilter;
-use crate::viz::html::{self, IndexMaterial, Report, ReportFit, cell};
+use crate::viz::html::{self, IndexMaterial, Report, ReportFit};
 use crate::viz::summary::{self, Metric, MetricRow};
 use axum::extract::{Path, State};
 use axum::http::HeaderMap;
@@ -200,42 +200,6 @@ summary_route!(
     "RMSE per material for each model (the best stored fit of each), PNG"
 );
 
-/// A model's parameters as the report's (name, value) cells.
-pub fn param_cells(p: &ModelParams) -> Vec<(String, String)> {
-    let rgb = |v: &[f64; 3]| format!("{}, {}, {}", cell(v[0]), cell(v[1]), cell(v[2]));
-    let mut out = vec![("ρ".to_string(), rgb(&p.rho))];
-    if let Some(ks) = &p.ks {
-        out.push(("ρs".into(), rgb(ks)));
-    }
-    if let Some(a) = &p.a {
-        out.push(("A".into(), rgb(a)));
-    }
-    if let Some(ni) = p.ni {
-        out.push(("ni".into(), cell(ni)));
-    }
-    if let Some(eta) = &p.eta {
-        out.push(("η".into(), rgb(eta)));
-    }
-    if let Some(kappa) = &p.kappa {
-        out.push(("κ".into(), rgb(kappa)));
-    }
-    if let Some(s) = p.sigma {
-        out.push(("σ".into(), cell(s)));
-    }
-    match (p.model, p.gamma) {
-        (ModelKind::Low, _) => {}
-        (_, Some(g)) => out.push(("γ".into(), cell(g))),
-        (_, None) => out.push(("γ".into(), "∞".into())),
-    }
-    if let Some(b) = p.b {
-        out.push(("B".into(), cell(b)));
-    }
-    if let Some(c) = p.c {
-        out.push(("C".into(), cell(c)));
-    }
-    out
-}
-
 /// Query of a material's page: which fits, and the renders' settings.
 #[derive(Debug, Deserialize, IntoParams)]
 #[into_params(parameter_in = Query)]
@@ -305,7 +269,7 @@ pub async fn report_html(
             preset: f.row.preset.clone(),
             eps: f.row.eps,
             rmse: f.row.rmse,
-            params: param_cells(&f.params),
+            params: html::param_cells(&f.params),
             curves_href: format!("/v1/fits/{}/plot.svg", f.row.id),
             curves_json_href: Some(format!("/v1/fits/{}/curves.json", f.row.id)),
             render_href: format!("/v1/fits/{}/render.png{suffix}", f.row.id),
@@ -316,7 +280,7 @@ pub async fn report_html(
         material: name,
         sha256: sha.clone(),
         measured_render_href: format!("/v1/materials/{sha}/render.png{suffix}"),
-        render_settings: super::renders::describe(&settings),
+        render_settings: html::describe_settings(&settings),
         fits,
         links: vec![
             ("all materials".into(), "/".into()),

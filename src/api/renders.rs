@@ -71,14 +71,6 @@ impl RenderQuery {
     }
 }
 
-/// The settings in words, for pages.
-pub fn describe(s: &RenderSettings) -> String {
-    format!(
-        "{0}×{0} pixels, {1} samples per pixel, the {2} environment, seed {3}",
-        s.size, s.spp, s.env, s.seed
-    )
-}
-
 fn settings_part(s: &RenderSettings) -> String {
     format!(
         "size={} spp={} env={} seed={}",

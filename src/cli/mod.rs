@@ -12,6 +12,7 @@ pub mod info;
 pub mod plot;
 pub mod progress;
 pub mod render;
+pub mod report;
 pub mod score;
 pub mod serve;
 pub mod synth;
@@ -45,6 +46,8 @@ pub enum Command {
     Bench(bench::BenchArgs),
     /// Write a fit's in-plane curves against the measured table (SVG, PNG, JSON).
     Plot(plot::PlotArgs),
+    /// Write a material's page (parameters, curves, renders and differences) as files.
+    Report(report::ReportArgs),
     /// Run the HTTP fitting service.
     Serve(serve::ServeArgs),
 }
@@ -60,6 +63,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Render(a) => render::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Plot(a) => plot::run(a),
+        Command::Report(a) => report::run(a),
         Command::Serve(a) => serve::run(a),
     }
 }

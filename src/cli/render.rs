@@ -9,13 +9,46 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use anyhow::{Context, bail};
+use anyhow::Context;
 
-use crate::brdf::{ModelKind, ModelParams};
+use super::fitfile::{self, FitEntry};
+use crate::brdf::ModelKind;
 use crate::merl::Merl;
 use crate::viz::difference::difference_png;
 use crate::viz::image::{Image, encode_exr, encode_png};
 use crate::viz::render::{Environment, RenderSettings, TONE_MAP, render_measured, render_model};
+
+/// The render settings' flags, shared with `report`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct RenderFlags {
+    /// Image width and height in pixels, in [16, 1024].
+    #[arg(long, default_value_t = RenderSettings::default().size)]
+    pub size: u32,
+    /// Samples per pixel, in [1, 1024].
+    #[arg(long, default_value_t = RenderSettings::default().spp)]
+    pub spp: u32,
+    /// The lighting.
+    #[arg(long, value_enum, default_value_t)]
+    pub env: Environment,
+    /// Seed of the per-pixel random streams.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+}
+
+impl RenderFlags {
+    /// The settings, bounds checked.
+    pub fn settings(&self) -> anyhow::Result<RenderSettings> {
+        let s = RenderSettings {
+            size: self.size,
+            spp: self.spp,
+            env: self.env,
+            seed: self.seed,
+            ..RenderSettings::default()
+        };
+        s.check()?;
+        Ok(s)
+    }
+}
 
 /// Arguments of `facetfit render`.
 #[derive(Debug, clap::Args)]
@@ -32,60 +65,30 @@ pub struct RenderArgs {
     /// Render only these models of the fit file (comma-separated: std, ggx, beckmann, low).
     #[arg(long, value_delimiter = ',', requires = "fit")]
     pub model: Vec<ModelKind>,
-    /// Image width and height in pixels, in [16, 1024].
-    #[arg(long, default_value_t = RenderSettings::default().size)]
-    pub size: u32,
-    /// Samples per pixel, in [1, 1024].
-    #[arg(long, default_value_t = RenderSettings::default().spp)]
-    pub spp: u32,
-    /// The lighting.
-    #[arg(long, value_enum, default_value_t)]
-    pub env: Environment,
-    /// Seed of the per-pixel random streams.
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
+    /// Size, samples, environment, seed.
+    #[command(flatten)]
+    pub render: RenderFlags,
     /// Output directory (created if missing).
     #[arg(short = 'o', long = "out")]
     pub out: PathBuf,
 }
 
-/// The parameter sets of a fit file, each with the name its files get. Extra fields of
-/// `fit --json` (eps, rmse, options, …) are ignored.
-fn read_fits(path: &Path, only: &[ModelKind]) -> anyhow::Result<Vec<(String, ModelParams)>> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    let value: serde_json::Value =
-        serde_json::from_str(&text).with_context(|| format!("{} is not JSON", path.display()))?;
-    let items = match value {
-        serde_json::Value::Array(a) => a,
-        v => vec![v],
-    };
-    if items.is_empty() {
-        bail!("{}: no parameter sets in the array", path.display());
-    }
-    let mut out: Vec<(String, ModelParams)> = Vec::new();
-    for (k, item) in items.into_iter().enumerate() {
-        let p: ModelParams = serde_json::from_value(item)
-            .with_context(|| format!("{}: item {k} is not a parameter set", path.display()))?;
-        p.to_model()
-            .with_context(|| format!("{}: item {k} ({})", path.display(), p.model))?;
-        if !only.is_empty() && !only.contains(&p.model) {
-            continue;
-        }
-        let n = out.iter().filter(|(_, q)| q.model == p.model).count();
-        let name = if n == 0 {
-            p.model.name().to_string()
+/// The file stem of each fit: its model's name, numbered from the second fit of a model on
+/// (`ggx`, `ggx-2`).
+pub fn stems(fits: &[FitEntry]) -> Vec<String> {
+    let mut out: Vec<String> = Vec::new();
+    for (k, f) in fits.iter().enumerate() {
+        let n = fits[..k]
+            .iter()
+            .filter(|g| g.params.model == f.params.model)
+            .count();
+        out.push(if n == 0 {
+            f.params.model.name().to_string()
         } else {
-            format!("{}-{}", p.model.name(), n + 1)
-        };
-        out.push((name, p));
+            format!("{}-{}", f.params.model.name(), n + 1)
+        });
     }
-    for m in only {
-        if !out.iter().any(|(_, p)| p.model == *m) {
-            bail!("{}: no fit of model {m} in the file", path.display());
-        }
-    }
-    Ok(out)
+    out
 }
 
 fn write(dir: &Path, name: &str, bytes: &[u8], secs: f64) -> anyhow::Result<()> {
@@ -106,40 +109,45 @@ fn write_render(dir: &Path, stem: &str, img: &Image, secs: f64) -> anyhow::Resul
     write(dir, &format!("{stem}.exr"), &encode_exr(img)?, secs)
 }
 
-/// Run `facetfit render`.
-pub fn run(args: RenderArgs) -> anyhow::Result<()> {
-    let settings = RenderSettings {
-        size: args.size,
-        spp: args.spp,
-        env: args.env,
-        seed: args.seed,
-        ..RenderSettings::default()
-    };
-    settings.check()?;
-    let fits = match &args.fit {
-        Some(p) => read_fits(p, &args.model)?,
-        None => Vec::new(),
-    };
-    let merl =
-        Merl::from_file(&args.file).with_context(|| format!("reading {}", args.file.display()))?;
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("cannot create {}", args.out.display()))?;
+/// Render the measured table and each fit into `dir`: `measured.png/.exr`, and per fit
+/// `<stem>.png/.exr` and `<stem>-difference.png`.
+pub fn render_all(
+    merl: &Merl,
+    fits: &[FitEntry],
+    settings: &RenderSettings,
+    dir: &Path,
+) -> anyhow::Result<()> {
     let t = Instant::now();
-    let measured = render_measured(&merl, &settings)?;
-    write_render(&args.out, "measured", &measured, t.elapsed().as_secs_f64())?;
-    for (name, p) in &fits {
+    let measured = render_measured(merl, settings)?;
+    write_render(dir, "measured", &measured, t.elapsed().as_secs_f64())?;
+    for (fit, name) in fits.iter().zip(stems(fits)) {
         let t = Instant::now();
-        let img = render_model(p, &settings).with_context(|| format!("rendering {name}"))?;
+        let img =
+            render_model(&fit.params, settings).with_context(|| format!("rendering {name}"))?;
         let secs = t.elapsed().as_secs_f64();
-        write_render(&args.out, name, &img, secs)?;
+        write_render(dir, &name, &img, secs)?;
         let t = Instant::now();
         let diff = difference_png(&img, &measured)?;
         write(
-            &args.out,
+            dir,
             &format!("{name}-difference.png"),
             &diff,
             t.elapsed().as_secs_f64(),
         )?;
     }
     Ok(())
+}
+
+/// Run `facetfit render`.
+pub fn run(args: RenderArgs) -> anyhow::Result<()> {
+    let settings = args.render.settings()?;
+    let fits = match &args.fit {
+        Some(p) => fitfile::read(p, &args.model)?,
+        None => Vec::new(),
+    };
+    let merl =
+        Merl::from_file(&args.file).with_context(|| format!("reading {}", args.file.display()))?;
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("cannot create {}", args.out.display()))?;
+    render_all(&merl, &fits, &settings, &args.out)
 }

@@ -6,6 +6,8 @@
 //!
 //! Owns: the pages' markup and escaping. Must not touch: how the pictures are made.
 
+use crate::brdf::{ModelKind, ModelParams};
+use crate::viz::render::RenderSettings;
 use std::fmt::Write;
 
 /// Escape text for HTML content and attribute values.
@@ -90,6 +92,50 @@ pub fn cell(x: f64) -> String {
     } else {
         format!("{}", (x * 1e4).round() / 1e4)
     }
+}
+
+/// A model's parameters as the report's (name, value) cells.
+pub fn param_cells(p: &ModelParams) -> Vec<(String, String)> {
+    let rgb = |v: &[f64; 3]| format!("{}, {}, {}", cell(v[0]), cell(v[1]), cell(v[2]));
+    let mut out = vec![("ρ".to_string(), rgb(&p.rho))];
+    if let Some(ks) = &p.ks {
+        out.push(("ρs".into(), rgb(ks)));
+    }
+    if let Some(a) = &p.a {
+        out.push(("A".into(), rgb(a)));
+    }
+    if let Some(ni) = p.ni {
+        out.push(("ni".into(), cell(ni)));
+    }
+    if let Some(eta) = &p.eta {
+        out.push(("η".into(), rgb(eta)));
+    }
+    if let Some(kappa) = &p.kappa {
+        out.push(("κ".into(), rgb(kappa)));
+    }
+    if let Some(s) = p.sigma {
+        out.push(("σ".into(), cell(s)));
+    }
+    match (p.model, p.gamma) {
+        (ModelKind::Low, _) => {}
+        (_, Some(g)) => out.push(("γ".into(), cell(g))),
+        (_, None) => out.push(("γ".into(), "∞".into())),
+    }
+    if let Some(b) = p.b {
+        out.push(("B".into(), cell(b)));
+    }
+    if let Some(c) = p.c {
+        out.push(("C".into(), cell(c)));
+    }
+    out
+}
+
+/// Render settings in words, for pages.
+pub fn describe_settings(s: &RenderSettings) -> String {
+    format!(
+        "{0}×{0} pixels, {1} samples per pixel, the {2} environment, seed {3}",
+        s.size, s.spp, s.env, s.seed
+    )
 }
 
 /// The material's page.

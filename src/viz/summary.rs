@@ -257,6 +257,11 @@ fn draw_bench<DB: DrawingBackend>(
             presets.push(&p.preset);
         }
     }
+    // the legend goes in the first panel with points
+    let legend_panel = MODELS
+        .iter()
+        .position(|(m, _)| points.iter().any(|p| p.model == *m))
+        .unwrap_or(0);
     for (c, (panel, (model, _))) in root.split_evenly((1, 4)).iter().zip(MODELS).enumerate() {
         let mut chart = ChartBuilder::on(panel)
             .caption(model, (font::FAMILY, 15).into_font())
@@ -290,13 +295,13 @@ fn draw_bench<DB: DrawingBackend>(
             let series = chart
                 .draw_series(xy.into_iter().map(|p| Circle::new(p, 3, colour.filled())))
                 .map_err(encode)?;
-            if c == 0 {
+            if c == legend_panel {
                 series
                     .label(*preset)
                     .legend(move |(x, y)| Circle::new((x + 8, y), 4, colour.filled()));
             }
         }
-        if c == 0 {
+        if c == legend_panel {
             chart
                 .configure_series_labels()
                 .position(SeriesLabelPosition::UpperRight)
