@@ -171,9 +171,7 @@ pub async fn get_fit(
     State(st): State<AppState>,
     Path(id): Path<String>,
 ) -> Result<Json<Fit>, ApiError> {
-    let n = id.parse::<i64>().ok().filter(|n| *n > 0).ok_or_else(|| {
-        ApiError::not_found(format!("no fit '{id}': fit ids are positive integers"))
-    })?;
+    let n = super::pictures::fit_id(&id)?;
     let row = st
         .store
         .get_fit(n)

@@ -288,21 +288,7 @@ pub async fn report_html(
             ("its fits (JSON)".into(), format!("/v1/fits?material={sha}")),
         ],
     };
-    let html = html::report(&page);
-    let key = Key::of(&["report", &html]);
-    if st.pictures.not_modified(&headers, &key) {
-        return Ok(cache::not_modified(
-            "text/html; charset=utf-8",
-            &key,
-            Freshness::Revalidate,
-        ));
-    }
-    Ok(cache::response(
-        std::sync::Arc::new(html.into_bytes()),
-        "text/html; charset=utf-8",
-        &key,
-        Freshness::Revalidate,
-    ))
+    Ok(page_response(&st, &headers, "report", html::report(&page)))
 }
 
 /// The index page: every stored material (newest first, up to 500) linked to its page.
@@ -331,19 +317,26 @@ pub async fn index(State(st): State<AppState>, headers: HeaderMap) -> Result<Res
             fits,
         });
     }
-    let html = html::index(&materials, total);
-    let key = Key::of(&["index", &html]);
-    if st.pictures.not_modified(&headers, &key) {
-        return Ok(cache::not_modified(
-            "text/html; charset=utf-8",
-            &key,
-            Freshness::Revalidate,
-        ));
+    Ok(page_response(
+        &st,
+        &headers,
+        "index",
+        html::index(&materials, total),
+    ))
+}
+
+/// A page's response: its `ETag` hashes the markup, so a client revalidating an unchanged page
+/// gets a 304.
+fn page_response(st: &AppState, headers: &HeaderMap, kind: &str, html: String) -> Response {
+    const HTML: &str = "text/html; charset=utf-8";
+    let key = Key::of(&[kind, &html]);
+    if st.pictures.not_modified(headers, &key) {
+        return cache::not_modified(HTML, &key, Freshness::Revalidate);
     }
-    Ok(cache::response(
+    cache::response(
         std::sync::Arc::new(html.into_bytes()),
-        "text/html; charset=utf-8",
+        HTML,
         &key,
         Freshness::Revalidate,
-    ))
+    )
 }

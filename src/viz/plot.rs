@@ -58,29 +58,60 @@ pub const INCIDENCE_COLOURS: [RGBColor; 3] = [
 /// (a grazing model value, say) does not squeeze the rest of the plot.
 const LOG_DECADES: f64 = 6.0;
 
-/// The plot as an SVG document.
-pub fn curves_svg(curves: &Curves, scale: Scale) -> Result<String, VizError> {
+/// A figure drawn once by code generic over the plotters backend, so its SVG and its PNG
+/// show the same thing.
+pub(crate) trait Figure {
+    /// Width and height in pixels (SVG user units and PNG pixels alike).
+    fn size(&self) -> (u32, u32);
+    /// Draw onto `root`.
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), VizError>;
+}
+
+/// A figure as an SVG document.
+pub(crate) fn svg_of(figure: &impl Figure) -> Result<String, VizError> {
     // plotters lays text out (legend boxes, centred captions) with the registered font
     font::register()?;
     let mut out = String::new();
     {
-        let root = SVGBackend::with_string(&mut out, SIZE).into_drawing_area();
-        draw_curves(&root, curves, scale)?;
+        let root = SVGBackend::with_string(&mut out, figure.size()).into_drawing_area();
+        figure.draw(&root)?;
         root.present().map_err(encode)?;
     }
     Ok(out)
 }
 
-/// The plot as a PNG, its text drawn with the embedded font.
-pub fn curves_png(curves: &Curves, scale: Scale) -> Result<Vec<u8>, VizError> {
+/// A figure as a PNG, its text drawn with the embedded font.
+pub(crate) fn png_of(figure: &impl Figure) -> Result<Vec<u8>, VizError> {
     font::register()?;
-    let mut buf = vec![0u8; SIZE.0 as usize * SIZE.1 as usize * 3];
+    let (w, h) = figure.size();
+    let mut buf = vec![0u8; w as usize * h as usize * 3];
     {
-        let root = BitMapBackend::with_buffer(&mut buf, SIZE).into_drawing_area();
-        draw_curves(&root, curves, scale)?;
+        let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
+        figure.draw(&root)?;
         root.present().map_err(encode)?;
     }
-    image::encode_png_rgb8(SIZE.0, SIZE.1, &buf)
+    image::encode_png_rgb8(w, h, &buf)
+}
+
+struct CurvesFigure<'a>(&'a Curves, Scale);
+
+impl Figure for CurvesFigure<'_> {
+    fn size(&self) -> (u32, u32) {
+        SIZE
+    }
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), VizError> {
+        draw_curves(root, self.0, self.1)
+    }
+}
+
+/// The plot as an SVG document.
+pub fn curves_svg(curves: &Curves, scale: Scale) -> Result<String, VizError> {
+    svg_of(&CurvesFigure(curves, scale))
+}
+
+/// The plot as a PNG, its text drawn with the embedded font.
+pub fn curves_png(curves: &Curves, scale: Scale) -> Result<Vec<u8>, VizError> {
+    png_of(&CurvesFigure(curves, scale))
 }
 
 /// A drawing error as a [`VizError`].

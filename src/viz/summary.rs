@@ -5,8 +5,8 @@
 //! Owns: the layout of these plots. Must not touch: where the rows come from (the store or
 //! `bench` gather them).
 
-use super::plot::{Axis, Scale, encode};
-use super::{VizError, font, image};
+use super::plot::{Axis, Figure, Scale, encode, png_of, svg_of};
+use super::{VizError, font};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use serde::Serialize;
@@ -92,31 +92,39 @@ fn summary_size(n: usize) -> (u32, u32) {
     (900, 110 + 24 * n.max(1) as u32)
 }
 
+struct SummaryFigure<'a> {
+    rows: &'a [MetricRow],
+    names: Vec<String>,
+    metric: Metric,
+    title: &'a str,
+}
+
+impl Figure for SummaryFigure<'_> {
+    fn size(&self) -> (u32, u32) {
+        summary_size(self.names.len())
+    }
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), VizError> {
+        draw_summary(root, self.rows, &self.names, self.metric, self.title)
+    }
+}
+
+fn summary_figure<'a>(rows: &'a [MetricRow], metric: Metric, title: &'a str) -> SummaryFigure<'a> {
+    SummaryFigure {
+        rows,
+        names: materials(rows),
+        metric,
+        title,
+    }
+}
+
 /// The summary plot as SVG. `title` says what the rows are (filters, preset).
 pub fn summary_svg(rows: &[MetricRow], metric: Metric, title: &str) -> Result<String, VizError> {
-    font::register()?;
-    let mut out = String::new();
-    {
-        let names = materials(rows);
-        let root = SVGBackend::with_string(&mut out, summary_size(names.len())).into_drawing_area();
-        draw_summary(&root, rows, &names, metric, title)?;
-        root.present().map_err(encode)?;
-    }
-    Ok(out)
+    svg_of(&summary_figure(rows, metric, title))
 }
 
 /// The summary plot as PNG.
 pub fn summary_png(rows: &[MetricRow], metric: Metric, title: &str) -> Result<Vec<u8>, VizError> {
-    font::register()?;
-    let names = materials(rows);
-    let size = summary_size(names.len());
-    let mut buf = vec![0u8; size.0 as usize * size.1 as usize * 3];
-    {
-        let root = BitMapBackend::with_buffer(&mut buf, size).into_drawing_area();
-        draw_summary(&root, rows, &names, metric, title)?;
-        root.present().map_err(encode)?;
-    }
-    image::encode_png_rgb8(size.0, size.1, &buf)
+    png_of(&summary_figure(rows, metric, title))
 }
 
 /// The distinct materials, sorted by name (the rows from top to bottom).
@@ -214,28 +222,25 @@ fn draw_summary<DB: DrawingBackend>(
 /// `bench`'s plot size.
 pub const BENCH_SIZE: (u32, u32) = (1200, 420);
 
+struct BenchFigure<'a>(&'a [BenchPoint]);
+
+impl Figure for BenchFigure<'_> {
+    fn size(&self) -> (u32, u32) {
+        BENCH_SIZE
+    }
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), VizError> {
+        draw_bench(root, self.0)
+    }
+}
+
 /// `bench`'s wall time against ε as SVG.
 pub fn bench_svg(points: &[BenchPoint]) -> Result<String, VizError> {
-    font::register()?;
-    let mut out = String::new();
-    {
-        let root = SVGBackend::with_string(&mut out, BENCH_SIZE).into_drawing_area();
-        draw_bench(&root, points)?;
-        root.present().map_err(encode)?;
-    }
-    Ok(out)
+    svg_of(&BenchFigure(points))
 }
 
 /// `bench`'s wall time against ε as PNG.
 pub fn bench_png(points: &[BenchPoint]) -> Result<Vec<u8>, VizError> {
-    font::register()?;
-    let mut buf = vec![0u8; BENCH_SIZE.0 as usize * BENCH_SIZE.1 as usize * 3];
-    {
-        let root = BitMapBackend::with_buffer(&mut buf, BENCH_SIZE).into_drawing_area();
-        draw_bench(&root, points)?;
-        root.present().map_err(encode)?;
-    }
-    image::encode_png_rgb8(BENCH_SIZE.0, BENCH_SIZE.1, &buf)
+    png_of(&BenchFigure(points))
 }
 
 fn draw_bench<DB: DrawingBackend>(
