@@ -9,14 +9,14 @@
 //! which the expected values cancel. Bounds are 4.5 standard errors (a false failure about
 //! once in 10⁵ runs per check) plus, where stated, an allowance for a deterministic error.
 
-use facetfit::brdf::{ModelKind, ModelParams, Vec3};
+use facetfit::brdf::{ModelKind, ModelParams, Smith, Vec3};
 use facetfit::merl::{Merl, SynthOptions};
 use facetfit::viz::VizError;
 use facetfit::viz::difference::{BAR_PANEL, difference_png};
 use facetfit::viz::image::{Image, encode_exr, encode_png};
 use facetfit::viz::render::{
     BACKGROUND, EnvLight, Environment, RenderSettings, Strategy, TONE_MAP, image_to_world,
-    render_measured, render_measured_in, render_model, render_model_in,
+    render_measured, render_measured_in, render_model, render_model_in, render_model_with,
 };
 use std::f64::consts::PI;
 use std::sync::OnceLock;
@@ -458,6 +458,7 @@ fn facetfit_render_writes_every_file_and_names_bad_input() {
     let mut ggx = serde_json::to_value(ggx_params()).expect("json");
     ggx["eps"] = serde_json::json!(0.01);
     ggx["preset"] = serde_json::json!("fast");
+    ggx["options"] = serde_json::json!({"smith": "height-correlated", "seed": 0});
     let low = serde_json::to_value(ModelParams::low([0.15; 3], [10.0; 3], 1.5, 100.0, 0.9))
         .expect("json");
     std::fs::write(&fits, serde_json::to_string(&[ggx, low]).expect("json")).expect("writes");
@@ -507,6 +508,11 @@ fn facetfit_render_writes_every_file_and_names_bad_input() {
     let lib = render_measured(ggx_merl(), &s).expect("renders");
     let (_, px) = decode_exr(std::fs::read(out.join("measured.exr")).expect("written"));
     assert_eq!(px, lib.pixels);
+    // the fit's options.smith is honoured
+    let lib = render_model_with(&ggx_params(), Smith::HeightCorrelated, &s).expect("renders");
+    let (_, px) = decode_exr(std::fs::read(out.join("ggx.exr")).expect("written"));
+    assert_eq!(px, lib.pixels);
+    assert_ne!(px, render_model(&ggx_params(), &s).expect("renders").pixels);
 
     // bad input: each error names what is wrong
     let fail = |args: &[&str], needle: &str| {
@@ -528,6 +534,12 @@ fn facetfit_render_writes_every_file_and_names_bad_input() {
     let bad = dir.path().join("bad.json");
     std::fs::write(&bad, "[{\"model\": \"ggx\", \"rho\": [0.1, 0.1]}]").expect("writes");
     fail(&[m, "--fit", bad.to_str().expect("utf-8")], "item 0");
+    std::fs::write(
+        &bad,
+        "{\"model\": \"ggx\", \"options\": {\"smith\": \"tilted\"}}",
+    )
+    .expect("writes");
+    fail(&[m, "--fit", bad.to_str().expect("utf-8")], "options.smith");
     let fits = fits.to_str().expect("utf-8");
     fail(&[m, "--fit", fits, "--model", "std"], "no fit of model std");
 }

@@ -11,11 +11,22 @@ use std::time::Instant;
 
 use anyhow::{Context, bail};
 
-use crate::brdf::{ModelKind, ModelParams};
+use crate::brdf::{ModelKind, ModelParams, Smith};
+use crate::fit::SmithForm;
 use crate::merl::Merl;
 use crate::viz::difference::difference_png;
 use crate::viz::image::{Image, encode_exr, encode_png};
-use crate::viz::render::{Environment, RenderSettings, TONE_MAP, render_measured, render_model};
+use crate::viz::render::{
+    Environment, RenderSettings, TONE_MAP, render_measured, render_model_with,
+};
+
+/// One fit to render: the name its files get, its parameters and the Smith form it was fitted
+/// with.
+struct Fit {
+    name: String,
+    params: ModelParams,
+    smith: Smith,
+}
 
 /// Arguments of `facetfit render`.
 #[derive(Debug, clap::Args)]
@@ -49,9 +60,9 @@ pub struct RenderArgs {
     pub out: PathBuf,
 }
 
-/// The parameter sets of a fit file, each with the name its files get. Extra fields of
-/// `fit --json` (eps, rmse, options, …) are ignored.
-fn read_fits(path: &Path, only: &[ModelKind]) -> anyhow::Result<Vec<(String, ModelParams)>> {
+/// The parameter sets of a fit file, each with the name its files get. Of the extra fields of
+/// `fit --json` (eps, rmse, options, …) only `options.smith` is read (absent: separable).
+fn read_fits(path: &Path, only: &[ModelKind]) -> anyhow::Result<Vec<Fit>> {
     let text =
         std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
     let value: serde_json::Value =
@@ -63,25 +74,39 @@ fn read_fits(path: &Path, only: &[ModelKind]) -> anyhow::Result<Vec<(String, Mod
     if items.is_empty() {
         bail!("{}: no parameter sets in the array", path.display());
     }
-    let mut out: Vec<(String, ModelParams)> = Vec::new();
+    let mut out: Vec<Fit> = Vec::new();
     for (k, item) in items.into_iter().enumerate() {
+        let smith: Smith = match item.pointer("/options/smith") {
+            None | Some(serde_json::Value::Null) => SmithForm::default(),
+            Some(v) => serde_json::from_value::<SmithForm>(v.clone()).with_context(|| {
+                format!(
+                    "{}: item {k}: options.smith is not a Smith form",
+                    path.display()
+                )
+            })?,
+        }
+        .into();
         let p: ModelParams = serde_json::from_value(item)
             .with_context(|| format!("{}: item {k} is not a parameter set", path.display()))?;
-        p.to_model()
+        p.to_model_with(smith)
             .with_context(|| format!("{}: item {k} ({})", path.display(), p.model))?;
         if !only.is_empty() && !only.contains(&p.model) {
             continue;
         }
-        let n = out.iter().filter(|(_, q)| q.model == p.model).count();
+        let n = out.iter().filter(|f| f.params.model == p.model).count();
         let name = if n == 0 {
             p.model.name().to_string()
         } else {
             format!("{}-{}", p.model.name(), n + 1)
         };
-        out.push((name, p));
+        out.push(Fit {
+            name,
+            params: p,
+            smith,
+        });
     }
     for m in only {
-        if !out.iter().any(|(_, p)| p.model == *m) {
+        if !out.iter().any(|f| f.params.model == *m) {
             bail!("{}: no fit of model {m} in the file", path.display());
         }
     }
@@ -127,9 +152,15 @@ pub fn run(args: RenderArgs) -> anyhow::Result<()> {
     let t = Instant::now();
     let measured = render_measured(&merl, &settings)?;
     write_render(&args.out, "measured", &measured, t.elapsed().as_secs_f64())?;
-    for (name, p) in &fits {
+    for Fit {
+        name,
+        params,
+        smith,
+    } in &fits
+    {
         let t = Instant::now();
-        let img = render_model(p, &settings).with_context(|| format!("rendering {name}"))?;
+        let img = render_model_with(params, *smith, &settings)
+            .with_context(|| format!("rendering {name}"))?;
         let secs = t.elapsed().as_secs_f64();
         write_render(&args.out, name, &img, secs)?;
         let t = Instant::now();

@@ -18,7 +18,7 @@ pub use integrator::{BACKGROUND, FRAME_HALF, SPHERE_FILL, image_to_world};
 
 use super::VizError;
 use super::image::{Image, ToneMap};
-use crate::brdf::ModelParams;
+use crate::brdf::{ModelParams, Smith};
 use crate::merl::Merl;
 use material::{Analytic, Measured};
 
@@ -182,14 +182,33 @@ pub fn render_measured_in(
     Ok(image(s, px))
 }
 
+/// [`render_model`] with an explicit Smith G form, for a fit made with the height-correlated
+/// one (`render_model` uses the default separable form, as `ModelParams::to_model` does).
+pub fn render_model_with(
+    params: &ModelParams,
+    smith: Smith,
+    s: &RenderSettings,
+) -> Result<Image, VizError> {
+    render_model_in_with(params, smith, s, &s.env.light())
+}
+
 /// [`render_model`] under any [`EnvLight`] (`s.env` is ignored).
 pub fn render_model_in(
     params: &ModelParams,
     s: &RenderSettings,
     env: &EnvLight,
 ) -> Result<Image, VizError> {
+    render_model_in_with(params, Smith::Separable, s, env)
+}
+
+fn render_model_in_with(
+    params: &ModelParams,
+    smith: Smith,
+    s: &RenderSettings,
+    env: &EnvLight,
+) -> Result<Image, VizError> {
     s.check()?;
-    let model = params.to_model()?;
+    let model = params.to_model_with(smith)?;
     let px = integrator::render(&Analytic(model), env, s.size, s.spp, s.seed, s.strategy);
     Ok(image(s, px))
 }
