@@ -81,7 +81,7 @@ pub fn relative_values(model: &Image, reference: &Image) -> Result<Vec<Option<f6
         || model.pixels.len() != reference.pixels.len()
     {
         return Err(VizError::Size {
-            what: "difference of images of unequal sizes, the model's",
+            what: "a difference against a reference of another size: the model render",
             width: model.width,
             height: model.height,
         });
