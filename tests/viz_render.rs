@@ -127,7 +127,8 @@ fn a_lambertian_sphere_in_the_white_furnace_renders_its_albedo() {
                 .map(|&(x, y)| f64::from(img.get(x, y)[c]) - rho_c)
                 .collect();
             let (m, sd) = mean_sd(&r);
-            let bound = K * sd / (r.len() as f64).sqrt();
+            // plus the f32 rounding of ρ, should the residuals come out constant
+            let bound = K * sd / (r.len() as f64).sqrt() + 1e-6;
             assert!(m.abs() < bound, "{strategy:?} channel {c}: {m} vs ±{bound}");
         }
     }

@@ -5,9 +5,12 @@
 //! disk lights at infinity, i.e. cones of constant radiance (the sun, the softboxes). World
 //! frame: x to the right, y up, z towards the camera.
 //!
-//! Light sampling picks the ambient part (uniform over the sphere) or one cone (uniform in its
-//! solid angle) with fixed probabilities, so the pdf of any direction is the sum over the
-//! strategies and multiple importance sampling with it is exact.
+//! Light sampling at a shading normal n picks the ambient part (uniform over the hemisphere
+//! about n: no sample is wasted below the tangent plane, and grazing directions, which carry
+//! the specular reflections near the silhouette, keep their density) or one cone (uniform in
+//! its solid angle), the cones in proportion to their power among those that rise above the
+//! tangent plane, so that a light wholly behind the point is never picked. The pdf of any direction
+//! at n is the sum over the strategies, so multiple importance sampling with it is exact.
 //!
 //! Owns: the radiance L(ω), the light sampler and its pdf. Must not touch: materials, the
 //! camera, images.
@@ -80,6 +83,7 @@ struct Cone {
     t: Vec3,
     b: Vec3,
     cos_max: f64,
+    sin_max: f64,
     /// 1 − cos θmax = 2 sin²(θmax/2), without cancellation.
     one_minus_cos: f64,
     radiance: [f64; 3],
@@ -96,6 +100,7 @@ impl Cone {
             t,
             b,
             cos_max: half.cos(),
+            sin_max: half.sin(),
             one_minus_cos: 2.0 * s * s,
             radiance,
         }
@@ -107,6 +112,17 @@ impl Cone {
 
     fn contains(&self, w: Vec3) -> bool {
         w.dot(self.dir) >= self.cos_max
+    }
+
+    /// 1 when part of the cone lies above the tangent plane of n (dir·n > −sin θmax), else 0:
+    /// a cone wholly behind the point is never picked, and one barely above the plane keeps its
+    /// full weight, since its grazing light makes the specular rim highlights.
+    fn rise(&self, n: Vec3) -> f64 {
+        if self.dir.dot(n) + self.sin_max > 0.0 {
+            1.0
+        } else {
+            0.0
+        }
     }
 }
 
@@ -127,9 +143,10 @@ pub(super) fn tangents(n: Vec3) -> (Vec3, Vec3) {
 pub struct EnvLight {
     ambient: Ambient,
     cones: Vec<Cone>,
-    /// Selection probability of the ambient part, then of each cone (summing to 1).
+    /// Each cone's power (mean radiance × solid angle), its selection weight before the rise.
+    power: Vec<f64>,
+    /// Selection probability of the ambient part whenever a cone rises above the plane.
     p_ambient: f64,
-    p_cones: Vec<f64>,
 }
 
 /// The least probability of sampling the ambient part when there are cones: bright cones would
@@ -149,21 +166,27 @@ impl EnvLight {
         } else {
             (amb_power / (amb_power + cone_power)).max(AMBIENT_FLOOR)
         };
-        let p_cones = power
-            .iter()
-            .map(|p| {
-                if cone_power > 0.0 {
-                    (1.0 - p_ambient) * p / cone_power
-                } else {
-                    0.0
-                }
-            })
-            .collect();
         EnvLight {
             ambient,
             cones,
+            power,
             p_ambient,
-            p_cones,
+        }
+    }
+
+    /// The selection at normal n: the ambient's probability and the cones' total weight
+    /// Σ power·rise (cone k's probability is (1 − p_a)·power_k·rise_k/total).
+    fn selection(&self, n: Vec3) -> (f64, f64) {
+        let total: f64 = self
+            .cones
+            .iter()
+            .zip(&self.power)
+            .map(|(c, p)| p * c.rise(n))
+            .sum();
+        if total > 0.0 {
+            (self.p_ambient, total)
+        } else {
+            (1.0, 0.0)
         }
     }
 
@@ -219,33 +242,55 @@ impl EnvLight {
         l
     }
 
-    /// The pdf of [`Self::sample`] w.r.t. solid angle at any unit direction.
-    pub fn pdf(&self, w: Vec3) -> f64 {
-        let mut p = self.p_ambient / (4.0 * PI);
-        for (c, pc) in self.cones.iter().zip(&self.p_cones) {
-            if c.contains(w) {
-                p += pc / c.solid_angle();
+    /// The pdf w.r.t. solid angle of [`Self::sample`] at the shading normal `n`, for any unit
+    /// direction.
+    pub fn pdf(&self, n: Vec3, w: Vec3) -> f64 {
+        let (p_a, total) = self.selection(n);
+        let mut p = if w.dot(n) > 0.0 {
+            p_a / (2.0 * PI)
+        } else {
+            0.0
+        };
+        if total > 0.0 {
+            for (c, pw) in self.cones.iter().zip(&self.power) {
+                if c.contains(w) {
+                    p += (1.0 - p_a) * pw * c.rise(n) / total / c.solid_angle();
+                }
             }
         }
         p
     }
 
-    /// A direction from three uniforms in [0, 1): u0 picks the strategy, (u1, u2) place the
-    /// direction in it. Its pdf is [`Self::pdf`].
-    pub fn sample(&self, u0: f64, u1: f64, u2: f64) -> Vec3 {
-        let mut acc = self.p_ambient;
-        if u0 < acc || self.cones.is_empty() {
-            return uniform_sphere(u1, u2);
+    /// A direction for the shading normal `n` from three uniforms in [0, 1): u0 picks the
+    /// strategy, (u1, u2) place the direction in it. Its pdf is [`Self::pdf`].
+    pub fn sample(&self, n: Vec3, u0: f64, u1: f64, u2: f64) -> Vec3 {
+        let (p_a, total) = self.selection(n);
+        if u0 < p_a || total <= 0.0 {
+            // uniform over the hemisphere about n: z = cos θ uniform in (0, 1]
+            let (t, b) = tangents(n);
+            let z = 1.0 - u1;
+            let r = (u1 * (2.0 - u1)).max(0.0).sqrt();
+            let (s, c) = (2.0 * PI * u2).sin_cos();
+            return (t * (r * c) + b * (r * s) + n * z).normalize();
         }
-        let mut pick = self.cones.len() - 1;
-        for (k, pc) in self.p_cones.iter().enumerate() {
-            acc += pc;
-            if u0 < acc {
-                pick = k;
-                break;
+        // the cone whose share of (1 − p_a) contains u0 − p_a
+        let target = (u0 - p_a) / (1.0 - p_a) * total;
+        let mut acc = 0.0;
+        let mut pick = None;
+        for (k, (c, pw)) in self.cones.iter().zip(&self.power).enumerate() {
+            let wk = pw * c.rise(n);
+            if wk > 0.0 {
+                pick = Some(k);
+                acc += wk;
+                if target < acc {
+                    break;
+                }
             }
         }
-        let c = &self.cones[pick];
+        let Some(k) = pick else {
+            return n; // unreachable: total > 0 means some cone has weight
+        };
+        let c = &self.cones[k];
         let omc = u1 * c.one_minus_cos; // 1 − cos θ, uniform in [0, 1 − cos θmax)
         let ct = 1.0 - omc;
         let st = (omc * (2.0 - omc)).max(0.0).sqrt();
@@ -254,20 +299,13 @@ impl EnvLight {
     }
 }
 
-/// A uniform direction on the unit sphere.
-fn uniform_sphere(u1: f64, u2: f64) -> Vec3 {
-    let z = 1.0 - 2.0 * u1;
-    let r = (1.0 - z * z).max(0.0).sqrt();
-    let (s, c) = (2.0 * PI * u2).sin_cos();
-    Vec3::new(r * c, r * s, z)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    /// ∫ [ω in cone] dω by a fine midpoint rule in the cone's own polar frame.
-    fn cone_solid_angle(c: &Cone) -> f64 {
+    /// ∫ g(ω) over the cone by a fine midpoint rule in its own polar frame (to 2θmax, with the
+    /// indicator deciding the edge).
+    fn over_cone(c: &Cone, g: &dyn Fn(Vec3) -> f64) -> f64 {
         let th_max = 2.0 * c.cos_max.acos();
         let (nt, np) = (4000, 64);
         let mut s = 0.0;
@@ -278,69 +316,81 @@ mod tests {
                 let w =
                     c.t * (th.sin() * ph.cos()) + c.b * (th.sin() * ph.sin()) + c.dir * th.cos();
                 if c.contains(w) {
-                    s += th.sin();
+                    s += g(w) * th.sin();
                 }
             }
         }
         s * (th_max / nt as f64) * (2.0 * PI / np as f64)
     }
 
-    /// The selection probabilities sum to 1 and each cone's pdf integrates to its probability
-    /// (its solid angle by quadrature); the sampler's estimate E[L/pdf] of ∫ L dω matches the
-    /// ambient's quadrature plus the cones' radiance × solid angle.
+    /// ∫ g(ω) over the hemisphere about n by a midpoint rule in (cos θ, φ) about n.
+    fn over_hemisphere(n: Vec3, g: &dyn Fn(Vec3) -> f64) -> f64 {
+        let (t, b) = tangents(n);
+        let (nt, np) = (800, 400);
+        let mut s = 0.0;
+        for a in 0..nt {
+            let ct = (a as f64 + 0.5) / nt as f64;
+            let st = (1.0 - ct * ct).sqrt();
+            for k in 0..np {
+                let ph = (k as f64 + 0.5) * 2.0 * PI / np as f64;
+                s += g(t * (st * ph.cos()) + b * (st * ph.sin()) + n * ct);
+            }
+        }
+        s * (1.0 / nt as f64) * (2.0 * PI / np as f64)
+    }
+
+    /// Each cone's indicator integrates to its solid angle, and at several normals the
+    /// sampler's estimate E[L·cos⁺/pdf] of the irradiance matches quadrature: the ambient part
+    /// over the hemisphere plus each cone's L·cos⁺ over the cone. This checks the pdf against
+    /// the sampler (a wrong pdf or a wrong selection biases the estimate).
     #[test]
-    fn the_pdf_integrates_to_one_and_the_sampler_follows_it() {
+    fn the_sampler_follows_its_pdf() {
+        let normals = [
+            Vec3::new(0.0, 0.0, 1.0),
+            Vec3::new(-0.5, 0.6, 0.62).normalize(),
+            Vec3::new(0.7, -0.6, 0.38).normalize(),
+            Vec3::new(0.2, 0.3, -0.93).normalize(),
+        ];
         for env in [EnvLight::sky(), EnvLight::studio(), EnvLight::uniform(0.7)] {
-            let total = env.p_ambient + env.p_cones.iter().sum::<f64>();
-            assert!((total - 1.0).abs() < 1e-12);
             for c in &env.cones {
-                let q = cone_solid_angle(c);
+                let q = over_cone(c, &|_| 1.0);
                 assert!(
                     (q / c.solid_angle() - 1.0).abs() < 1e-3,
                     "{q} vs {}",
                     c.solid_angle()
                 );
             }
-            let (nt, np) = (1000, 400);
-            let (mut amb, mut amb_avg) = (0.0, 0.0);
-            for a in 0..nt {
-                let th = (a as f64 + 0.5) * PI / nt as f64;
-                let dw = th.sin() * (PI / nt as f64) * (2.0 * PI / np as f64);
-                for b in 0..np {
-                    let ph = (b as f64 + 0.5) * 2.0 * PI / np as f64;
-                    let w = Vec3::new(th.sin() * ph.cos(), th.cos(), th.sin() * ph.sin());
-                    let l = env.ambient.radiance(w);
-                    amb += l[1] * dw;
-                    amb_avg += (l[0] + l[1] + l[2]) / 3.0 * dw;
+            for n in normals {
+                let cos = |w: Vec3| w.dot(n).max(0.0);
+                let mut want = over_hemisphere(n, &|w| env.ambient.radiance(w)[1] * cos(w));
+                for c in &env.cones {
+                    want += c.radiance[1] * over_cone(c, &cos);
                 }
+                let count = 300_000;
+                let (mut est, mut est2) = (0.0, 0.0);
+                let mut s = 0x1234_5678_u64;
+                let mut next = || {
+                    s ^= s << 13;
+                    s ^= s >> 7;
+                    s ^= s << 17;
+                    (s >> 11) as f64 / (1u64 << 53) as f64
+                };
+                for _ in 0..count {
+                    let w = env.sample(n, next(), next(), next());
+                    assert!((w.length() - 1.0).abs() < 1e-12);
+                    let pdf = env.pdf(n, w);
+                    assert!(pdf > 0.0);
+                    let v = env.radiance(w)[1] * cos(w) / pdf;
+                    est += v;
+                    est2 += v * v;
+                }
+                est /= count as f64;
+                let se = ((est2 / count as f64 - est * est) / count as f64).sqrt();
+                assert!(
+                    (est - want).abs() < 4.5 * se + 2e-3 * want,
+                    "n {n:?}: {est} ± {se} vs {want}"
+                );
             }
-            let mean = env.ambient.mean();
-            assert!(
-                (amb_avg / (4.0 * PI) - mean).abs() < 1e-3 * mean,
-                "{amb_avg} vs {mean}"
-            );
-            let il = amb
-                + env
-                    .cones
-                    .iter()
-                    .map(|c| c.radiance[1] * c.solid_angle())
-                    .sum::<f64>();
-            let n = 400_000;
-            let mut est = 0.0;
-            let mut s = 0x1234_5678_u64;
-            let mut next = || {
-                s ^= s << 13;
-                s ^= s >> 7;
-                s ^= s << 17;
-                (s >> 11) as f64 / (1u64 << 53) as f64
-            };
-            for _ in 0..n {
-                let w = env.sample(next(), next(), next());
-                assert!((w.length() - 1.0).abs() < 1e-12);
-                est += env.radiance(w)[1] / env.pdf(w);
-            }
-            est /= n as f64;
-            assert!((est - il).abs() < 0.01 * il, "{est} vs {il}");
         }
     }
 

@@ -129,7 +129,7 @@ fn shade<M: Material>(
             let w = to_world(i).normalize();
             let pb = m.pdf(&view, i);
             let weight = match strategy {
-                Strategy::Mis => power_weight(pb, env.pdf(w)),
+                Strategy::Mis => power_weight(pb, env.pdf(n, w)),
                 _ => 1.0,
             };
             if pb > 0.0 {
@@ -138,10 +138,10 @@ fn shade<M: Material>(
         }
     }
     if matches!(strategy, Strategy::Light | Strategy::Mis) {
-        let w = env.sample(light_u[0], light_u[1], light_u[2]);
+        let w = env.sample(n, light_u[0], light_u[1], light_u[2]);
         let i = Vec3::new(w.dot(t), w.dot(b), w.dot(n));
         if i.z > 0.0 {
-            let pl = env.pdf(w);
+            let pl = env.pdf(n, w);
             let weight = match strategy {
                 Strategy::Mis => power_weight(pl, m.pdf(&view, i)),
                 _ => 1.0,
