@@ -117,8 +117,8 @@ async fn linear(
                     on_pool(st, move || render::render_measured(&merl, &s)).await?
                 }
                 Subject::Fit(f) => {
-                    let p = f.params.clone();
-                    on_pool(st, move || render::render_model(&p, &s)).await?
+                    let (p, smith) = (f.params.clone(), f.smith);
+                    on_pool(st, move || render::render_model_with(&p, smith, &s)).await?
                 }
             };
             let image = Arc::new(image);

@@ -16,7 +16,9 @@ use crate::brdf::ModelKind;
 use crate::merl::Merl;
 use crate::viz::difference::difference_png;
 use crate::viz::image::{Image, encode_exr, encode_png};
-use crate::viz::render::{Environment, RenderSettings, TONE_MAP, render_measured, render_model};
+use crate::viz::render::{
+    Environment, RenderSettings, TONE_MAP, render_measured, render_model_with,
+};
 
 /// The render settings' flags, shared with `report`.
 #[derive(Debug, Clone, clap::Args)]
@@ -122,8 +124,8 @@ pub fn render_all(
     write_render(dir, "measured", &measured, t.elapsed().as_secs_f64())?;
     for (fit, name) in fits.iter().zip(stems(fits)) {
         let t = Instant::now();
-        let img =
-            render_model(&fit.params, settings).with_context(|| format!("rendering {name}"))?;
+        let img = render_model_with(&fit.params, fit.smith, settings)
+            .with_context(|| format!("rendering {name}"))?;
         let secs = t.elapsed().as_secs_f64();
         write_render(dir, &name, &img, secs)?;
         let t = Instant::now();
