@@ -2,8 +2,9 @@
 //! from the handlers' annotations with utoipa), and [`serve`], which runs the whole service on a
 //! listener it is given until a shutdown future completes (so tests run it on port 0).
 //!
-//! Owns: request parsing and response shapes. Must not touch: SQL or fitting internals (it calls
-//! [`crate::store`] and [`crate::jobs`]).
+//! Owns: request parsing, response shapes and the picture cache. Must not touch: SQL, fitting
+//! internals or drawing (it calls [`crate::store`], [`crate::jobs`] and [`crate::viz`], whose
+//! CPU work runs on the fit pool through [`Runner::compute`]).
 
 mod body_rate;
 mod cache;
