@@ -1486,7 +1486,13 @@ components:
       - self
       - options
       - material
+      - plot
+      - render
+      - difference
       properties:
+        difference:
+          type: string
+          description: Its render's relative difference from the measured render.
         job:
           type:
           - string
@@ -1498,6 +1504,12 @@ components:
         options:
           type: string
           description: Its options, in full.
+        plot:
+          type: string
+          description: Its in-plane curves against the measured table (also `plot.png`, `curves.json`).
+        render:
+          type: string
+          description: The sphere rendered with it (also `render.exr`).
         self:
           type: string
           description: This fit.
@@ -1834,10 +1846,18 @@ components:
       required:
       - self
       - fits
+      - report
+      - render
       properties:
         fits:
           type: string
           description: Its stored fits.
+        render:
+          type: string
+          description: The sphere rendered with its measured table.
+        report:
+          type: string
+          description: 'Its page: parameters, curves, renders and differences.'
         self:
           type: string
           description: This material.

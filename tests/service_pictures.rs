@@ -96,6 +96,12 @@ async fn fits_are_plotted_rendered_and_cached() {
         let (s, fit) = srv.get_json(&format!("/v1/fits/{id}")).await;
         assert_eq!(s, 200);
         let (_, row) = srv.get_json(&format!("/v1/fits/{id}")).await;
+        assert_eq!(row["links"]["plot"], format!("/v1/fits/{id}/plot.svg"));
+        assert_eq!(row["links"]["render"], format!("/v1/fits/{id}/render.png"));
+        assert_eq!(
+            row["links"]["difference"],
+            format!("/v1/fits/{id}/difference.png")
+        );
         let params: ModelParams = serde_json::from_value(json!({
             "model": row["model"], "rho": row["rho"],
             "ks": if row["specular_kind"] == "ks" { row["specular"].clone() } else { serde_json::Value::Null },
@@ -343,6 +349,15 @@ async fn fits_are_plotted_rendered_and_cached() {
             "the table has {model}"
         );
     }
+    let (_, m) = srv.get_json(&format!("/v1/materials/{sha}")).await;
+    assert_eq!(
+        m["links"]["report"],
+        format!("/v1/materials/{sha}/report.html")
+    );
+    assert_eq!(
+        m["links"]["render"],
+        format!("/v1/materials/{sha}/render.png")
+    );
     let index = srv.get_text("/").await;
     assert!(index.contains(&format!("/v1/materials/{sha}/report.html")));
 

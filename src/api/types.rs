@@ -34,6 +34,10 @@ pub struct MaterialLinks {
     pub self_: String,
     /// Its stored fits.
     pub fits: String,
+    /// Its page: parameters, curves, renders and differences.
+    pub report: String,
+    /// The sphere rendered with its measured table.
+    pub render: String,
 }
 
 impl From<MaterialRow> for Material {
@@ -42,6 +46,8 @@ impl From<MaterialRow> for Material {
             links: MaterialLinks {
                 self_: format!("/v1/materials/{}", r.sha256),
                 fits: format!("/v1/fits?material={}", r.sha256),
+                report: format!("/v1/materials/{}/report.html", r.sha256),
+                render: format!("/v1/materials/{}/render.png", r.sha256),
             },
             id: r.sha256,
             name: r.name,
@@ -387,6 +393,12 @@ pub struct FitLinks {
     pub material: String,
     /// The job that stored it (null for a fit without one).
     pub job: Option<String>,
+    /// Its in-plane curves against the measured table (also `plot.png`, `curves.json`).
+    pub plot: String,
+    /// The sphere rendered with it (also `render.exr`).
+    pub render: String,
+    /// Its render's relative difference from the measured render.
+    pub difference: String,
 }
 
 impl Fit {
@@ -416,6 +428,9 @@ impl Fit {
                 options: format!("/v1/options/{}", set.options_key),
                 material: format!("/v1/materials/{}", r.material_sha256),
                 job: r.job_id.map(|j| format!("/v1/jobs/{j}")),
+                plot: format!("/v1/fits/{}/plot.svg", r.id),
+                render: format!("/v1/fits/{}/render.png", r.id),
+                difference: format!("/v1/fits/{}/difference.png", r.id),
             },
             seed,
             options_key: set.options_key,
