@@ -19,6 +19,8 @@ paths:
             text/html:
               schema:
                 type: string
+        '304':
+          description: Not modified (If-None-Match named the ETag)
   /healthz:
     get:
       tags:
@@ -356,6 +358,12 @@ paths:
             application/problem+json:
               schema:
                 $ref: '#/components/schemas/Problem'
+        '422':
+          description: A scale other than log or linear, named
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
   /v1/fits/{id}/plot.svg:
     get:
       tags:
@@ -397,6 +405,12 @@ paths:
                 $ref: '#/components/schemas/Problem'
         '404':
           description: No such fit
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '422':
+          description: A scale other than log or linear, named
           content:
             application/problem+json:
               schema:

@@ -298,6 +298,7 @@ pub async fn report_html(
     tag = "pictures",
     responses(
         (status = 200, description = "The index page (plain HTML)", content_type = "text/html", body = String),
+        (status = 304, description = "Not modified (If-None-Match named the ETag)"),
     )
 )]
 pub async fn index(State(st): State<AppState>, headers: HeaderMap) -> Result<Response, ApiError> {

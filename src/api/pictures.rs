@@ -251,6 +251,7 @@ async fn curves(
         (status = 304, description = "Not modified (If-None-Match named the ETag)"),
         (status = 400, description = "A query parameter the route does not take", body = super::error::Problem, content_type = "application/problem+json"),
         (status = 404, description = "No such fit", body = super::error::Problem, content_type = "application/problem+json"),
+        (status = 422, description = "A scale other than log or linear, named", body = super::error::Problem, content_type = "application/problem+json"),
     )
 )]
 pub async fn plot_svg(
@@ -280,6 +281,7 @@ pub async fn plot_svg(
         (status = 304, description = "Not modified (If-None-Match named the ETag)"),
         (status = 400, description = "A query parameter the route does not take", body = super::error::Problem, content_type = "application/problem+json"),
         (status = 404, description = "No such fit", body = super::error::Problem, content_type = "application/problem+json"),
+        (status = 422, description = "A scale other than log or linear, named", body = super::error::Problem, content_type = "application/problem+json"),
     )
 )]
 pub async fn plot_png(
