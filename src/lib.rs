@@ -17,12 +17,14 @@
 //! | [`store`] | the database (sqlx, SQLite) and the content-addressed material bytes | fitting, HTTP |
 //! | [`jobs`] | job submission (normalisation, dedupe, pending models), the queue (lease, heartbeat, retry, cancel, recovery), the worker pool, the demo material | HTTP |
 //! | [`viz`] | in-plane curves, summary plots, sphere renders, relative differences, the material's HTML report; PNG, SVG and EXR encoding | storage, HTTP, the async runtime |
+//! | [`export`] | the renderer formats (Mitsuba 3, pbrt-v4, Blender, glTF), which models each expresses, the choice among fits, each file's text | I/O, storage, HTTP, fitting |
 //! | [`api`] | axum routes, problem+json errors, OpenAPI | fitting internals, SQL |
 //! | [`cli`] | the `facetfit` subcommands (thin: parse arguments, call the library, print) | library logic |
 
 pub mod api;
 pub mod brdf;
 pub mod cli;
+pub mod export;
 pub mod fit;
 pub mod jobs;
 pub mod merl;

@@ -81,10 +81,16 @@ fn the_layers_import_one_way() {
         ("store", &[][..]),
         ("viz", &["fit", "merl", "brdf"][..]),
         ("jobs", &["fit", "merl", "brdf", "store"][..]),
-        ("api", &["jobs", "viz", "fit", "merl", "brdf", "store"][..]),
+        ("export", &["brdf"][..]),
+        (
+            "api",
+            &["jobs", "viz", "export", "fit", "merl", "brdf", "store"][..],
+        ),
         (
             "cli",
-            &["api", "jobs", "viz", "fit", "merl", "brdf", "store"][..],
+            &[
+                "api", "jobs", "viz", "export", "fit", "merl", "brdf", "store",
+            ][..],
         ),
     ]);
     let mut wrong = Vec::new();
