@@ -6,6 +6,7 @@
 pub mod args;
 pub mod bench;
 pub mod eval;
+pub mod export;
 pub mod fit;
 pub mod fitfile;
 pub mod info;
@@ -46,6 +47,8 @@ pub enum Command {
     Bench(bench::BenchArgs),
     /// Write a fit's in-plane curves against the measured table (SVG, PNG, JSON).
     Plot(plot::PlotArgs),
+    /// Write a fit as a renderer's material file (Mitsuba 3, pbrt-v4, Blender, glTF).
+    Export(export::ExportArgs),
     /// Write a material's page (parameters, curves, renders and differences) as files.
     Report(report::ReportArgs),
     /// Run the HTTP fitting service.
@@ -63,6 +66,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Render(a) => render::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Plot(a) => plot::run(a),
+        Command::Export(a) => export::run(a),
         Command::Report(a) => report::run(a),
         Command::Serve(a) => serve::run(a),
     }
