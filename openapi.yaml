@@ -307,6 +307,78 @@ paths:
             application/problem+json:
               schema:
                 $ref: '#/components/schemas/Problem'
+  /v1/fits/{id}/export:
+    get:
+      tags:
+      - fits
+      summary: A fit as a renderer's material file.
+      operationId: fit_export
+      parameters:
+      - name: id
+        in: path
+        description: Fit id
+        required: true
+        schema:
+          type: integer
+          format: int64
+      - name: format
+        in: query
+        description: |-
+          The renderer's format: `mitsuba3` (GGX, Beckmann), `pbrt-v4`, `blender` or `gltf` (GGX).
+          The route needs it (a missing one is 422); it is optional in the schema only as every
+          query parameter of the service is.
+        required: false
+        schema:
+          type: string
+          description: A renderer's file format.
+          enum:
+          - mitsuba3
+          - pbrt-v4
+          - blender
+          - gltf
+      responses:
+        '200':
+          description: The file, as an attachment. X-Facetfit-Note says which fit was exported when it is not the one asked for (the format lacks its model), and why.
+          headers:
+            content-disposition:
+              schema:
+                type: string
+              description: attachment; filename=NAME-MODEL.EXT
+            x-facetfit-note:
+              schema:
+                type: string
+              description: Which fit was exported instead of the one asked for, and why (absent when it is the one asked for)
+          content:
+            application/xml:
+              schema:
+                type: string
+            text/plain:
+              schema:
+                type: string
+            text/x-python:
+              schema:
+                type: string
+            model/gltf+json:
+              schema:
+                type: string
+        '400':
+          description: A query parameter the route does not take
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '404':
+          description: No such fit
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '422':
+          description: No format given, an unknown one, or no stored fit of the material under the fit's options has a model the format takes; the detail names them
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
   /v1/fits/{id}/plot.png:
     get:
       tags:

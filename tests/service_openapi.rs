@@ -42,6 +42,7 @@ fn every_operation_is_documented() {
         ("/v1/fits/{id}/render.png", "get"),
         ("/v1/fits/{id}/render.exr", "get"),
         ("/v1/fits/{id}/difference.png", "get"),
+        ("/v1/fits/{id}/export", "get"),
         ("/v1/materials/{id}/render.png", "get"),
         ("/v1/materials/{id}/report.html", "get"),
         ("/v1/summary/eps.svg", "get"),

@@ -10,6 +10,7 @@ mod body_rate;
 mod cache;
 mod drain;
 pub mod error;
+mod exports;
 mod fits;
 mod jobs;
 mod listen;
@@ -167,6 +168,7 @@ fn routes() -> (Router<AppState>, utoipa::openapi::OpenApi) {
         .routes(routes!(fits::list_fits))
         .routes(routes!(fits::get_fit))
         .routes(routes!(fits::get_options))
+        .routes(routes!(exports::fit_export))
         .routes(routes!(pictures::plot_svg))
         .routes(routes!(pictures::plot_png))
         .routes(routes!(pictures::curves_json))
