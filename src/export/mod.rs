@@ -251,12 +251,13 @@ pub fn choose(
                 let mut skipped = others;
                 skipped.sort();
                 skipped.dedup();
+                let verb = if skipped.len() == 1 { "has" } else { "have" };
                 let skipped = if skipped.is_empty() {
                     String::new()
                 } else {
                     format!(
-                        "; {} has no {} equivalent",
-                        names(&skipped),
+                        "; {} {verb} no {} equivalent",
+                        names(&skipped).replace(", ", " and "),
                         format.renderer()
                     )
                 };

@@ -59,7 +59,8 @@ fn choose_takes_the_best_expressible_fit_and_says_why() {
     assert_eq!(c.index, 2, "Beckmann has the lower ε of Mitsuba's two");
     assert!(c.note.contains("BECKMANN fit"), "{}", c.note);
     assert!(
-        c.note.contains("low, std") || c.note.contains("std, low"),
+        c.note
+            .ends_with("; std and low have no Mitsuba 3 equivalent"),
         "{}",
         c.note
     );
