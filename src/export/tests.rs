@@ -172,8 +172,8 @@ fn pbrt_keeps_a_grey_rho_s_below_one_in_the_amount() {
     assert!(grey);
     assert!((amount - 0.5).abs() < 1e-15, "mean of 0.4, 0.5, 0.6");
     // (1 − amount)·diffuse = ρ: the diffuse term is kept
-    for c in 0..3 {
-        assert!(((1.0 - amount) * diffuse[c] - m.params.rho[c]).abs() < 1e-15);
+    for (d, r) in diffuse.iter().zip(m.params.rho) {
+        assert!(((1.0 - amount) * d - r).abs() < 1e-15);
     }
     let text = write(Format::PbrtV4, &[m]).unwrap();
     assert!(text.contains("MakeNamedMaterial \"a\\\"b\\\\c\""), "{text}");
