@@ -226,7 +226,12 @@ pub fn choose(
     let eps = chosen
         .eps
         .map_or_else(|| "ε unknown".to_string(), |e| format!("ε {}", short(e)));
-    let upper = |m: ModelKind| m.name().to_uppercase().replace("LOW", "Löw");
+    let upper = |m: ModelKind| match m {
+        ModelKind::Std => "STD",
+        ModelKind::Ggx => "GGX",
+        ModelKind::Beckmann => "Beckmann",
+        ModelKind::Low => "Löw",
+    };
     let what = format!(
         "exported the {} fit ({}, {eps})",
         upper(chosen.params.model),
@@ -234,7 +239,7 @@ pub fn choose(
     );
     let note = match asked.and_then(|k| fits.get(k)) {
         Some(a) => format!(
-            "{} has no {} equivalent; {what}, the best of its {} fits",
+            "{} has no {} equivalent; {what}, the best-ε fit of the models it takes ({})",
             upper(a.params.model),
             format.renderer(),
             format.models_text()

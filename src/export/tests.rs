@@ -57,7 +57,7 @@ fn choose_takes_the_best_expressible_fit_and_says_why() {
     ];
     let c = choose(&fits, Format::Mitsuba3, None).unwrap();
     assert_eq!(c.index, 2, "Beckmann has the lower ε of Mitsuba's two");
-    assert!(c.note.contains("BECKMANN fit"), "{}", c.note);
+    assert!(c.note.contains("Beckmann fit"), "{}", c.note);
     assert!(
         c.note
             .ends_with("; std and low have no Mitsuba 3 equivalent"),
@@ -71,7 +71,7 @@ fn choose_takes_the_best_expressible_fit_and_says_why() {
     assert_eq!(c.index, 2);
     assert!(
         c.note.starts_with(
-            "STD has no Mitsuba 3 equivalent; exported the BECKMANN fit (beckmann, ε 0.0110)"
+            "STD has no Mitsuba 3 equivalent; exported the Beckmann fit (beckmann, ε 0.0110)"
         ),
         "{}",
         c.note
@@ -82,7 +82,7 @@ fn choose_takes_the_best_expressible_fit_and_says_why() {
     let c = choose(&fits, Format::Gltf, Some(2)).unwrap();
     assert_eq!(c.index, 1);
     assert!(
-        c.note.starts_with("BECKMANN has no glTF 2.0 equivalent"),
+        c.note.starts_with("Beckmann has no glTF 2.0 equivalent"),
         "{}",
         c.note
     );
