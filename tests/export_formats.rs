@@ -5,8 +5,8 @@
 //!   parameter declarations each followed by a `[ … ]` value list) reads the file back;
 //! - glTF: the document is parsed with serde_json, and loaded with `pygltflib` when
 //!   `FACETFIT_PYTHON` names a Python that has it (required with `FACETFIT_EXPORT_TESTS=required`);
-//! - Blender: a stand-in only — Python's `ast` module parses the script and the
-//!   `facetfit_material(...)` calls are checked; nothing here runs it inside Blender.
+//! - Blender: the script runs in Blender's Python module (PyPI `bpy`, in the same
+//!   `FACETFIT_PYTHON`), and the Principled BSDF inputs it set are read back.
 
 use facetfit::brdf::{FresnelTerm, ModelKind, ModelParams, Smith};
 use facetfit::export::{self, Format, Material};
@@ -280,37 +280,81 @@ fn gltf_document_has_the_documented_values_and_loads_with_pygltflib() {
     assert_eq!(f[4], "1.6");
 }
 
-/// A stand-in for running the script in Blender: Python's `ast` parses it and the literal
-/// arguments of each `facetfit_material(...)` call are the documented node values.
+/// The script run in Blender's Python module (`bpy`) by `tools/export/blender_check.py`, which
+/// reads back each material's Principled BSDF inputs (single precision, hence 1e-6).
 #[test]
-fn blender_script_parses_as_python_with_the_documented_node_values() {
+fn blender_builds_the_documented_node_materials() {
     let Some(py) = python() else { return };
     let name = "it's \"odd\"\nname";
-    let text = export::write(Format::Blender, &[material(name, ggx())]).expect("export");
+    let conductor = ggx().with_fresnel(FresnelTerm::Conductor {
+        eta: [0.18, 0.42, 1.37],
+        kappa: [3.42, 2.35, 1.77],
+    });
+    let mut strong = ggx();
+    strong.ks = Some([0.5, 1.5, 2.5]);
+    let text = export::write(
+        Format::Blender,
+        &[
+            material(name, ggx()),
+            material("gold", conductor),
+            material("strong", strong),
+        ],
+    )
+    .expect("export");
     let dir = tempfile::tempdir().expect("temp dir");
     let path = dir.path().join("m.py");
     std::fs::write(&path, &text).expect("write");
-    let script = "import ast, json, sys\n\
-                  tree = ast.parse(open(sys.argv[1]).read())\n\
-                  calls = [n for n in ast.walk(tree) if isinstance(n, ast.Call) \
-                  and getattr(n.func, 'id', '') == 'facetfit_material']\n\
-                  print(json.dumps([[ast.literal_eval(a) for a in c.args] for c in calls]))\n";
     let out = Command::new(py)
-        .args(["-c", script])
+        .arg(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/tools/export/blender_check.py"
+        ))
         .arg(&path)
         .output()
         .expect("run python");
     assert!(
         out.status.success(),
-        "{}",
+        "blender_check.py failed (is bpy installed?):\n{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let calls: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
-    let c = &calls[0];
-    assert_eq!(c[0], name);
-    assert_eq!(c[1], serde_json::json!([0.12, 0.05, 0.03]));
-    assert_eq!(c[2], 0);
-    assert!(close(c[3].as_f64().unwrap(), 0.4), "roughness √0.16: {c}");
-    assert_eq!(c[4], 1.6);
-    assert_eq!(c[5], serde_json::json!([0.3, 0.4, 0.5]));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let line = stdout.lines().last().expect("a line");
+    let report: serde_json::Value = serde_json::from_str(line).expect("JSON");
+    eprintln!("Blender {}", report["blender"]);
+    let near = |v: &serde_json::Value, want: f64| {
+        let g = v.as_f64().expect("a number");
+        assert!(
+            (g - want).abs() <= 1e-6 * want.abs().max(1.0),
+            "{g} vs {want}"
+        );
+    };
+    let rgb = |v: &serde_json::Value, want: [f64; 3]| {
+        for (k, w) in want.iter().enumerate() {
+            near(&v[k], *w);
+        }
+        near(&v[3], 1.0);
+    };
+    let mats = &report["materials"];
+    let m = &mats[name];
+    assert_eq!(m["distribution"], "GGX");
+    assert_eq!(m["to_surface"], true);
+    rgb(&m["base_color"], [0.12, 0.05, 0.03]);
+    near(&m["metallic"], 0.0);
+    near(&m["roughness"], 0.4);
+    near(&m["ior"], 1.6);
+    rgb(&m["specular_tint"], [0.3, 0.4, 0.5]);
+    // ρs above 1 is clipped in the tint
+    rgb(&mats["strong"]["specular_tint"], [0.5, 1.0, 1.0]);
+    // a conductor: metallic, base colour ρs·F(0°)
+    let g = &mats["gold"];
+    near(&g["metallic"], 1.0);
+    let f0 = |e: f64, k: f64| ((e - 1.0).powi(2) + k * k) / ((e + 1.0).powi(2) + k * k);
+    rgb(
+        &g["base_color"],
+        [
+            0.3 * f0(0.18, 3.42),
+            0.4 * f0(0.42, 2.35),
+            0.5 * f0(1.37, 1.77),
+        ],
+    );
 }
