@@ -325,9 +325,8 @@ paths:
         in: query
         description: |-
           The renderer's format: `mitsuba3` (GGX, Beckmann), `pbrt-v4`, `blender` or `gltf` (GGX).
-          The route needs it (a missing one is 422); it is optional in the schema only as every
-          query parameter of the service is.
-        required: false
+          Required (a request without it is 422, naming the formats).
+        required: true
         schema:
           type: string
           description: A renderer's file format.

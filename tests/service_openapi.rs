@@ -118,9 +118,12 @@ async fn every_documented_query_url_is_answered_as_documented() {
                     continue;
                 }
                 assert_eq!(p["in"], "query", "{method} {route}: `{name}`");
-                assert_ne!(
-                    p["required"], true,
-                    "{method} {route}: `{name}` is optional"
+                // the one required query parameter: an export needs its format
+                let required = (route.as_str(), name) == ("/v1/fits/{id}/export", "format");
+                assert_eq!(
+                    p["required"] == true,
+                    required,
+                    "{method} {route}: `{name}` is optional (only an export's format is required)"
                 );
                 if method != "get" || route.contains('{') {
                     continue;

@@ -23,9 +23,9 @@ use utoipa::IntoParams;
 #[serde(deny_unknown_fields)]
 pub struct ExportQuery {
     /// The renderer's format: `mitsuba3` (GGX, Beckmann), `pbrt-v4`, `blender` or `gltf` (GGX).
-    /// The route needs it (a missing one is 422); it is optional in the schema only as every
-    /// query parameter of the service is.
-    #[param(inline)]
+    /// Required (a request without it is 422, naming the formats).
+    // an `Option` only so that the 422 says what to give; the schema marks it required
+    #[param(inline, required = true)]
     pub format: Option<Format>,
 }
 
