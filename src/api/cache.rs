@@ -215,7 +215,9 @@ pub fn response(
     key: &Key,
     freshness: Freshness,
 ) -> Response {
-    let mut r = (StatusCode::OK, bytes.as_ref().clone()).into_response();
+    // the only owner in the common case: no copy of the picture's bytes
+    let body = Arc::try_unwrap(bytes).unwrap_or_else(|shared| shared.as_ref().clone());
+    let mut r = (StatusCode::OK, body).into_response();
     headers(r.headers_mut(), content_type, key, freshness);
     r
 }

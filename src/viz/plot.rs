@@ -9,6 +9,7 @@
 use super::curves::Curves;
 use super::{VizError, font, image};
 use plotters::coord::Shift;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -112,6 +113,23 @@ pub fn curves_svg(curves: &Curves, scale: Scale) -> Result<String, VizError> {
 /// The plot as a PNG, its text drawn with the embedded font.
 pub fn curves_png(curves: &Curves, scale: Scale) -> Result<Vec<u8>, VizError> {
     png_of(&CurvesFigure(curves, scale))
+}
+
+/// The legend box every plot draws: the series' labels on a translucent white ground with a
+/// grey border, at `position`, in `font_size` px.
+pub(crate) fn legend<'a, DB: DrawingBackend + 'a>(
+    chart: &mut ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    position: SeriesLabelPosition,
+    font_size: u32,
+) -> Result<(), VizError> {
+    chart
+        .configure_series_labels()
+        .position(position)
+        .label_font((font::FAMILY, font_size).into_font())
+        .background_style(WHITE.mix(0.85))
+        .border_style(RGBColor(190, 190, 190))
+        .draw()
+        .map_err(encode)
 }
 
 /// A drawing error as a [`VizError`].
@@ -291,14 +309,7 @@ fn draw_curves<DB: DrawingBackend>(
             }
         }
         if c == 0 {
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperLeft)
-                .label_font((font::FAMILY, 11).into_font())
-                .background_style(WHITE.mix(0.85))
-                .border_style(RGBColor(190, 190, 190))
-                .draw()
-                .map_err(encode)?;
+            legend(&mut chart, SeriesLabelPosition::UpperLeft, 11)?;
         }
     }
     Ok(())

@@ -5,7 +5,7 @@
 //! Owns: the layout of these plots. Must not touch: where the rows come from (the store or
 //! `bench` gather them).
 
-use super::plot::{Axis, Figure, Scale, encode, png_of, svg_of};
+use super::plot::{Axis, Figure, Scale, encode, legend, png_of, svg_of};
 use super::{VizError, font};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -208,14 +208,7 @@ fn draw_summary<DB: DrawingBackend>(
             .label(*model)
             .legend(move |(x, y)| Circle::new((x + 8, y), 4, colour.filled()));
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .label_font((font::FAMILY, 12).into_font())
-        .background_style(WHITE.mix(0.85))
-        .border_style(RGBColor(190, 190, 190))
-        .draw()
-        .map_err(encode)?;
+    legend(&mut chart, SeriesLabelPosition::UpperRight, 12)?;
     Ok(())
 }
 
@@ -307,14 +300,7 @@ fn draw_bench<DB: DrawingBackend>(
             }
         }
         if c == legend_panel {
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperRight)
-                .label_font((font::FAMILY, 12).into_font())
-                .background_style(WHITE.mix(0.85))
-                .border_style(RGBColor(190, 190, 190))
-                .draw()
-                .map_err(encode)?;
+            legend(&mut chart, SeriesLabelPosition::UpperRight, 12)?;
         }
     }
     Ok(())
