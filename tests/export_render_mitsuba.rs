@@ -23,8 +23,10 @@
 //!   that measured difference to stay within the documented one: [`BECKMANN_BOUND`] of the
 //!   specular albedo for Beckmann (Mitsuba's G1 is a rational approximation of the erf form),
 //!   and [`F32_TOL`] (single precision) for GGX. At these parameters it is at most 9.3e-8 of
-//!   the albedo for GGX and 1.1e-3 for Beckmann (in the outermost ring; under 1e-6 inside
-//!   μ ≈ 0.75, since the approximation differs only beyond θ ≈ 76°). Plus [`F32_TOL`].
+//!   the albedo for GGX and 1.1e-3 for Beckmann, in the outermost ring, and under 1e-6 in the
+//!   three inner rings (μ > 0.79): at α 0.15 Mitsuba's G1 departs from the erf form by under
+//!   1e-4 up to θ = 72° (it is 1 where 1/(α tan θ) ≥ 1.6, θ ≤ 76.5°) and by up to 0.3 %
+//!   beyond. Plus [`F32_TOL`].
 //!
 //! The test prints every ring's values and the largest differences in standard errors (about
 //! 2–3 when the export is right). Exporting α = σ² instead of σ moves Mitsuba's rings by up to
