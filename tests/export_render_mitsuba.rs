@@ -33,6 +33,11 @@
 //! 295 (GGX, σ 0.3) and 117 (Beckmann, σ 0.15) standard errors, and its BSDF's albedo by 88 %
 //! and 13 %.
 //!
+//! A second test checks the framing directly: a black sphere in front of the emitter makes each
+//! silhouette pixel's value its coverage, which both renderers must match with the exact
+//! coverage (sums over 228 silhouette pixels have a standard error of 0.25 pixel, so a radius
+//! off by 0.006 pixel, 0.02 %, or a centre off by 0.015 pixel would fail it).
+//!
 //! `FACETFIT_PYTHON` names a Python with `mitsuba` installed (`.ci/run` makes one and sets
 //! `FACETFIT_EXPORT_TESTS=required`); without it the test says it is skipped, unless
 //! `FACETFIT_EXPORT_TESTS=required`, when it fails.
@@ -247,8 +252,10 @@ fn facetfit_image(p: &ModelParams, seed: u64) -> Vec<[f64; 3]> {
     img.pixels.iter().map(|v| v.map(f64::from)).collect()
 }
 
-fn mitsuba_image(py: &str, xml: &Path, name: &str, seed: u64, dir: &Path) -> Vec<[f64; 3]> {
-    let out_path = dir.join(format!("{name}-{seed}.txt"));
+/// Mitsuba's render of the exported BSDF `name` of `xml`, or of a black sphere for `None`.
+fn mitsuba_image(py: &str, bsdf: Option<(&Path, &str)>, seed: u64, dir: &Path) -> Vec<[f64; 3]> {
+    let (xml, name) = bsdf.map_or(("-".into(), "-"), |(x, n)| (x.as_os_str().to_owned(), n));
+    let out_path = dir.join(format!("{}-{seed}.txt", bsdf.map_or("black", |b| b.1)));
     let out = Command::new(py)
         .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("tools/export/mitsuba_render.py"))
         .arg(xml)
@@ -323,7 +330,7 @@ fn mitsuba_renders_the_exported_spheres_as_facetfit_does() {
     let mut failures = Vec::new();
     for (name, p) in &models {
         let [fa, fb] = SEEDS.map(|s| facetfit_image(p, s));
-        let [ma, mb] = SEEDS.map(|s| mitsuba_image(&py, &xml_path, name, s, dir.path()));
+        let [ma, mb] = SEEDS.map(|s| mitsuba_image(&py, Some((&xml_path, name)), s, dir.path()));
         let ff = ring_stats(&pixels, &fa, &fb);
         let mi = ring_stats(&pixels, &ma, &mb);
         // facetfit's albedo, and at half the nodes in μ, θ and φ for its error; Mitsuba's at
@@ -410,6 +417,81 @@ fn mitsuba_renders_the_exported_spheres_as_facetfit_does() {
              {worst_model:.1e}, relative",
             worst[0], worst[1], worst[2]
         );
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// The exact fraction of pixel (x, y)'s footprint on the sphere: the footprint's width times
+/// the overlap of its y-range with the disk's chord, integrated over x by a 2,000-node
+/// midpoint rule (the integrand is continuous; the rule's error is under 1e-5 of a pixel).
+fn coverage(x: u32, y: u32) -> f64 {
+    let (x0, y1) = image_to_world(f64::from(x), f64::from(y), SIZE);
+    let (x1, y0) = image_to_world(f64::from(x + 1), f64::from(y + 1), SIZE);
+    let n = 2000;
+    let h = (x1 - x0) / n as f64;
+    let mut s = 0.0;
+    for k in 0..n {
+        let wx = x0 + (k as f64 + 0.5) * h;
+        let chord = (1.0 - wx * wx).max(0.0).sqrt();
+        s += (y1.min(chord) - y0.max(-chord)).max(0.0) * h;
+    }
+    s / ((x1 - x0) * (y1 - y0))
+}
+
+/// The framing itself, which the rings see only through the albedo's change with radius: a
+/// black sphere in front of the emitter makes each pixel the background's radiance times the
+/// fraction of its samples that miss the sphere. Over the silhouette pixels (exact coverage in
+/// (0, 1)), and over each half of the image (left, right, top, bottom, where an offset of the
+/// mapping would show), the summed coverage of each renderer must match the exact
+/// sum within 4.5 binomial standard errors, √(Σ c(1 − c)/spp), plus 1e-3 for the quadrature.
+#[test]
+fn mitsuba_frames_the_sphere_as_facetfit_does() {
+    let Some(py) = python() else { return };
+    let dir = tempfile::tempdir().expect("temp dir");
+    let mitsuba = mitsuba_image(&py, None, SEEDS[0], dir.path());
+    let black = ModelParams::cook_torrance(ModelKind::Ggx, [0.0; 3], [0.0; 3], 1.5, 0.3, None);
+    let facetfit = facetfit_image(&black, SEEDS[0]);
+    let background = f64::from(facetfit::viz::render::BACKGROUND);
+    let half = SIZE / 2;
+    let inside = |part: &str, x: u32, y: u32| match part {
+        "left" => x < half,
+        "right" => x >= half,
+        "top" => y < half,
+        "bottom" => y >= half,
+        _ => true,
+    };
+    let mut failures = Vec::new();
+    for part in ["all", "left", "right", "top", "bottom"] {
+        let (mut exact, mut var, mut got_m, mut got_f, mut n) = (0.0, 0.0, 0.0, 0.0, 0);
+        for y in 0..SIZE {
+            for x in 0..SIZE {
+                let c = coverage(x, y);
+                if !(c > 0.0 && c < 1.0 && inside(part, x, y)) {
+                    continue;
+                }
+                let k = (y * SIZE + x) as usize;
+                n += 1;
+                exact += c;
+                var += c * (1.0 - c) / f64::from(SPP);
+                got_m += 1.0 - mitsuba[k][0] / L;
+                got_f += 1.0 - facetfit[k][0] / background;
+            }
+        }
+        let se = var.sqrt();
+        let bound = K * se + 1e-3;
+        eprintln!(
+            "{part}: {n} silhouette pixels, exact coverage {exact:.3}; mitsuba {got_m:.3} \
+             ({:+.2} se), facetfit {got_f:.3} ({:+.2} se), se {se:.3}",
+            (got_m - exact) / se,
+            (got_f - exact) / se,
+        );
+        for (who, got) in [("mitsuba", got_m), ("facetfit", got_f)] {
+            if (got - exact).abs() > bound {
+                failures.push(format!(
+                    "{part}: {who}'s coverage {got} against the exact {exact} (bound {bound})"
+                ));
+            }
+        }
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }

@@ -2,6 +2,7 @@
 linear RGB image as text.
 
 usage: mitsuba_render.py EXPORT.xml NAME SIZE SPP SEED RADIANCE FRAME_HALF OUT.txt
+       mitsuba_render.py - - SIZE SPP SEED RADIANCE FRAME_HALF OUT.txt
 
 The scene is facetfit's (docs/rendering.md, Scene): a sphere of radius 1 at the origin seen by
 an orthographic camera looking down -z, whose SIZE x SIZE pixels span
@@ -13,6 +14,10 @@ puts +x on the image's right) after a scale of FRAME_HALF in x and y. The `direc
 object under a distant light; a `box` reconstruction filter makes each pixel the mean of the
 samples that fall inside it, as facetfit's pixels are. A ray that misses the sphere sees the
 emitter, not facetfit's background grey, so only pixels wholly on the sphere compare.
+
+With `-` for the export the sphere is black (a `diffuse` of reflectance 0): each pixel is then
+RADIANCE times the fraction of its samples that miss the sphere, which checks the framing
+against the exact coverage of each silhouette pixel.
 
 OUT.txt has SIZE*SIZE lines `r g b`, row-major from the top row.
 """
@@ -39,6 +44,10 @@ def main():
     xml, name, size, spp, seed, radiance, half, out = sys.argv[1:]
     size, spp, seed = int(size), int(spp), int(seed)
     radiance, half = float(radiance), float(half)
+    if xml == "-":
+        bsdf = mi.load_dict({"type": "diffuse", "reflectance": {"type": "rgb", "value": [0, 0, 0]}})
+    else:
+        bsdf = load_bsdf(xml, name)
     t = mi.ScalarTransform4f()
     scene = mi.load_dict({
         "type": "scene",
@@ -56,7 +65,7 @@ def main():
                 "rfilter": {"type": "box"},
             },
         },
-        "sphere": {"type": "sphere", "radius": 1.0, "bsdf": load_bsdf(xml, name)},
+        "sphere": {"type": "sphere", "radius": 1.0, "bsdf": bsdf},
         "light": {"type": "constant", "radiance": {"type": "rgb", "value": [radiance] * 3}},
     })
     img = mi.render(scene, seed=seed)
