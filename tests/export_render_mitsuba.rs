@@ -35,8 +35,8 @@
 //!
 //! A second test checks the framing directly: a black sphere in front of the emitter makes each
 //! silhouette pixel's value its coverage, which both renderers must match with the exact
-//! coverage (sums over 228 silhouette pixels have a standard error of 0.25 pixel, so a radius
-//! off by 0.006 pixel, 0.02 %, or a centre off by 0.015 pixel would fail it).
+//! coverage (the sum over the 228 silhouette pixels has a standard error of 0.25 pixel, so a
+//! radius off by 0.01 pixel, 0.03 %, or a centre off by 0.02 pixel would fail it).
 //!
 //! `FACETFIT_PYTHON` names a Python with `mitsuba` installed (`.ci/run` makes one and sets
 //! `FACETFIT_EXPORT_TESTS=required`); without it the test says it is skipped, unless
