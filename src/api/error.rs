@@ -36,6 +36,8 @@ pub struct ApiError {
     pub status: StatusCode,
     /// User-facing detail.
     pub detail: String,
+    /// Headers the answer carries besides the problem's (`WWW-Authenticate`, `Retry-After`).
+    pub headers: Vec<(header::HeaderName, HeaderValue)>,
 }
 
 impl ApiError {
@@ -44,7 +46,20 @@ impl ApiError {
         Self {
             status,
             detail: detail.into(),
+            headers: Vec::new(),
         }
+    }
+
+    /// The same error with one more header.
+    pub fn with_header(mut self, name: header::HeaderName, value: HeaderValue) -> Self {
+        self.headers.push((name, value));
+        self
+    }
+
+    /// 429 with `Retry-After: retry_after_s`.
+    pub fn too_many(detail: impl Into<String>, retry_after_s: u32) -> Self {
+        Self::new(StatusCode::TOO_MANY_REQUESTS, detail)
+            .with_header(header::RETRY_AFTER, HeaderValue::from(retry_after_s))
     }
 
     /// 404.
@@ -91,6 +106,8 @@ impl From<crate::jobs::JobsError> for ApiError {
             )),
             E::Invalid(e) if e.is_request_error() => Self::unprocessable(e.to_string()),
             E::Invalid(e) => Self::internal(e),
+            E::OutOfBounds(e) => Self::unprocessable(e.to_string()),
+            E::ActiveJobsQuota { .. } => Self::too_many(e.to_string(), 60),
             E::Store(e) => e.into(),
         }
     }
@@ -113,7 +130,11 @@ pub fn problem_response(status: StatusCode, detail: &str) -> Response {
 
 impl IntoResponse for ApiError {
     fn into_response(self) -> Response {
-        problem_response(self.status, &self.detail)
+        let mut resp = problem_response(self.status, &self.detail);
+        for (name, value) in self.headers {
+            resp.headers_mut().insert(name, value);
+        }
+        resp
     }
 }
 

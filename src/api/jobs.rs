@@ -5,6 +5,7 @@
 //! Owns: the HTTP side of jobs. Must not touch: SQL, job policy, the worker pool's internals.
 
 use super::AppState;
+use super::auth::Caller;
 use super::error::{ApiError, Json, Problem, Query};
 use super::types::{Job, JobPage, JobRequest};
 use crate::jobs::Submitted;
@@ -42,6 +43,10 @@ pub struct JobsQuery {
     /// Where the page starts: the `next_cursor` of the previous page (omit for the newest).
     #[param(pattern = "^[0-9]{1,19}$")]
     pub cursor: Option<String>,
+    /// Only jobs of this owner: a token's name, or `me` for the caller's own (without a token,
+    /// the jobs queued without one).
+    #[param(pattern = "^[A-Za-z0-9._-]{1,64}$")]
+    pub owner: Option<String>,
 }
 
 /// Jobs, newest first, filtered by status and material. Pages follow `next_cursor`, so a page
@@ -59,8 +64,20 @@ pub struct JobsQuery {
 )]
 pub async fn list_jobs(
     State(st): State<AppState>,
+    caller: Caller,
     Query(q): Query<JobsQuery>,
 ) -> Result<Json<JobPage>, ApiError> {
+    let owner = match q.owner.as_deref() {
+        None => None,
+        Some("me") => Some(caller.name.clone()),
+        Some(name) if crate::store::is_token_name(name) => Some(Some(name.to_string())),
+        Some(name) => {
+            return Err(ApiError::unprocessable(format!(
+                "owner must be `me` or a token's name (1–64 letters, digits, '.', '_', '-'); \
+                 got '{name}'"
+            )));
+        }
+    };
     let (limit, _) = super::materials::page(q.limit, None)?;
     if let Some(m) = &q.material
         && !crate::store::is_sha256_hex(m)
@@ -87,6 +104,7 @@ pub async fn list_jobs(
     let filter = JobFilter {
         status: q.status,
         material: q.material,
+        owner,
     };
     let (rows, next) = st.store.list_jobs(&filter, limit, before).await?;
     let mut items = Vec::with_capacity(rows.len());
@@ -145,14 +163,19 @@ fn with_location(status: StatusCode, job: Job) -> Response {
         (status = 413, description = "The body is larger than 2 MiB", body = Problem, content_type = "application/problem+json"),
         (status = 415, description = "The body is not declared application/json", body = Problem, content_type = "application/problem+json"),
         (status = 404, description = "No such material", body = Problem, content_type = "application/problem+json"),
-        (status = 422, description = "Invalid request, with the reason", body = Problem, content_type = "application/problem+json"),
+        (status = 422, description = "Invalid request, or an option past the server's bound (named, with its value and the bound)", body = Problem, content_type = "application/problem+json"),
+        (status = 429, description = "The token's quota of jobs queued plus running is used up (with Retry-After)", body = Problem, content_type = "application/problem+json"),
     )
 )]
 pub async fn create_job(
     State(st): State<AppState>,
+    caller: Caller,
     Json(req): Json<JobRequest>,
 ) -> Result<Response, ApiError> {
-    let submitted = st.runner.submit(req.into()).await?;
+    let mut request: crate::jobs::Request = req.into();
+    request.max_active_jobs = caller.quotas.map(|q| q.active_jobs);
+    request.owner = caller.name;
+    let submitted = st.runner.submit(request).await?;
     let status = match submitted {
         Submitted::Queued(_) => StatusCode::ACCEPTED,
         Submitted::Identical(_) | Submitted::AlreadyFitted(_) => StatusCode::OK,
@@ -192,12 +215,14 @@ pub async fn get_job(
     responses(
         (status = 200, description = "Cancelled", body = Job),
         (status = 202, description = "Running; it stops within one generation", body = Job),
+        (status = 403, description = "The job belongs to another token (only its owner or an admin may cancel it)", body = Problem, content_type = "application/problem+json"),
         (status = 404, description = "No such resource", body = Problem, content_type = "application/problem+json"),
         (status = 409, description = "Already finished", body = Problem, content_type = "application/problem+json"),
     )
 )]
 pub async fn cancel_job(
     State(st): State<AppState>,
+    caller: Caller,
     Path(id): Path<String>,
 ) -> Result<Response, ApiError> {
     let n = parse_job_id(&id)?;
@@ -206,6 +231,7 @@ pub async fn cancel_job(
         .get_job(n)
         .await?
         .ok_or_else(|| ApiError::not_found(format!("no job {n}")))?;
+    caller.check_may_change(&format!("job {n}"), before.owner.as_deref(), "cancel")?;
     if matches!(before.status, JobStatus::Succeeded | JobStatus::Failed) {
         return Err(ApiError::new(
             StatusCode::CONFLICT,

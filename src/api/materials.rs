@@ -4,6 +4,7 @@
 //! Owns: the upload's size limit, deadline and status codes. Must not touch: SQL (calls the store).
 
 use super::AppState;
+use super::auth::Caller;
 use super::error::{ApiError, Json, Problem, Query};
 use super::types::{Material, MaterialPage};
 use axum::body::Body;
@@ -108,10 +109,12 @@ fn check_upload_type(headers: &HeaderMap) -> Result<(), ApiError> {
         (status = 413, description = "Larger than the limit", body = Problem, content_type = "application/problem+json"),
         (status = 415, description = "A Content-Type other than application/octet-stream", body = Problem, content_type = "application/problem+json"),
         (status = 422, description = "Not a valid MERL file, with the reason", body = Problem, content_type = "application/problem+json"),
+        (status = 429, description = "New bytes past the token's quota of stored bytes (with Retry-After)", body = Problem, content_type = "application/problem+json"),
     )
 )]
 pub async fn upload_material(
     State(st): State<AppState>,
+    caller: Caller,
     Query(q): Query<UploadQuery>,
     headers: HeaderMap,
     body: Body,
@@ -188,10 +191,28 @@ pub async fn upload_material(
     .map_err(|reason| ApiError::unprocessable(reason.to_string()))?;
     // Renaming and fsyncing the object is I/O, not CPU: let the next upload be parsed meanwhile.
     drop(permit);
+    // New bytes count to the uploader's quota; the same bytes again return the stored
+    // material (first name, first owner) whatever the quota.
+    if let (Some(owner), Some(quotas)) = (&caller.name, caller.quotas)
+        && st.store.get_material(&sha).await?.is_none()
+    {
+        let used = st.store.usage(owner).await?.stored_bytes;
+        if used.saturating_add(len) > quotas.stored_bytes {
+            return Err(ApiError::too_many(
+                format!(
+                    "the quota of stored bytes is used up: '{owner}' stores {used} bytes of \
+                     materials and may store {}; this upload of {len} bytes would pass it. \
+                     Delete a material of yours (DELETE /v1/materials/{{id}}) first",
+                    quotas.stored_bytes
+                ),
+                3600,
+            ));
+        }
+    }
     st.store.put_object_temp(&sha, temp).await?;
     let (row, created) = st
         .store
-        .insert_material(&sha, q.name.as_deref(), len)
+        .insert_material(&sha, q.name.as_deref(), len, caller.name.as_deref())
         .await?;
     tracing::info!(sha = %sha, created, "material uploaded");
     let status = if created {
@@ -277,15 +298,21 @@ pub async fn get_material(
     params(("id" = String, Path, description = "The material's sha256")),
     responses(
         (status = 204, description = "Deleted"),
+        (status = 403, description = "The material belongs to another token (only its owner or an admin may delete it)", body = Problem, content_type = "application/problem+json"),
         (status = 404, description = "No such resource", body = Problem, content_type = "application/problem+json"),
         (status = 409, description = "A job on it is queued or running", body = Problem, content_type = "application/problem+json"),
     )
 )]
 pub async fn delete_material(
     State(st): State<AppState>,
+    caller: Caller,
     Path(id): Path<String>,
 ) -> Result<StatusCode, ApiError> {
     check_sha(&id)?;
+    let Some(row) = st.store.get_material(&id).await? else {
+        return Err(ApiError::not_found(format!("no material {id}")));
+    };
+    caller.check_may_change(&format!("material {id}"), row.owner.as_deref(), "delete")?;
     if st.store.delete_material(&id).await? {
         Ok(StatusCode::NO_CONTENT)
     } else {

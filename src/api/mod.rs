@@ -6,6 +6,7 @@
 //! internals or drawing (it calls [`crate::store`], [`crate::jobs`] and [`crate::viz`], whose
 //! CPU work runs on the fit pool through [`Runner::compute`]).
 
+pub mod auth;
 mod body_rate;
 mod cache;
 mod drain;
@@ -96,6 +97,11 @@ pub struct ServerConfig {
     /// Store the demo material ([`crate::jobs::demo`]) and queue its fit at start-up
     /// (`serve --demo`).
     pub demo: bool,
+    /// Which requests need a token (default `off`; `facetfit serve` chooses by its listen
+    /// address, see [`auth::AuthMode::default_for`]).
+    pub auth: auth::AuthMode,
+    /// Quotas of tokens that set none of their own.
+    pub quotas: auth::Quotas,
 }
 
 impl ServerConfig {
@@ -116,6 +122,8 @@ impl ServerConfig {
             sse_poll: Duration::from_millis(250),
             shutdown_deadline: Duration::from_secs(8),
             demo: false,
+            auth: auth::AuthMode::Off,
+            quotas: auth::Quotas::default(),
         }
     }
 }
@@ -206,7 +214,7 @@ pub fn openapi_json_text() -> String {
 }
 
 /// The full application with its layers.
-fn app(state: AppState, rate: body_rate::BodyRate) -> Router {
+fn app(state: AppState, rate: body_rate::BodyRate, auth: auth::Auth) -> Router {
     let (router, _) = routes();
     // The routes are one service inside the layers: a layer on the routing router itself runs
     // inside each route, before axum adds the `Allow` header of a 405, so the problem
@@ -217,6 +225,10 @@ fn app(state: AppState, rate: body_rate::BodyRate) -> Router {
         .layer(axum::middleware::from_fn_with_state(
             rate,
             body_rate::enforce_body_rate,
+        ))
+        .layer(axum::middleware::from_fn_with_state(
+            auth,
+            auth::authenticate,
         ))
         .layer(axum::middleware::from_fn(error::problem_for_plain_errors))
         .layer(axum::middleware::from_fn(drain::drain_unread_body))
@@ -431,6 +443,22 @@ pub async fn serve(
         upload_deadline_s = cfg.upload_deadline.as_secs_f64(),
         "connection limits"
     );
+    let auth = auth::Auth {
+        mode: cfg.auth,
+        store: store.clone(),
+        quotas: cfg.quotas,
+    };
+    tracing::info!(
+        auth = cfg.auth.as_str(),
+        quota_jobs = cfg.quotas.active_jobs,
+        quota_bytes = cfg.quotas.stored_bytes,
+        "authentication: {}",
+        match cfg.auth {
+            auth::AuthMode::Off => "off, every request may change anything",
+            auth::AuthMode::Writes => "tokens needed to change anything, reads are open",
+            auth::AuthMode::All => "tokens needed for every request but /healthz",
+        }
+    );
     tracing::info!(%addr, data_dir = %cfg.data_dir.display(), "facetfit serving");
     let signal_token = token.clone();
     let watcher = tokio::spawn(async move {
@@ -438,7 +466,7 @@ pub async fn serve(
         tracing::info!("shutting down: no new claims, running jobs go back to the queue");
         signal_token.cancel();
     });
-    let server = listen::run(listener, app(state, rate), limits, token.clone());
+    let server = listen::run(listener, app(state, rate, auth), limits, token.clone());
     let deadline_token = token.clone();
     let deadline = cfg.shutdown_deadline;
     tokio::select! {

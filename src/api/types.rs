@@ -22,6 +22,9 @@ pub struct Material {
     pub bytes: i64,
     /// Upload time, Unix milliseconds.
     pub created_at_ms: i64,
+    /// The token that uploaded these bytes first (`null`: uploaded without a token); only it
+    /// or an admin may delete the material.
+    pub owner: Option<String>,
     /// Related resources.
     pub links: MaterialLinks,
 }
@@ -53,6 +56,7 @@ impl From<MaterialRow> for Material {
             name: r.name,
             bytes: r.bytes,
             created_at_ms: r.created_at,
+            owner: r.owner,
         }
     }
 }
@@ -105,6 +109,7 @@ impl From<JobRequest> for crate::jobs::Request {
             preset: r.preset,
             seed: r.seed,
             options: r.options,
+            ..crate::jobs::Request::default()
         }
     }
 }
@@ -161,6 +166,9 @@ pub struct Job {
     pub id: i64,
     /// Status.
     pub status: JobStatus,
+    /// The token that queued it (`null`: queued without a token); only it or an admin may
+    /// cancel the job.
+    pub owner: Option<String>,
     /// The material's id.
     pub material: String,
     /// The models requested.
@@ -262,6 +270,7 @@ impl Job {
             },
             id: row.id,
             status: row.status,
+            owner: row.owner.clone(),
             pending_models: models_of(&row.pending_models),
             material: row.material_sha256,
             models,

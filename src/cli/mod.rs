@@ -17,6 +17,7 @@ pub mod report;
 pub mod score;
 pub mod serve;
 pub mod synth;
+pub mod token;
 
 use clap::{Parser, Subcommand};
 
@@ -53,6 +54,8 @@ pub enum Command {
     Report(report::ReportArgs),
     /// Run the HTTP fitting service.
     Serve(serve::ServeArgs),
+    /// Manage the API tokens of a data directory (create, list, revoke).
+    Token(token::TokenArgs),
 }
 
 /// Run the parsed command line.
@@ -69,5 +72,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Export(a) => export::run(a),
         Command::Report(a) => report::run(a),
         Command::Serve(a) => serve::run(a),
+        Command::Token(a) => token::run(a),
     }
 }

@@ -53,6 +53,34 @@ pub struct ServeArgs {
     /// (0: min(10000, descriptor limit − a reserve of 64 + a quarter of it)).
     #[arg(long, env = "FACETFIT_MAX_CONNECTIONS", default_value_t = 0)]
     pub max_connections: usize,
+    /// Which requests need a token: off, writes (every method but GET/HEAD/OPTIONS) or all
+    /// (every request but /healthz). Default: off on a loopback address, writes beyond it.
+    #[arg(long, env = "FACETFIT_AUTH", value_parser = clap::value_parser!(crate::api::auth::AuthMode))]
+    pub auth: Option<crate::api::auth::AuthMode>,
+    /// Jobs a token may have queued plus running at a time, unless the token sets its own.
+    #[arg(long, env = "FACETFIT_QUOTA_JOBS", default_value_t = crate::api::auth::Quotas::default().active_jobs as u32)]
+    pub quota_jobs: u32,
+    /// Bytes of materials a token may store, unless the token sets its own.
+    #[arg(long, env = "FACETFIT_QUOTA_BYTES", default_value_t = crate::api::auth::Quotas::default().stored_bytes as u64)]
+    pub quota_bytes: u64,
+    /// The largest `population` a job may ask for.
+    #[arg(long, env = "FACETFIT_MAX_POPULATION", default_value_t = crate::jobs::JobBounds::default().population)]
+    pub max_population: u64,
+    /// The largest `generations` a job may ask for.
+    #[arg(long, env = "FACETFIT_MAX_GENERATIONS", default_value_t = crate::jobs::JobBounds::default().generations)]
+    pub max_generations: u64,
+    /// The largest `polish_starts` a job may ask for.
+    #[arg(long, env = "FACETFIT_MAX_POLISH_STARTS", default_value_t = crate::jobs::JobBounds::default().polish_starts)]
+    pub max_polish_starts: u64,
+    /// The largest `polish_evals` a job may ask for.
+    #[arg(long, env = "FACETFIT_MAX_POLISH_EVALS", default_value_t = crate::jobs::JobBounds::default().polish_evals)]
+    pub max_polish_evals: u64,
+    /// The largest `samples.n_incidence` a job may ask for.
+    #[arg(long, env = "FACETFIT_MAX_INCIDENCE", default_value_t = crate::jobs::JobBounds::default().n_incidence)]
+    pub max_incidence: u64,
+    /// The largest `samples.n_outgoing` a job may ask for.
+    #[arg(long, env = "FACETFIT_MAX_OUTGOING", default_value_t = crate::jobs::JobBounds::default().n_outgoing)]
+    pub max_outgoing: u64,
     /// Log as JSON lines instead of text.
     #[arg(long, env = "FACETFIT_LOG_JSON", default_value_t = false)]
     pub log_json: bool,
@@ -81,7 +109,25 @@ pub fn run(args: ServeArgs) -> anyhow::Result<()> {
         let listener = tokio::net::TcpListener::bind(&args.listen)
             .await
             .with_context(|| format!("listening on {}", args.listen))?;
+        let addr = listener
+            .local_addr()
+            .context("reading the listener's address")?;
         let mut cfg = crate::api::ServerConfig::new(&args.data_dir);
+        cfg.auth = args
+            .auth
+            .unwrap_or_else(|| crate::api::auth::AuthMode::default_for(addr));
+        cfg.quotas = crate::api::auth::Quotas {
+            active_jobs: i64::from(args.quota_jobs),
+            stored_bytes: i64::try_from(args.quota_bytes).unwrap_or(i64::MAX),
+        };
+        cfg.jobs.bounds = crate::jobs::JobBounds {
+            population: args.max_population,
+            generations: args.max_generations,
+            polish_starts: args.max_polish_starts,
+            polish_evals: args.max_polish_evals,
+            n_incidence: args.max_incidence,
+            n_outgoing: args.max_outgoing,
+        };
         cfg.jobs.concurrent_jobs = args.concurrent_jobs;
         cfg.jobs.fit_threads = args.fit_threads;
         cfg.jobs.fit_nice = args.fit_nice;

@@ -69,7 +69,7 @@ pub async fn seed(store: &Store, runner: &Runner) -> Result<(String, i64), DemoE
     let bytes = merl.to_bytes();
     let len = bytes.len() as i64;
     store.put_object(&sha, Arc::new(bytes)).await?;
-    store.insert_material(&sha, Some(NAME), len).await?;
+    store.insert_material(&sha, Some(NAME), len, None).await?;
     let job = runner
         .submit(Request {
             material: sha.clone(),

@@ -6,12 +6,14 @@
 //! transitions). Must not touch: HTTP, SQL text, fitting internals (it calls
 //! [`crate::fit::fit_material`] through the [`Fitter`] trait).
 
+mod bounds;
 pub mod demo;
 mod metrics;
 pub mod priority;
 mod runner;
 mod submit;
 
+pub use bounds::{JobBounds, OutOfBounds};
 pub use metrics::{BUCKETS_S, Histogram, Metrics};
 pub use runner::Runner;
 pub use submit::{JobsError, NormaliseError, Normalised, Request, Submitted, normalise, submit};
@@ -52,6 +54,8 @@ pub struct JobsConfig {
     /// This node's lease-owner prefix; leases with it found at start-up belong to a process
     /// of this node that died, and are recovered at once.
     pub node_id: String,
+    /// The largest value of each bounded job option.
+    pub bounds: JobBounds,
 }
 
 impl Default for JobsConfig {
@@ -68,6 +72,7 @@ impl Default for JobsConfig {
             poll: Duration::from_millis(500),
             stop_grace: Duration::from_secs(5),
             node_id: "node".into(),
+            bounds: JobBounds::default(),
         }
     }
 }

@@ -130,8 +130,13 @@ impl Runner {
     /// Submit a request ([`super::submit`] with this pool's attempt limit), and wake an idle
     /// slot when it queued a job: the one way a job enters the queue.
     pub async fn submit(&self, request: Request) -> Result<Submitted, JobsError> {
-        let submitted =
-            super::submit(&self.inner.store, request, self.inner.cfg.max_attempts).await?;
+        let submitted = super::submit(
+            &self.inner.store,
+            request,
+            self.inner.cfg.max_attempts,
+            &self.inner.cfg.bounds,
+        )
+        .await?;
         if let Submitted::Queued(job) = &submitted {
             tracing::info!(job = job.id, "job queued");
             self.inner.wake.notify_one();

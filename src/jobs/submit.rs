@@ -6,6 +6,7 @@
 //! Owns: which job a request gets and which of its models it fits. Must not touch: HTTP, SQL
 //! text (it calls [`crate::store`]).
 
+use super::bounds::{JobBounds, OutOfBounds};
 use crate::brdf::ModelKind;
 use crate::fit::{FitError, FitOptions, Preset};
 use crate::store::{JobRow, JobStatus, NewJob, Store, StoreError};
@@ -25,6 +26,10 @@ pub struct Request {
     pub seed: Option<u64>,
     /// Further [`FitOptions`] fields by name.
     pub options: Option<serde_json::Map<String, serde_json::Value>>,
+    /// Who asks (a token's name), recorded on the job; `None` without authentication.
+    pub owner: Option<String>,
+    /// The most jobs `owner` may have queued plus running; `None`: no quota.
+    pub max_active_jobs: Option<i64>,
 }
 
 /// What [`submit`] made of a request.
@@ -67,6 +72,22 @@ pub enum JobsError {
     /// The models or options are invalid.
     #[error(transparent)]
     Invalid(#[from] NormaliseError),
+    /// An option is past the server's bound.
+    #[error(transparent)]
+    OutOfBounds(#[from] OutOfBounds),
+    /// The owner has as many jobs queued or running as its quota allows.
+    #[error(
+        "the quota of active jobs is used up: '{owner}' has {active} job(s) queued or running \
+         and may have {quota}; wait until one finishes or cancel one (DELETE /v1/jobs/{{id}})"
+    )]
+    ActiveJobsQuota {
+        /// The owner.
+        owner: String,
+        /// Its jobs queued or running.
+        active: i64,
+        /// Its quota.
+        quota: i64,
+    },
     /// The store failed.
     #[error(transparent)]
     Store(#[from] StoreError),
@@ -119,11 +140,14 @@ const TOP_LEVEL: [&str; 3] = ["models", "preset", "seed"];
 /// Queue `request`, or find its identical predecessor: check the material exists, normalise,
 /// return the queued, running or succeeded job of an identical request if there is one, else
 /// insert a job for the models not stored yet under the normalised options (created
-/// succeeded when there are none). A job may be attempted `max_attempts` times.
+/// succeeded when there are none). A job may be attempted `max_attempts` times. Options past
+/// `bounds` are refused; so is a new queued job past the owner's quota of active jobs (an
+/// identical request's job is returned whatever the quota).
 pub async fn submit(
     store: &Store,
     request: Request,
     max_attempts: i64,
+    bounds: &JobBounds,
 ) -> Result<Submitted, JobsError> {
     let Request {
         material,
@@ -131,6 +155,8 @@ pub async fn submit(
         preset,
         seed,
         options,
+        owner,
+        max_active_jobs,
     } = request;
     if !crate::store::is_sha256_hex(&material) {
         return Err(JobsError::NotAMaterialId(material));
@@ -139,6 +165,7 @@ pub async fn submit(
         return Err(JobsError::NoSuchMaterial(material));
     }
     let norm = normalise(&material, models, preset, seed, options)?;
+    bounds.check(&norm.options)?;
     if let Some(existing) = store.job_by_request(&norm.request_hash).await? {
         return Ok(Submitted::Identical(existing));
     }
@@ -149,6 +176,18 @@ pub async fn submit(
         .map(|m| m.name().to_string())
         .filter(|m| !fitted.contains(m))
         .collect();
+    if let (Some(owner), Some(quota)) = (&owner, max_active_jobs)
+        && !pending.is_empty()
+    {
+        let active = store.usage(owner).await?.active_jobs;
+        if active >= quota {
+            return Err(JobsError::ActiveJobsQuota {
+                owner: owner.clone(),
+                active,
+                quota,
+            });
+        }
+    }
     let (row, inserted) = store
         .insert_job(&NewJob {
             material_sha256: material,
@@ -158,6 +197,7 @@ pub async fn submit(
             preset: norm.options.preset.name().to_string(),
             pending_models: pending,
             max_attempts,
+            owner,
         })
         .await?;
     Ok(match (inserted, row.status) {
@@ -393,7 +433,7 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let store = Store::open(dir.path()).await.unwrap();
         let sha = "ab".repeat(32);
-        store.insert_material(&sha, None, 1).await.unwrap();
+        store.insert_material(&sha, None, 1, None).await.unwrap();
         let req = |models: &[ModelKind]| Request {
             material: sha.clone(),
             models: Some(models.to_vec()),
@@ -401,13 +441,18 @@ mod tests {
         };
         use ModelKind::{Ggx, Std};
 
-        let Submitted::Queued(first) = submit(&store, req(&[Ggx]), 3).await.unwrap() else {
+        let Submitted::Queued(first) = submit(&store, req(&[Ggx]), 3, &JobBounds::default())
+            .await
+            .unwrap()
+        else {
             panic!("a new request is queued");
         };
         assert_eq!(first.pending_models, r#"["ggx"]"#);
         assert_eq!(first.preset, "fast");
         assert_eq!(first.max_attempts, 3);
-        let same = submit(&store, req(&[Ggx, Ggx]), 3).await.unwrap();
+        let same = submit(&store, req(&[Ggx, Ggx]), 3, &JobBounds::default())
+            .await
+            .unwrap();
         assert_eq!(same, Submitted::Identical(first.clone()));
 
         store.claim_job("w", 60_000, 20).await.unwrap().unwrap();
@@ -418,7 +463,10 @@ mod tests {
                 .unwrap()
                 .is_some()
         );
-        let Submitted::Queued(more) = submit(&store, req(&[Std, Ggx]), 3).await.unwrap() else {
+        let Submitted::Queued(more) = submit(&store, req(&[Std, Ggx]), 3, &JobBounds::default())
+            .await
+            .unwrap()
+        else {
             panic!("a request with a model not stored yet is queued");
         };
         assert_eq!(more.pending_models, r#"["std"]"#, "ggx is stored already");
@@ -431,7 +479,10 @@ mod tests {
                 .unwrap()
                 .is_some()
         );
-        let Submitted::AlreadyFitted(done) = submit(&store, req(&[Std]), 3).await.unwrap() else {
+        let Submitted::AlreadyFitted(done) = submit(&store, req(&[Std]), 3, &JobBounds::default())
+            .await
+            .unwrap()
+        else {
             panic!("a request whose models are all stored needs no fit");
         };
         assert_eq!(done.status, JobStatus::Succeeded);
@@ -446,13 +497,17 @@ mod tests {
             material: material.into(),
             ..Request::default()
         };
-        let err = submit(&store, req("abc"), 3).await.unwrap_err();
+        let err = submit(&store, req("abc"), 3, &JobBounds::default())
+            .await
+            .unwrap_err();
         assert!(
             matches!(&err, JobsError::NotAMaterialId(m) if m == "abc"),
             "{err}"
         );
         let missing = "cd".repeat(32);
-        let err = submit(&store, req(&missing), 3).await.unwrap_err();
+        let err = submit(&store, req(&missing), 3, &JobBounds::default())
+            .await
+            .unwrap_err();
         assert!(
             matches!(&err, JobsError::NoSuchMaterial(m) if *m == missing),
             "{err}"

@@ -12,6 +12,8 @@ pub struct JobFilter {
     pub status: Option<JobStatus>,
     /// Only jobs of this material (sha256).
     pub material: Option<String>,
+    /// Only jobs of this owner (`Some(None)`: those queued without a token).
+    pub owner: Option<Option<String>>,
 }
 
 impl Store {
@@ -27,12 +29,15 @@ impl Store {
         let mut rows: Vec<JobRow> = sqlx::query_as(
             "SELECT * FROM jobs WHERE (?1 IS NULL OR status = ?1) \
              AND (?2 IS NULL OR material_sha256 = ?2) AND (?3 IS NULL OR id < ?3) \
+             AND (?5 = 0 OR owner IS ?6) \
              ORDER BY id DESC LIMIT ?4",
         )
         .bind(filter.status)
         .bind(&filter.material)
         .bind(before)
         .bind(limit.saturating_add(1))
+        .bind(filter.owner.is_some())
+        .bind(filter.owner.clone().flatten())
         .fetch_all(&self.pool)
         .await?;
         let next = if rows.len() as i64 > limit {
@@ -56,7 +61,7 @@ mod tests {
         let store = Store::open(dir.path()).await.unwrap();
         let (a, b) = ("aa".repeat(32), "bb".repeat(32));
         for sha in [&a, &b] {
-            store.insert_material(sha, None, 1).await.unwrap();
+            store.insert_material(sha, None, 1, None).await.unwrap();
         }
         let mut ids = Vec::new();
         for i in 0..5 {
@@ -70,6 +75,7 @@ mod tests {
                 // job 4 has nothing to fit: it is born succeeded
                 pending_models: if i == 4 { vec![] } else { vec!["ggx".into()] },
                 max_attempts: 3,
+                owner: None,
             };
             ids.push(store.insert_job(&job).await.unwrap().0.id);
         }
@@ -103,6 +109,7 @@ mod tests {
         let done = JobFilter {
             status: Some(JobStatus::Succeeded),
             material: Some(a),
+            ..Default::default()
         };
         let (rows, _) = store.list_jobs(&done, 10, None).await.unwrap();
         assert_eq!(rows.iter().map(|r| r.id).collect::<Vec<_>>(), [ids[4]]);

@@ -73,8 +73,11 @@ async fn interrupt_stopped(
 impl Store {
     /// Claim the next runnable job for `owner` with a lease of `lease_ms`. A running job whose
     /// lease expired is first interrupted (back to `queued` uncounted, or `failed` at
-    /// `max_interruptions`), then the first queued job whose back-off has passed is taken in
-    /// `(run_after, id)` order. The claim counts as an attempt.
+    /// `max_interruptions`), then a queued job whose back-off has passed is taken, fairly
+    /// across the jobs' owners: of the owners with the fewest running jobs, the one whose last
+    /// claim is oldest (never claimed first), and of its jobs the first in `(run_after, id)`
+    /// order. So one owner's hundred queued jobs do not hold back another owner's one. The
+    /// claim counts as an attempt.
     pub async fn claim_job(
         &self,
         owner: &str,
@@ -95,8 +98,12 @@ impl Store {
             "UPDATE jobs SET status = ?4, lease_owner = ?1, lease_expires_at = ?2, \
              attempts = attempts + 1, cancel_requested = 0, \
              started_at = COALESCE(started_at, ?3) \
-             WHERE id = (SELECT id FROM jobs WHERE status = ?5 AND run_after <= ?3 \
-               ORDER BY run_after, id LIMIT 1) \
+             WHERE id = (SELECT q.id FROM jobs q WHERE q.status = ?5 AND q.run_after <= ?3 \
+               ORDER BY \
+                 (SELECT COUNT(*) FROM jobs r WHERE r.owner IS q.owner AND r.status = ?4), \
+                 (SELECT COALESCE(MAX(c.started_at), 0) FROM jobs c \
+                   WHERE c.owner IS q.owner AND c.started_at IS NOT NULL), \
+                 q.run_after, q.id LIMIT 1) \
              RETURNING *",
         )
         .bind(owner)
@@ -172,6 +179,7 @@ impl Store {
 
 #[cfg(test)]
 mod tests {
+    use super::super::NewJob;
     use super::super::queue::tests::{job, store_with_material};
     use super::*;
 
@@ -181,6 +189,34 @@ mod tests {
             .execute(&store.pool)
             .await
             .unwrap();
+    }
+
+    #[tokio::test]
+    async fn a_claim_takes_the_owner_with_fewest_running_then_oldest_last_claim() {
+        let (_d, store, sha) = store_with_material().await;
+        let owned = |hash: &str, owner: &str| NewJob {
+            owner: Some(owner.into()),
+            ..job(&sha, hash, &["ggx"], 1)
+        };
+        let mut a = Vec::new();
+        for i in 0..3 {
+            a.push(
+                store
+                    .insert_job(&owned(&format!("a{i}"), "a"))
+                    .await
+                    .unwrap()
+                    .0
+                    .id,
+            );
+        }
+        let b = store.insert_job(&owned("b0", "b")).await.unwrap().0.id;
+        let claim = || async { store.claim_job("w:1", 60_000, 20).await.unwrap().unwrap() };
+        // nobody runs anything and nobody was claimed: the first job in id order
+        assert_eq!(claim().await.id, a[0]);
+        // a runs one, b none: b's job, though a's two others are older
+        assert_eq!(claim().await.id, b);
+        // both run one, b's queue is empty
+        assert_eq!(claim().await.id, a[1]);
     }
 
     #[tokio::test]

@@ -11,6 +11,7 @@ mod lock;
 mod objects;
 mod option_sets;
 mod queue;
+mod tokens;
 
 pub use job_list::JobFilter;
 pub use leases::Interrupted;
@@ -18,6 +19,7 @@ pub use lock::{DataDirLock, LOCK_FILE};
 pub use objects::{ObjectTemp, is_sha256_hex};
 pub use option_sets::{OPTIONS_KEY_DIGITS, OptionSet, is_options_key};
 pub use queue::{JobStatus, NewJob, UnknownJobStatus};
+pub use tokens::{NewToken, SECRET_PREFIX, TokenRow, Usage, is_token_name, secret_hash};
 
 use serde::Serialize;
 use sqlx::sqlite::{
@@ -79,6 +81,8 @@ pub struct MaterialRow {
     pub bytes: i64,
     /// Upload time, Unix ms.
     pub created_at: i64,
+    /// The token that uploaded the bytes first; `None`: uploaded without authentication.
+    pub owner: Option<String>,
 }
 
 /// A job row, as stored.
@@ -125,6 +129,8 @@ pub struct JobRow {
     /// Attempts ended by the server stopping (crash or shutdown) rather than by the fit; they
     /// are not counted in `attempts`.
     pub interruptions: i64,
+    /// The token that queued it; `None`: queued without authentication.
+    pub owner: Option<String>,
 }
 
 /// A fit to store (one model of one job).
@@ -203,6 +209,8 @@ pub struct FitRow {
     /// The seed of `fit_key`, decimal; `None` as for `options_key`.
     #[sqlx(default)]
     pub seed: Option<String>,
+    /// The owner of the job that stored it; `None`: stored without authentication.
+    pub owner: Option<String>,
 }
 
 /// The fit columns with the options key and seed of their option set (macros, so `concat!`
@@ -347,22 +355,25 @@ impl Store {
         Ok(tokio::fs::read(self.objects.path(sha)?).await?)
     }
 
-    /// Record a material whose object is already written. Returns the row and whether it is new
-    /// (false: the same bytes were uploaded before, and the first row is returned unchanged).
+    /// Record a material whose object is already written, owned by `owner`. Returns the row
+    /// and whether it is new (false: the same bytes were uploaded before, and the first row,
+    /// with its first name and first owner, is returned unchanged).
     pub async fn insert_material(
         &self,
         sha: &str,
         name: Option<&str>,
         bytes: i64,
+        owner: Option<&str>,
     ) -> Result<(MaterialRow, bool), StoreError> {
         let inserted: Option<MaterialRow> = sqlx::query_as(
-            "INSERT INTO materials (sha256, name, bytes, created_at) VALUES (?, ?, ?, ?) \
-             ON CONFLICT DO NOTHING RETURNING *",
+            "INSERT INTO materials (sha256, name, bytes, created_at, owner) \
+             VALUES (?, ?, ?, ?, ?) ON CONFLICT DO NOTHING RETURNING *",
         )
         .bind(sha)
         .bind(name)
         .bind(bytes)
         .bind(now_ms())
+        .bind(owner)
         .fetch_optional(&self.pool)
         .await?;
         match inserted {
@@ -527,9 +538,15 @@ mod tests {
         let sha = "ab".repeat(32);
         let bytes = std::sync::Arc::new(vec![7u8; 1000]);
         store.put_object(&sha, bytes.clone()).await.unwrap();
-        let (row, new) = store.insert_material(&sha, Some("a"), 1000).await.unwrap();
+        let (row, new) = store
+            .insert_material(&sha, Some("a"), 1000, Some("alice"))
+            .await
+            .unwrap();
         assert!(new);
-        let (again, new2) = store.insert_material(&sha, Some("b"), 1000).await.unwrap();
+        let (again, new2) = store
+            .insert_material(&sha, Some("b"), 1000, Some("bob"))
+            .await
+            .unwrap();
         assert!(!new2);
         assert_eq!(
             row, again,
@@ -564,7 +581,7 @@ mod tests {
         {
             let store = Store::open(dir.path()).await.unwrap();
             store
-                .insert_material(&"cd".repeat(32), None, 5)
+                .insert_material(&"cd".repeat(32), None, 5, None)
                 .await
                 .unwrap();
             let mode: String = sqlx::query_scalar("PRAGMA journal_mode")

@@ -111,7 +111,7 @@ mod tests {
         {
             let store = Store::open(dir.path()).await.unwrap();
             let sha = "ef".repeat(32);
-            store.insert_material(&sha, None, 1).await.unwrap();
+            store.insert_material(&sha, None, 1, None).await.unwrap();
             // a fit written the way an older version wrote it: no option_sets row
             sqlx::query(
                 "INSERT INTO fits (material_sha256, model, preset, fit_key, params, eps, rmse, \

@@ -129,6 +129,8 @@ pub struct NewJob {
     pub pending_models: Vec<String>,
     /// Claims allowed.
     pub max_attempts: i64,
+    /// The token name that queued it; `None` when the server runs without authentication.
+    pub owner: Option<String>,
 }
 
 /// The identical-request lookup. Its status list is spelt out as the predicate of the partial
@@ -162,8 +164,8 @@ impl Store {
             .map_err(|e| StoreError::Conflict(e.to_string()))?;
         let inserted: Option<JobRow> = sqlx::query_as(
             "INSERT INTO jobs (material_sha256, options, fit_key, request_hash, preset, \
-             pending_models, status, max_attempts, run_after, created_at, finished_at) \
-             VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) ON CONFLICT DO NOTHING RETURNING *",
+             pending_models, status, max_attempts, run_after, created_at, finished_at, owner) \
+             VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) ON CONFLICT DO NOTHING RETURNING *",
         )
         .bind(&job.material_sha256)
         .bind(&job.options)
@@ -176,6 +178,7 @@ impl Store {
         .bind(now)
         .bind(now)
         .bind(finished)
+        .bind(&job.owner)
         .fetch_optional(&self.pool)
         .await?;
         match inserted {
@@ -408,8 +411,8 @@ async fn insert_fit(
 ) -> Result<bool, StoreError> {
     Ok(sqlx::query(
         "INSERT INTO fits (material_sha256, model, preset, fit_key, job_id, params, eps, \
-         rmse, n_pairs, wall_s, evaluations, warnings, created_at) \
-         VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) ON CONFLICT DO NOTHING",
+         rmse, n_pairs, wall_s, evaluations, warnings, created_at, owner) \
+         VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) ON CONFLICT DO NOTHING",
     )
     .bind(&job.material_sha256)
     .bind(&fit.model)
@@ -424,6 +427,7 @@ async fn insert_fit(
     .bind(fit.evaluations)
     .bind(&fit.warnings)
     .bind(now)
+    .bind(&job.owner)
     .execute(&mut *conn)
     .await?
     .rows_affected()
@@ -438,7 +442,7 @@ pub(super) mod tests {
         let dir = tempfile::tempdir().unwrap();
         let store = Store::open(dir.path()).await.unwrap();
         let sha = "ef".repeat(32);
-        store.insert_material(&sha, None, 1).await.unwrap();
+        store.insert_material(&sha, None, 1, None).await.unwrap();
         (dir, store, sha)
     }
 
@@ -454,6 +458,7 @@ pub(super) mod tests {
             preset: "fast".into(),
             pending_models: models.iter().map(|s| s.to_string()).collect(),
             max_attempts,
+            owner: None,
         }
     }
 

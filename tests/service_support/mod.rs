@@ -383,8 +383,14 @@ pub enum Started {
 
 /// Start the real binary on an ephemeral port over `data`; wait until it serves or exits.
 pub async fn start_binary(data: &std::path::Path) -> Started {
+    start_binary_with(data, &["--listen", "127.0.0.1:0"]).await
+}
+
+/// [`start_binary`] with `serve`'s arguments `args` (which name the listen address).
+pub async fn start_binary_with(data: &std::path::Path, args: &[&str]) -> Started {
     let mut child = tokio::process::Command::new(env!("CARGO_BIN_EXE_facetfit"))
-        .args(["serve", "--listen", "127.0.0.1:0"])
+        .arg("serve")
+        .args(args)
         .env("FACETFIT_DATA_DIR", data)
         .env("RUST_LOG", "info")
         .env("NO_COLOR", "1")
@@ -414,4 +420,29 @@ pub async fn start_binary(data: &std::path::Path) -> Started {
             return Started::Serving(Box::new(child), base, log);
         }
     }
+}
+
+/// Run `facetfit token ARGS` over the data directory `data`; returns (success, stdout, stderr).
+pub fn token_cli(data: &std::path::Path, args: &[&str]) -> (bool, String, String) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_facetfit"))
+        .arg("token")
+        .args(args)
+        .arg("--data-dir")
+        .arg(data)
+        .output()
+        .expect("the facetfit binary runs");
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// Create the token `name` (with `extra` arguments such as `--admin`); returns its secret.
+pub fn create_token(data: &std::path::Path, name: &str, extra: &[&str]) -> String {
+    let mut args = vec!["create", "--name", name];
+    args.extend_from_slice(extra);
+    let (ok, stdout, stderr) = token_cli(data, &args);
+    assert!(ok, "token create failed: {stderr}");
+    stdout.trim().to_string()
 }
