@@ -21,6 +21,17 @@ paths:
                 type: string
         '304':
           description: Not modified (If-None-Match named the ETag)
+        '401':
+          description: No token where the server's --auth needs one, or a malformed, unknown or revoked token
+          headers:
+            WWW-Authenticate:
+              schema:
+                type: string
+              description: Bearer realm="facetfit"
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
   /healthz:
     get:
       tags:
@@ -40,6 +51,8 @@ paths:
             application/problem+json:
               schema:
                 $ref: '#/components/schemas/Problem'
+      security:
+      - {}
   /metrics:
     get:
       tags:
@@ -53,6 +66,17 @@ paths:
             text/plain:
               schema:
                 type: string
+        '401':
+          description: No token where the server's --auth needs one, or a malformed, unknown or revoked token
+          headers:
+            WWW-Authenticate:
+              schema:
+                type: string
+              description: Bearer realm="facetfit"
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
   /openapi.yaml:
     get:
       tags:
@@ -66,6 +90,17 @@ paths:
             application/yaml:
               schema:
                 type: object
+        '401':
+          description: No token where the server's --auth needs one, or a malformed, unknown or revoked token
+          headers:
+            WWW-Authenticate:
+              schema:
+                type: string
+              description: Bearer realm="facetfit"
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
   /v1/fits:
     get:
       tags:
@@ -174,6 +209,17 @@ paths:
             application/problem+json:
               schema:
                 $ref: '#/components/schemas/Problem'
+        '401':
+          description: No token where the server's --auth needs one, or a malformed, unknown or revoked token
+          headers:
+            WWW-Authenticate:
+              schema:
+                type: string
+              description: Bearer realm="facetfit"
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
         '422':
           description: Invalid request, with the reason
           content:
@@ -201,6 +247,17 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/Fit'
+        '401':
+          description: No token where the server's --auth needs one, or a malformed, unknown or revoked token
+          headers:
+            WWW-Authenticate:
+              schema:
+                type: string
+              description: Bearer realm="facetfit"
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
         '404':
           description: No such resource
           content:
@@ -230,6 +287,17 @@ paths:
                 type: object
         '304':
           description: Not modified (If-None-Match named the ETag)
+        '401':
+          description: No token where the server's --auth needs one, or a malformed, unknown or revoked token
+          headers:
+            WWW-Authenticate:
+              schema:
+                type: string
+              description: Bearer realm="facetfit"
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
         '404':
           description: No such fit
           content:
@@ -293,6 +361,17 @@ paths:
           description: Not modified (If-None-Match named the ETag)
         '400':
           description: A query parameter the route does not take
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '401':
+          description: No token where the server's --auth needs one, or a malformed, unknown or revoked token
+          headers:
+            WWW-Authenticate:
+              schema:
+                type: string
+              description: Bearer realm="facetfit"
           content:
             application/problem+json:
               schema:
@@ -368,6 +447,17 @@ paths:
             application/problem+json:
               schema:
                 $ref: '#/components/schemas/Problem'
+        '401':
+          description: No token where the server's --auth needs one, or a malformed, unknown or revoked token
+          headers:
+            WWW-Authenticate:
+              schema:
+                type: string
+              description: Bearer realm="facetfit"
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
         '404':
           description: No such fit
           content:
@@ -423,6 +513,17 @@ paths:
             application/problem+json:
               schema:
                 $ref: '#/components/schemas/Problem'
+        '401':
+          description: No token where the server's --auth needs one, or a malformed, unknown or revoked token
+          headers:
+            WWW-Authenticate:
+              schema:
+                type: string
+              description: Bearer realm="facetfit"
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
         '404':
           description: No such fit
           content:
@@ -470,6 +571,17 @@ paths:
           description: Not modified (If-None-Match named the ETag)
         '400':
           description: A query parameter the route does not take
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '401':
+          description: No token where the server's --auth needs one, or a malformed, unknown or revoked token
+          headers:
+            WWW-Authenticate:
+              schema:
+                type: string
+              description: Bearer realm="facetfit"
           content:
             application/problem+json:
               schema:
@@ -547,6 +659,17 @@ paths:
             application/problem+json:
               schema:
                 $ref: '#/components/schemas/Problem'
+        '401':
+          description: No token where the server's --auth needs one, or a malformed, unknown or revoked token
+          headers:
+            WWW-Authenticate:
+              schema:
+                type: string
+              description: Bearer realm="facetfit"
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
         '404':
           description: No such fit
           content:
@@ -620,6 +743,17 @@ paths:
             application/problem+json:
               schema:
                 $ref: '#/components/schemas/Problem'
+        '401':
+          description: No token where the server's --auth needs one, or a malformed, unknown or revoked token
+          headers:
+            WWW-Authenticate:
+              schema:
+                type: string
+              description: Bearer realm="facetfit"
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
         '404':
           description: No such fit
           content:
@@ -677,6 +811,15 @@ paths:
         schema:
           type: string
           pattern: ^[0-9]{1,19}$
+      - name: owner
+        in: query
+        description: |-
+          Only jobs of this owner: a token's name, or `me` for the caller's own (without a token,
+          the jobs queued without one).
+        required: false
+        schema:
+          type: string
+          pattern: ^[A-Za-z0-9._-]{1,64}$
       responses:
         '200':
           description: OK
@@ -686,6 +829,17 @@ paths:
                 $ref: '#/components/schemas/JobPage'
         '400':
           description: A query parameter the route does not take, with the ones it takes
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '401':
+          description: No token where the server's --auth needs one, or a malformed, unknown or revoked token
+          headers:
+            WWW-Authenticate:
+              schema:
+                type: string
+              description: Bearer realm="facetfit"
           content:
             application/problem+json:
               schema:
@@ -749,6 +903,17 @@ paths:
             application/problem+json:
               schema:
                 $ref: '#/components/schemas/Problem'
+        '401':
+          description: No token where the server's --auth needs one, or a malformed, unknown or revoked token
+          headers:
+            WWW-Authenticate:
+              schema:
+                type: string
+              description: Bearer realm="facetfit"
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
         '404':
           description: No such material
           content:
@@ -774,7 +939,13 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
         '422':
-          description: Invalid request, with the reason
+          description: Invalid request, or an option past the server's bound (named, with its value and the bound)
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '429':
+          description: The token's quota of jobs queued plus running is used up (with Retry-After)
           content:
             application/problem+json:
               schema:
@@ -800,6 +971,17 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/Job'
+        '401':
+          description: No token where the server's --auth needs one, or a malformed, unknown or revoked token
+          headers:
+            WWW-Authenticate:
+              schema:
+                type: string
+              description: Bearer realm="facetfit"
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
         '404':
           description: No such resource
           content:
@@ -834,6 +1016,23 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/Job'
+        '401':
+          description: No token where the server's --auth needs one, or a malformed, unknown or revoked token
+          headers:
+            WWW-Authenticate:
+              schema:
+                type: string
+              description: Bearer realm="facetfit"
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '403':
+          description: The job belongs to another token (only its owner or an admin may cancel it)
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
         '404':
           description: No such resource
           content:
@@ -870,6 +1069,17 @@ paths:
             text/event-stream:
               schema:
                 type: string
+        '401':
+          description: No token where the server's --auth needs one, or a malformed, unknown or revoked token
+          headers:
+            WWW-Authenticate:
+              schema:
+                type: string
+              description: Bearer realm="facetfit"
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
         '404':
           description: No such resource
           content:
@@ -910,6 +1120,17 @@ paths:
                 $ref: '#/components/schemas/MaterialPage'
         '400':
           description: A query parameter the route does not take, with the ones it takes
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '401':
+          description: No token where the server's --auth needs one, or a malformed, unknown or revoked token
+          headers:
+            WWW-Authenticate:
+              schema:
+                type: string
+              description: Bearer realm="facetfit"
           content:
             application/problem+json:
               schema:
@@ -973,6 +1194,17 @@ paths:
             application/problem+json:
               schema:
                 $ref: '#/components/schemas/Problem'
+        '401':
+          description: No token where the server's --auth needs one, or a malformed, unknown or revoked token
+          headers:
+            WWW-Authenticate:
+              schema:
+                type: string
+              description: Bearer realm="facetfit"
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
         '408':
           description: The body arrived too slowly (by default, fewer than 1024 bytes in 10 s) or not within the upload deadline (120 s by default)
           content:
@@ -997,6 +1229,12 @@ paths:
             application/problem+json:
               schema:
                 $ref: '#/components/schemas/Problem'
+        '429':
+          description: New bytes past the token's quota of stored bytes (with Retry-After)
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
   /v1/materials/{id}:
     get:
       tags:
@@ -1017,6 +1255,17 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/Material'
+        '401':
+          description: No token where the server's --auth needs one, or a malformed, unknown or revoked token
+          headers:
+            WWW-Authenticate:
+              schema:
+                type: string
+              description: Bearer realm="facetfit"
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
         '404':
           description: No such resource
           content:
@@ -1038,6 +1287,23 @@ paths:
       responses:
         '204':
           description: Deleted
+        '401':
+          description: No token where the server's --auth needs one, or a malformed, unknown or revoked token
+          headers:
+            WWW-Authenticate:
+              schema:
+                type: string
+              description: Bearer realm="facetfit"
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '403':
+          description: The material belongs to another token (only its owner or an admin may delete it)
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
         '404':
           description: No such resource
           content:
@@ -1106,6 +1372,17 @@ paths:
           description: Not modified (If-None-Match named the ETag)
         '400':
           description: A query parameter the route does not take
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '401':
+          description: No token where the server's --auth needs one, or a malformed, unknown or revoked token
+          headers:
+            WWW-Authenticate:
+              schema:
+                type: string
+              description: Bearer realm="facetfit"
           content:
             application/problem+json:
               schema:
@@ -1189,6 +1466,17 @@ paths:
             application/problem+json:
               schema:
                 $ref: '#/components/schemas/Problem'
+        '401':
+          description: No token where the server's --auth needs one, or a malformed, unknown or revoked token
+          headers:
+            WWW-Authenticate:
+              schema:
+                type: string
+              description: Bearer realm="facetfit"
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
         '404':
           description: No such material
           content:
@@ -1223,6 +1511,17 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/OptionsView'
+        '401':
+          description: No token where the server's --auth needs one, or a malformed, unknown or revoked token
+          headers:
+            WWW-Authenticate:
+              schema:
+                type: string
+              description: Bearer realm="facetfit"
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
         '404':
           description: No such resource
           content:
@@ -1265,6 +1564,17 @@ paths:
           description: Not modified (If-None-Match named the ETag)
         '400':
           description: A query parameter the route does not take
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '401':
+          description: No token where the server's --auth needs one, or a malformed, unknown or revoked token
+          headers:
+            WWW-Authenticate:
+              schema:
+                type: string
+              description: Bearer realm="facetfit"
           content:
             application/problem+json:
               schema:
@@ -1315,6 +1625,17 @@ paths:
             application/problem+json:
               schema:
                 $ref: '#/components/schemas/Problem'
+        '401':
+          description: No token where the server's --auth needs one, or a malformed, unknown or revoked token
+          headers:
+            WWW-Authenticate:
+              schema:
+                type: string
+              description: Bearer realm="facetfit"
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
         '422':
           description: Invalid request, with the reason
           content:
@@ -1361,6 +1682,17 @@ paths:
             application/problem+json:
               schema:
                 $ref: '#/components/schemas/Problem'
+        '401':
+          description: No token where the server's --auth needs one, or a malformed, unknown or revoked token
+          headers:
+            WWW-Authenticate:
+              schema:
+                type: string
+              description: Bearer realm="facetfit"
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
         '422':
           description: Invalid request, with the reason
           content:
@@ -1403,6 +1735,17 @@ paths:
           description: Not modified (If-None-Match named the ETag)
         '400':
           description: A query parameter the route does not take
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '401':
+          description: No token where the server's --auth needs one, or a malformed, unknown or revoked token
+          headers:
+            WWW-Authenticate:
+              schema:
+                type: string
+              description: Bearer realm="facetfit"
           content:
             application/problem+json:
               schema:
@@ -1709,6 +2052,13 @@ components:
         options:
           type: object
           description: The normalised options the fit runs with (defaults filled in).
+        owner:
+          type:
+          - string
+          - 'null'
+          description: |-
+            The token that queued it (`null`: queued without a token); only it or an admin may
+            cancel the job.
         pending_models:
           type: array
           items:
@@ -1925,6 +2275,13 @@ components:
           - string
           - 'null'
           description: The name given at upload (`?name=`).
+        owner:
+          type:
+          - string
+          - 'null'
+          description: |-
+            The token that uploaded these bytes first (`null`: uploaded without a token); only it
+            or an admin may delete the material.
     MaterialLinks:
       type: object
       description: Links of a material.
@@ -2047,6 +2404,15 @@ components:
         type:
           type: string
           description: A URI naming the problem type; `about:blank` means "see the status code".
+  securitySchemes:
+    bearer:
+      type: http
+      scheme: bearer
+      bearerFormat: ff_ and 64 hex digits, made by `facetfit token create`
+      description: 'A token made by `facetfit token create`. Whether one is needed depends on the server''s --auth: off (never), writes (every method but GET, HEAD and OPTIONS) or all.'
+security:
+- bearer: []
+- {}
 tags:
 - name: materials
   description: MERL files, content-addressed by sha256

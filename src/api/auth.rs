@@ -245,6 +245,65 @@ pub async fn authenticate(State(auth): State<Auth>, mut req: Request, next: Next
     }
 }
 
+/// Add the bearer scheme to the OpenAPI document: the `bearer` security scheme, a token as
+/// optional at the top level (the server's `--auth` decides), and the 401 every operation but
+/// `GET /healthz` can answer; `GET /healthz` needs none.
+pub(super) fn document(doc: &mut utoipa::openapi::OpenApi) {
+    use utoipa::openapi::security::{Http, HttpAuthScheme, SecurityRequirement, SecurityScheme};
+    use utoipa::openapi::{ContentBuilder, Ref, ResponseBuilder, header::HeaderBuilder};
+    let mut bearer = Http::new(HttpAuthScheme::Bearer);
+    bearer.bearer_format = Some("ff_ and 64 hex digits, made by `facetfit token create`".into());
+    bearer.description = Some(
+        "A token made by `facetfit token create`. Whether one is needed depends on the \
+         server's --auth: off (never), writes (every method but GET, HEAD and OPTIONS) or all."
+            .into(),
+    );
+    doc.components
+        .get_or_insert_with(Default::default)
+        .add_security_scheme("bearer", SecurityScheme::Http(bearer));
+    let token = SecurityRequirement::new("bearer", Vec::<String>::new());
+    doc.security = Some(vec![token, SecurityRequirement::default()]);
+    let unauthorized = ResponseBuilder::new()
+        .description(
+            "No token where the server's --auth needs one, or a malformed, unknown or revoked \
+             token",
+        )
+        .header(
+            "WWW-Authenticate",
+            HeaderBuilder::new()
+                .schema(Some(utoipa::openapi::schema::Object::with_type(
+                    utoipa::openapi::schema::Type::String,
+                )))
+                .description(Some("Bearer realm=\"facetfit\""))
+                .build(),
+        )
+        .content(
+            super::error::PROBLEM_JSON,
+            ContentBuilder::new()
+                .schema(Some(Ref::from_schema_name("Problem")))
+                .build(),
+        )
+        .build();
+    for (path, item) in doc.paths.paths.iter_mut() {
+        let ops = [
+            &mut item.get,
+            &mut item.put,
+            &mut item.post,
+            &mut item.delete,
+            &mut item.patch,
+        ];
+        for op in ops.into_iter().flatten() {
+            if path == "/healthz" {
+                op.security = Some(vec![SecurityRequirement::default()]);
+            } else {
+                op.responses
+                    .responses
+                    .insert("401".into(), unauthorized.clone().into());
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -164,7 +164,7 @@ struct ApiDoc;
 
 /// The routes and the OpenAPI document they generate.
 fn routes() -> (Router<AppState>, utoipa::openapi::OpenApi) {
-    OpenApiRouter::with_openapi(ApiDoc::openapi())
+    let (router, doc) = OpenApiRouter::with_openapi(ApiDoc::openapi())
         .routes(routes!(
             materials::list_materials,
             materials::upload_material
@@ -193,7 +193,10 @@ fn routes() -> (Router<AppState>, utoipa::openapi::OpenApi) {
         .routes(routes!(healthz))
         .routes(routes!(metrics))
         .routes(routes!(openapi_yaml))
-        .split_for_parts()
+        .split_for_parts();
+    let mut doc = doc;
+    auth::document(&mut doc);
+    (router, doc)
 }
 
 /// The OpenAPI document as YAML: what `openapi.yaml` at the repository root must contain.
