@@ -88,3 +88,76 @@ async fn revoking_a_token_makes_a_running_server_refuse_it() {
     );
     drop(child);
 }
+
+/// The `sh` block of the README's "Running a lab-wide server", with `facetfit` the binary
+/// under test and the port 8080 replaced by `port`.
+fn lab_walkthrough(port: u16) -> String {
+    let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md"))
+        .expect("README.md");
+    let section = readme
+        .split("\n## Running a lab-wide server")
+        .nth(1)
+        .expect("README has a ## Running a lab-wide server section");
+    let block = section
+        .split("```sh\n")
+        .nth(1)
+        .and_then(|b| b.split("```").next())
+        .expect("the section has an sh block");
+    let bin = env!("CARGO_BIN_EXE_facetfit");
+    let mut script = String::from("set -euo pipefail\n");
+    for line in block.lines() {
+        let line = match line.strip_prefix("facetfit ") {
+            Some(rest) => format!("{bin} {rest}"),
+            None => line.to_string(),
+        };
+        script.push_str(&line.replace("8080", &port.to_string()));
+        script.push('\n');
+    }
+    script
+}
+
+#[tokio::test]
+async fn the_readme_lab_walkthrough_runs_as_written() {
+    let work = tempfile::tempdir().unwrap();
+    let port = {
+        let l = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+        l.local_addr().unwrap().port()
+    };
+    let script = lab_walkthrough(port);
+    assert_eq!(script.matches("token create").count(), 2, "{script}");
+    let out = tokio::process::Command::new("bash")
+        .arg("-c")
+        .arg(&script)
+        .current_dir(work.path())
+        .env("RUST_LOG", "warn")
+        .output()
+        .await
+        .expect("bash runs");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "the walkthrough failed: {}\n{stdout}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let lines: Vec<&str> = stdout.lines().collect();
+    // token list: a header and the two tokens, root an admin, no secret
+    let alice = std::fs::read_to_string(work.path().join("alice.token")).unwrap();
+    assert!(alice.trim().starts_with("ff_"));
+    assert!(
+        !stdout.contains(alice.trim()),
+        "a secret was printed: {stdout}"
+    );
+    let root = lines.iter().find(|l| l.starts_with("root")).unwrap();
+    assert!(root.contains("yes"), "{root}");
+    assert!(lines.iter().any(|l| l.starts_with("alice")));
+    // alice's jobs (none yet), then 401 without a token and 401 once revoked
+    let page: serde_json::Value = serde_json::from_str(
+        lines
+            .iter()
+            .find(|l| l.starts_with('{'))
+            .expect("the owner=me page"),
+    )
+    .unwrap();
+    assert_eq!(page["items"], serde_json::json!([]));
+    assert_eq!(&lines[lines.len() - 2..], ["401", "401"], "{stdout}");
+}
