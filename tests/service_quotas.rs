@@ -4,7 +4,8 @@
 //!   with `Retry-After` and a detail naming the quota, and fits again once one is freed;
 //! * an option past its bound is 422 naming the option, its value and the bound, for the
 //!   default bounds and for configured ones, and queues nothing;
-//! * with one worker, owner A queues 20 jobs, then owner B one: B's starts before A's third.
+//! * with one worker, owner A queues 20 jobs, then owner B one: B's starts before A's third;
+//! * a render past the configured size or samples per pixel is 422 naming it.
 
 mod service_support;
 
@@ -261,5 +262,49 @@ async fn one_owners_twenty_jobs_do_not_hold_back_anothers_one() {
     );
     // one worker runs one job at a time: B's ended before A's third began
     assert!(b_done["finished_at_ms"].as_i64().unwrap() <= started(&a_third));
+    srv.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn renders_past_the_configured_size_or_samples_are_422() {
+    let srv = TestServer::start(Arc::new(PacedFitter::new(10)), None, |c| {
+        c.render_limits.size = 32;
+        c.render_limits.spp = 4;
+    })
+    .await;
+    let sha = srv.upload_lambertian(TABLE_RHO).await;
+    let render = |q: &str| {
+        let url = srv.url(&format!("/v1/materials/{sha}/render.png?{q}"));
+        srv.client.get(url).send()
+    };
+    assert_problem(
+        render("size=33&spp=4").await.unwrap(),
+        422,
+        "`size` = 33 is above this server's bound of 32",
+    )
+    .await;
+    assert_problem(
+        render("size=32&spp=5").await.unwrap(),
+        422,
+        "`spp` = 5 is above this server's bound of 4",
+    )
+    .await;
+    // the default size (256) is past this server's bound too, on the page as on the render
+    assert_problem(render("").await.unwrap(), 422, "`size` = 256").await;
+    assert_problem(
+        srv.get(&format!("/v1/materials/{sha}/report.html?size=64"))
+            .await,
+        422,
+        "`size` = 64",
+    )
+    .await;
+    // the renderer's own bound still comes first
+    assert_problem(render("size=2000").await.unwrap(), 422, "size").await;
+    let ok = render("size=32&spp=4").await.unwrap();
+    assert_eq!(ok.status(), 200);
+    let png = ok.bytes().await.unwrap();
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    // width and height in the IHDR chunk
+    assert_eq!(&png[16..24], [0, 0, 0, 32, 0, 0, 0, 32]);
     srv.stop().await;
 }

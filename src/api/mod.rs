@@ -18,7 +18,7 @@ mod listen;
 mod materials;
 mod pages;
 mod pictures;
-mod renders;
+pub mod renders;
 pub mod types;
 
 use crate::jobs::{Fitter, JobsConfig, Metrics, Runner};
@@ -56,6 +56,8 @@ pub struct AppState {
     pictures: Arc<cache::Pictures>,
     /// Parsed tables of the materials pictured last.
     tables: Arc<pictures::Tables>,
+    /// The largest render a request may ask for.
+    render_limits: renders::RenderLimits,
 }
 
 /// Configuration of one service instance.
@@ -102,6 +104,8 @@ pub struct ServerConfig {
     pub auth: auth::AuthMode,
     /// Quotas of tokens that set none of their own.
     pub quotas: auth::Quotas,
+    /// The largest render (size, samples per pixel) a request may ask for.
+    pub render_limits: renders::RenderLimits,
 }
 
 impl ServerConfig {
@@ -124,6 +128,7 @@ impl ServerConfig {
             demo: false,
             auth: auth::AuthMode::Off,
             quotas: auth::Quotas::default(),
+            render_limits: renders::RenderLimits::default(),
         }
     }
 }
@@ -412,6 +417,7 @@ pub async fn serve(
         upload_permits: Arc::new(tokio::sync::Semaphore::new(cfg.concurrent_uploads.max(1))),
         pictures: Arc::new(cache::Pictures::new(cfg.data_dir.join("cache"))),
         tables: Arc::default(),
+        render_limits: cfg.render_limits,
     };
     if cfg.demo {
         match crate::jobs::demo::seed(&state.store, &state.runner).await {

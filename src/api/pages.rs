@@ -249,7 +249,7 @@ pub async fn report_html(
         spp: q.spp,
         env: q.env,
     };
-    let settings = render.settings()?;
+    let settings = render.settings(st.render_limits)?;
     let suffix = render.query_string();
     let filter = FitFilter {
         material: Some(material.sha256.clone()),

@@ -37,9 +37,30 @@ pub struct RenderQuery {
     pub env: Option<Environment>,
 }
 
+/// This server's largest render: size and samples per pixel (`serve --max-render-size`,
+/// `--max-render-spp`), at most the renderer's own bounds ([`RenderSettings::SIZE`],
+/// [`RenderSettings::SPP`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RenderLimits {
+    /// Largest `size`.
+    pub size: u32,
+    /// Largest `spp`.
+    pub spp: u32,
+}
+
+impl Default for RenderLimits {
+    fn default() -> Self {
+        Self {
+            size: RenderSettings::SIZE.1,
+            spp: RenderSettings::SPP.1,
+        }
+    }
+}
+
 impl RenderQuery {
-    /// The settings, with defaults filled in and bounds checked (422 names the parameter).
-    pub fn settings(&self) -> Result<RenderSettings, ApiError> {
+    /// The settings, with defaults filled in and bounds checked: the renderer's, then this
+    /// server's `limits` (422 names the parameter, its value and the bound).
+    pub fn settings(&self, limits: RenderLimits) -> Result<RenderSettings, ApiError> {
         let d = RenderSettings::default();
         let s = RenderSettings {
             size: self.size.unwrap_or(d.size),
@@ -48,6 +69,14 @@ impl RenderQuery {
             ..d
         };
         s.check().map_err(viz_error)?;
+        for (name, value, bound) in [("size", s.size, limits.size), ("spp", s.spp, limits.spp)] {
+            if value > bound {
+                return Err(ApiError::unprocessable(format!(
+                    "`{name}` = {value} is above this server's bound of {bound}; ask for at \
+                     most {bound}"
+                )));
+            }
+        }
         Ok(s)
     }
 
@@ -142,7 +171,7 @@ async fn render_file(
     exr: bool,
     headers: HeaderMap,
 ) -> Result<Response, ApiError> {
-    let s = q.settings()?;
+    let s = q.settings(st.render_limits)?;
     let key = subject.key(&s);
     let (ext, content_type) = if exr {
         ("exr", "image/x-exr")
@@ -271,7 +300,7 @@ pub async fn fit_difference_png(
     Query(q): Query<RenderQuery>,
     headers: HeaderMap,
 ) -> Result<Response, ApiError> {
-    let s = q.settings()?;
+    let s = q.settings(st.render_limits)?;
     let fit = stored_fit(&st, fit_id(&id)?).await?;
     let measured = Subject::Measured(fit.row.material_sha256.clone());
     let model = Subject::Fit(Box::new(fit));

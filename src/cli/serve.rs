@@ -81,6 +81,14 @@ pub struct ServeArgs {
     /// The largest `samples.n_outgoing` a job may ask for.
     #[arg(long, env = "FACETFIT_MAX_OUTGOING", default_value_t = crate::jobs::JobBounds::default().n_outgoing)]
     pub max_outgoing: u64,
+    /// The largest render (width and height in pixels) a request may ask for, 16–1024.
+    #[arg(long, env = "FACETFIT_MAX_RENDER_SIZE", default_value_t = 1024,
+          value_parser = clap::value_parser!(u32).range(16..=1024))]
+    pub max_render_size: u32,
+    /// The most samples per pixel a render may ask for, 1–1024.
+    #[arg(long, env = "FACETFIT_MAX_RENDER_SPP", default_value_t = 1024,
+          value_parser = clap::value_parser!(u32).range(1..=1024))]
+    pub max_render_spp: u32,
     /// Log as JSON lines instead of text.
     #[arg(long, env = "FACETFIT_LOG_JSON", default_value_t = false)]
     pub log_json: bool,
@@ -119,6 +127,10 @@ pub fn run(args: ServeArgs) -> anyhow::Result<()> {
         cfg.quotas = crate::api::auth::Quotas {
             active_jobs: i64::from(args.quota_jobs),
             stored_bytes: i64::try_from(args.quota_bytes).unwrap_or(i64::MAX),
+        };
+        cfg.render_limits = crate::api::renders::RenderLimits {
+            size: args.max_render_size,
+            spp: args.max_render_spp,
         };
         cfg.jobs.bounds = crate::jobs::JobBounds {
             population: args.max_population,
