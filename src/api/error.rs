@@ -87,6 +87,11 @@ impl From<crate::store::StoreError> for ApiError {
         use crate::store::StoreError as E;
         match e {
             E::Conflict(d) => Self::new(StatusCode::CONFLICT, d),
+            E::ActiveJobsQuota => Self::too_many(
+                "the quota of jobs queued or running is used up; wait until one finishes or \
+                 cancel one",
+                60,
+            ),
             E::BadId(d) => Self::not_found(d),
             other => Self::internal(other),
         }

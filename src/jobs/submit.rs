@@ -176,19 +176,8 @@ pub async fn submit(
         .map(|m| m.name().to_string())
         .filter(|m| !fitted.contains(m))
         .collect();
-    if let (Some(owner), Some(quota)) = (&owner, max_active_jobs)
-        && !pending.is_empty()
-    {
-        let active = store.usage(owner).await?.active_jobs;
-        if active >= quota {
-            return Err(JobsError::ActiveJobsQuota {
-                owner: owner.clone(),
-                active,
-                quota,
-            });
-        }
-    }
-    let (row, inserted) = store
+    let quota_owner = owner.clone();
+    let inserted = store
         .insert_job(&NewJob {
             material_sha256: material,
             options: norm.options_json,
@@ -198,8 +187,20 @@ pub async fn submit(
             pending_models: pending,
             max_attempts,
             owner,
+            max_active_jobs,
         })
-        .await?;
+        .await;
+    let (row, inserted) = match (inserted, quota_owner, max_active_jobs) {
+        (Err(StoreError::ActiveJobsQuota), Some(owner), Some(quota)) => {
+            let active = store.usage(&owner).await?.active_jobs;
+            return Err(JobsError::ActiveJobsQuota {
+                owner,
+                active,
+                quota,
+            });
+        }
+        (r, _, _) => r?,
+    };
     Ok(match (inserted, row.status) {
         (true, JobStatus::Queued) => Submitted::Queued(row),
         (true, _) => Submitted::AlreadyFitted(row),

@@ -76,6 +76,7 @@ mod tests {
                 pending_models: if i == 4 { vec![] } else { vec!["ggx".into()] },
                 max_attempts: 3,
                 owner: None,
+                max_active_jobs: None,
             };
             ids.push(store.insert_job(&job).await.unwrap().0.id);
         }

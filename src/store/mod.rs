@@ -57,6 +57,10 @@ pub enum StoreError {
         /// Who holds it: PID and listen address.
         holder: String,
     },
+    /// A queued job was not inserted: its owner has as many jobs queued or running as
+    /// [`NewJob::max_active_jobs`] allows.
+    #[error("the owner's quota of jobs queued or running is used up")]
+    ActiveJobsQuota,
     /// A blocking task panicked or was cancelled.
     #[error("background task failed: {0}")]
     Task(String),

@@ -131,6 +131,9 @@ pub struct NewJob {
     pub max_attempts: i64,
     /// The token name that queued it; `None` when the server runs without authentication.
     pub owner: Option<String>,
+    /// The most jobs `owner` may have queued or running: a queued job past it is not
+    /// inserted ([`StoreError::ActiveJobsQuota`]); `None`: no bound.
+    pub max_active_jobs: Option<i64>,
 }
 
 /// The identical-request lookup. Its status list is spelt out as the predicate of the partial
@@ -149,7 +152,9 @@ impl Store {
     }
 
     /// Insert a job unless an identical request is queued, running or succeeded. Returns the
-    /// job and whether it was inserted (false: the existing one).
+    /// job and whether it was inserted (false: the existing one). A queued job is inserted only
+    /// while its owner has fewer than `max_active_jobs` jobs queued or running, counted in the
+    /// same statement, so concurrent requests cannot pass the quota together.
     pub async fn insert_job(&self, job: &NewJob) -> Result<(JobRow, bool), StoreError> {
         // the fits this job stores carry its options key and seed (a set no job ends up
         // using is a harmless row)
@@ -162,10 +167,16 @@ impl Store {
         };
         let pending = serde_json::to_string(&job.pending_models)
             .map_err(|e| StoreError::Conflict(e.to_string()))?;
+        let quota = job
+            .max_active_jobs
+            .filter(|_| status == JobStatus::Queued && job.owner.is_some());
         let inserted: Option<JobRow> = sqlx::query_as(
             "INSERT INTO jobs (material_sha256, options, fit_key, request_hash, preset, \
              pending_models, status, max_attempts, run_after, created_at, finished_at, owner) \
-             VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) ON CONFLICT DO NOTHING RETURNING *",
+             SELECT ?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12 \
+             WHERE ?13 IS NULL OR (SELECT COUNT(*) FROM jobs \
+               WHERE owner = ?12 AND status IN (?14, ?15)) < ?13 \
+             ON CONFLICT DO NOTHING RETURNING *",
         )
         .bind(&job.material_sha256)
         .bind(&job.options)
@@ -179,12 +190,16 @@ impl Store {
         .bind(now)
         .bind(finished)
         .bind(&job.owner)
+        .bind(quota)
+        .bind(JobStatus::Queued)
+        .bind(JobStatus::Running)
         .fetch_optional(&self.pool)
         .await?;
         match inserted {
             Some(row) => Ok((row, true)),
             None => match self.job_by_request(&job.request_hash).await? {
                 Some(row) => Ok((row, false)),
+                None if quota.is_some() => Err(StoreError::ActiveJobsQuota),
                 None => Err(StoreError::Conflict(
                     "the identical job changed state during the insert; retry".into(),
                 )),
@@ -459,7 +474,42 @@ pub(super) mod tests {
             pending_models: models.iter().map(|s| s.to_string()).collect(),
             max_attempts,
             owner: None,
+            max_active_jobs: None,
         }
+    }
+
+    #[tokio::test]
+    async fn a_queued_job_past_its_owners_quota_is_not_inserted() {
+        let (_d, store, sha) = store_with_material().await;
+        let owned = |hash: &str, models: &[&str]| NewJob {
+            owner: Some("alice".into()),
+            max_active_jobs: Some(2),
+            ..job(&sha, hash, models, 1)
+        };
+        for h in ["q1", "q2"] {
+            assert!(store.insert_job(&owned(h, &["ggx"])).await.unwrap().1);
+        }
+        let over = store.insert_job(&owned("q3", &["ggx"])).await;
+        assert!(matches!(over, Err(StoreError::ActiveJobsQuota)), "{over:?}");
+        // an identical request is its job, a job with nothing to fit is no active job, and
+        // another owner has a quota of its own
+        let (same, new) = store.insert_job(&owned("q1", &["ggx"])).await.unwrap();
+        assert!(!new);
+        assert_eq!(same.status, JobStatus::Queued);
+        let (done, _) = store.insert_job(&owned("q4", &[])).await.unwrap();
+        assert_eq!(done.status, JobStatus::Succeeded);
+        let bob = NewJob {
+            owner: Some("bob".into()),
+            ..owned("q5", &["ggx"])
+        };
+        assert!(store.insert_job(&bob).await.unwrap().1);
+        let active: i64 = sqlx::query_scalar(
+            "SELECT COUNT(*) FROM jobs WHERE owner = 'alice' AND status = 'queued'",
+        )
+        .fetch_one(&store.pool)
+        .await
+        .unwrap();
+        assert_eq!(active, 2);
     }
 
     #[tokio::test]
