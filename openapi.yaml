@@ -1864,6 +1864,11 @@ components:
           description: |-
             A short name of the options the fit ran with: fits with equal keys ran with equal
             options (`GET /v1/options/{key}` shows them, `?options_key=` filters by them).
+        owner:
+          type:
+          - string
+          - 'null'
+          description: 'The owner of that job (`null`: queued without a token).'
         preset:
           $ref: '#/components/schemas/Preset'
           description: Preset.

@@ -2,11 +2,13 @@
 //! off the start-up log), every refused case answered with problem+json and nothing changed
 //! (no token, a made-up or revoked token, another owner's delete or cancel, an over-quota job
 //! or upload), `?owner=me`, an admin's delete, and path-traversal attempts on every path or
-//! query parameter that names a stored file.
+//! query parameter that names a stored file. One test runs the server in this process with a
+//! paced fitter, so that a job stays queued while another token tries to cancel it.
 
 mod service_support;
 
 use service_support::*;
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 /// A server of the real binary with its base URL; killed on drop.
@@ -194,6 +196,10 @@ async fn refused_requests_change_nothing_and_owners_and_admins_may_delete() {
     let id = job["id"].as_i64().unwrap();
     let done = srv.wait_succeeded(id, &alice).await;
     assert_eq!(done["fits"].as_array().unwrap().len(), 1);
+    let fit = srv
+        .json(&format!("/v1/fits/{}", done["fits"][0]), &alice)
+        .await;
+    assert_eq!(fit["owner"], "alice", "a fit records its job's owner");
     // bob uploads the same bytes: he gets alice's material, still hers (200, not 201)
     let r = srv.upload(bytes.clone(), Some(&bob)).await;
     assert_eq!(r.status(), 200);
@@ -410,4 +416,85 @@ async fn no_path_or_query_parameter_reads_outside_the_data_directory() {
         marker
     );
     assert!(dir.path().join("secret.binary").is_file());
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn another_tokens_cancel_of_a_queued_or_running_job_is_403_and_the_job_goes_on() {
+    let dir = Arc::new(tempfile::tempdir().unwrap());
+    let alice = create_token(dir.path(), "alice", &[]);
+    let bob = create_token(dir.path(), "bob", &[]);
+    let root = create_token(dir.path(), "root", &["--admin"]);
+    // one job at a time, each generation 300 ms (the first job takes 1.8 s): the first runs
+    // while the second is queued
+    let srv = TestServer::start(Arc::new(PacedFitter::new(300)), Some(dir), |c| {
+        c.auth = facetfit::api::auth::AuthMode::Writes;
+        c.jobs.concurrent_jobs = 1;
+    })
+    .await;
+    let bytes = lambertian_merl(TABLE_RHO);
+    let sha = sha256_hex(&bytes);
+    let r = srv
+        .client
+        .post(srv.url("/v1/materials"))
+        .bearer_auth(&alice)
+        .header("content-type", "application/octet-stream")
+        .body(bytes)
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), 201);
+    let mut ids = Vec::new();
+    for seed in [1, 2] {
+        let r = srv
+            .client
+            .post(srv.url("/v1/jobs"))
+            .bearer_auth(&alice)
+            .json(&serde_json::json!({"material": sha, "models": ["ggx"], "seed": seed}))
+            .send()
+            .await
+            .unwrap();
+        assert_eq!(r.status(), 202);
+        ids.push(
+            r.json::<serde_json::Value>().await.unwrap()["id"]
+                .as_i64()
+                .unwrap(),
+        );
+    }
+    let running = srv
+        .wait_job(ids[0], Duration::from_secs(20), |j| {
+            j["status"] == "running"
+        })
+        .await;
+    assert_eq!(running["owner"], "alice");
+    let cancel = |id: i64, token: &str| {
+        srv.client
+            .delete(srv.url(&format!("/v1/jobs/{id}")))
+            .bearer_auth(token)
+            .send()
+    };
+    for id in &ids {
+        assert_problem(
+            cancel(*id, &bob).await.unwrap(),
+            403,
+            "belongs to 'alice'; only its owner or an admin token may cancel it",
+        )
+        .await;
+    }
+    // an anonymous cancel needs a token at all (writes mode)
+    let r = srv.delete(&format!("/v1/jobs/{}", ids[1])).await;
+    assert_problem(r, 401, "needs a token").await;
+    let (_, queued) = srv.get_json(&format!("/v1/jobs/{}", ids[1])).await;
+    assert_eq!(queued["status"], "queued");
+    assert_eq!(queued["cancel_requested"], false);
+    // an admin cancels the queued one; the running one finishes as its owner asked
+    assert_eq!(cancel(ids[1], &root).await.unwrap().status(), 200);
+    let first = srv
+        .wait_job(ids[0], Duration::from_secs(20), |j| {
+            j["status"] == "succeeded"
+        })
+        .await;
+    assert_eq!(first["fits"].as_array().unwrap().len(), 1);
+    let (_, second) = srv.get_json(&format!("/v1/jobs/{}", ids[1])).await;
+    assert_eq!(second["status"], "cancelled");
+    srv.stop().await;
 }

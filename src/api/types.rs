@@ -384,6 +384,8 @@ pub struct Fit {
     pub options: serde_json::Value,
     /// The job that produced it.
     pub job_id: Option<i64>,
+    /// The owner of that job (`null`: queued without a token).
+    pub owner: Option<String>,
     /// Time stored, Unix ms.
     pub created_at_ms: i64,
     /// Related resources.
@@ -465,6 +467,7 @@ impl Fit {
             warnings: serde_json::from_str(&r.warnings).unwrap_or_default(),
             options: serde_json::from_str(&r.fit_key).unwrap_or(serde_json::Value::Null),
             job_id: r.job_id,
+            owner: r.owner,
             created_at_ms: r.created_at,
         })
     }
