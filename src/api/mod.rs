@@ -468,6 +468,13 @@ pub async fn serve(
             auth::AuthMode::All => "tokens needed for every request but /healthz",
         }
     );
+    if cfg.auth == auth::AuthMode::Off && !addr.ip().is_loopback() {
+        tracing::warn!(
+            %addr,
+            "authentication is off on an address beyond loopback: anyone who can connect may \
+             delete anything; use --auth writes or --auth all with tokens"
+        );
+    }
     tracing::info!(%addr, data_dir = %cfg.data_dir.display(), "facetfit serving");
     let signal_token = token.clone();
     let watcher = tokio::spawn(async move {
