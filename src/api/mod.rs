@@ -6,6 +6,7 @@
 //! internals or drawing (it calls [`crate::store`], [`crate::jobs`] and [`crate::viz`], whose
 //! CPU work runs on the fit pool through [`Runner::compute`]).
 
+pub mod auth;
 mod body_rate;
 mod cache;
 mod drain;
@@ -17,7 +18,7 @@ mod listen;
 mod materials;
 mod pages;
 mod pictures;
-mod renders;
+pub mod renders;
 pub mod types;
 
 use crate::jobs::{Fitter, JobsConfig, Metrics, Runner};
@@ -55,6 +56,8 @@ pub struct AppState {
     pictures: Arc<cache::Pictures>,
     /// Parsed tables of the materials pictured last.
     tables: Arc<pictures::Tables>,
+    /// The largest render a request may ask for.
+    render_limits: renders::RenderLimits,
 }
 
 /// Configuration of one service instance.
@@ -96,6 +99,13 @@ pub struct ServerConfig {
     /// Store the demo material ([`crate::jobs::demo`]) and queue its fit at start-up
     /// (`serve --demo`).
     pub demo: bool,
+    /// Which requests need a token (default `off`; `facetfit serve` chooses by its listen
+    /// address, see [`auth::AuthMode::default_for`]).
+    pub auth: auth::AuthMode,
+    /// Quotas of tokens that set none of their own.
+    pub quotas: auth::Quotas,
+    /// The largest render (size, samples per pixel) a request may ask for.
+    pub render_limits: renders::RenderLimits,
 }
 
 impl ServerConfig {
@@ -116,6 +126,9 @@ impl ServerConfig {
             sse_poll: Duration::from_millis(250),
             shutdown_deadline: Duration::from_secs(8),
             demo: false,
+            auth: auth::AuthMode::Off,
+            quotas: auth::Quotas::default(),
+            render_limits: renders::RenderLimits::default(),
         }
     }
 }
@@ -156,7 +169,7 @@ struct ApiDoc;
 
 /// The routes and the OpenAPI document they generate.
 fn routes() -> (Router<AppState>, utoipa::openapi::OpenApi) {
-    OpenApiRouter::with_openapi(ApiDoc::openapi())
+    let (router, doc) = OpenApiRouter::with_openapi(ApiDoc::openapi())
         .routes(routes!(
             materials::list_materials,
             materials::upload_material
@@ -185,7 +198,10 @@ fn routes() -> (Router<AppState>, utoipa::openapi::OpenApi) {
         .routes(routes!(healthz))
         .routes(routes!(metrics))
         .routes(routes!(openapi_yaml))
-        .split_for_parts()
+        .split_for_parts();
+    let mut doc = doc;
+    auth::document(&mut doc);
+    (router, doc)
 }
 
 /// The OpenAPI document as YAML: what `openapi.yaml` at the repository root must contain.
@@ -206,7 +222,7 @@ pub fn openapi_json_text() -> String {
 }
 
 /// The full application with its layers.
-fn app(state: AppState, rate: body_rate::BodyRate) -> Router {
+fn app(state: AppState, rate: body_rate::BodyRate, auth: auth::Auth) -> Router {
     let (router, _) = routes();
     // The routes are one service inside the layers: a layer on the routing router itself runs
     // inside each route, before axum adds the `Allow` header of a 405, so the problem
@@ -217,6 +233,10 @@ fn app(state: AppState, rate: body_rate::BodyRate) -> Router {
         .layer(axum::middleware::from_fn_with_state(
             rate,
             body_rate::enforce_body_rate,
+        ))
+        .layer(axum::middleware::from_fn_with_state(
+            auth,
+            auth::authenticate,
         ))
         .layer(axum::middleware::from_fn(error::problem_for_plain_errors))
         .layer(axum::middleware::from_fn(drain::drain_unread_body))
@@ -397,6 +417,7 @@ pub async fn serve(
         upload_permits: Arc::new(tokio::sync::Semaphore::new(cfg.concurrent_uploads.max(1))),
         pictures: Arc::new(cache::Pictures::new(cfg.data_dir.join("cache"))),
         tables: Arc::default(),
+        render_limits: cfg.render_limits,
     };
     if cfg.demo {
         match crate::jobs::demo::seed(&state.store, &state.runner).await {
@@ -431,6 +452,29 @@ pub async fn serve(
         upload_deadline_s = cfg.upload_deadline.as_secs_f64(),
         "connection limits"
     );
+    let auth = auth::Auth {
+        mode: cfg.auth,
+        store: store.clone(),
+        quotas: cfg.quotas,
+    };
+    tracing::info!(
+        auth = cfg.auth.as_str(),
+        quota_jobs = cfg.quotas.active_jobs,
+        quota_bytes = cfg.quotas.stored_bytes,
+        "authentication: {}",
+        match cfg.auth {
+            auth::AuthMode::Off => "off, every request may change anything",
+            auth::AuthMode::Writes => "tokens needed to change anything, reads are open",
+            auth::AuthMode::All => "tokens needed for every request but /healthz",
+        }
+    );
+    if cfg.auth == auth::AuthMode::Off && !addr.ip().is_loopback() {
+        tracing::warn!(
+            %addr,
+            "authentication is off on an address beyond loopback: anyone who can connect may \
+             delete anything; use --auth writes or --auth all with tokens"
+        );
+    }
     tracing::info!(%addr, data_dir = %cfg.data_dir.display(), "facetfit serving");
     let signal_token = token.clone();
     let watcher = tokio::spawn(async move {
@@ -438,7 +482,7 @@ pub async fn serve(
         tracing::info!("shutting down: no new claims, running jobs go back to the queue");
         signal_token.cancel();
     });
-    let server = listen::run(listener, app(state, rate), limits, token.clone());
+    let server = listen::run(listener, app(state, rate, auth), limits, token.clone());
     let deadline_token = token.clone();
     let deadline = cfg.shutdown_deadline;
     tokio::select! {
