@@ -1,5 +1,5 @@
 //! The house rules, checked on the tree itself: no source file over 900 lines; the layers
-//! import one way (cli → api → jobs → fit → merl → brdf, store beside jobs, viz beside jobs above fit); no import cycle
+//! import one way (cli → api → jobs → fit → merl → brdf, store beside jobs, viz beside jobs above fit, export below jobs); no import cycle
 //! between the files of `fit/`; nothing points outside the repository (`../shared`); no commit
 //! hash in the README or `docs/` (history belongs to git); job status is never compared as a
 //! string outside `store/`.
@@ -80,7 +80,7 @@ fn the_layers_import_one_way() {
         ("fit", &["merl", "brdf"][..]),
         ("store", &[][..]),
         ("viz", &["fit", "merl", "brdf"][..]),
-        ("jobs", &["fit", "merl", "brdf", "store"][..]),
+        ("jobs", &["export", "fit", "merl", "brdf", "store"][..]),
         ("export", &["brdf"][..]),
         (
             "api",

@@ -18,6 +18,8 @@ mod materials;
 mod pages;
 mod pictures;
 mod renders;
+mod scene_view;
+mod scenes;
 pub mod types;
 
 use crate::jobs::{Fitter, JobsConfig, Metrics, Runner};
@@ -148,6 +150,7 @@ pub enum ServeError {
         (name = "materials", description = "MERL files, content-addressed by sha256"),
         (name = "jobs", description = "Fit jobs: queue, progress, events, cancel"),
         (name = "fits", description = "The stored fits table"),
+        (name = "scenes", description = "Scenes: the fits a renderer needs for a set of materials, and one export file for them all"),
         (name = "pictures", description = "Plots, renders and pages of materials and fits, made on first request and cached by content"),
         (name = "ops", description = "Health, metrics, this document"),
     )
@@ -169,6 +172,9 @@ fn routes() -> (Router<AppState>, utoipa::openapi::OpenApi) {
         .routes(routes!(fits::get_fit))
         .routes(routes!(fits::get_options))
         .routes(routes!(exports::fit_export))
+        .routes(routes!(scenes::list_scenes, scenes::create_scene))
+        .routes(routes!(scenes::get_scene))
+        .routes(routes!(scenes::scene_export))
         .routes(routes!(pictures::plot_svg))
         .routes(routes!(pictures::plot_png))
         .routes(routes!(pictures::curves_json))

@@ -319,3 +319,16 @@ pub async fn curves_json(
 ) -> Result<Response, ApiError> {
     curves(st, id, Scale::default(), CurvesForm::Json, headers).await
 }
+
+/// Make (or find cached) fit `id`'s default curves SVG, as its GET would.
+pub(super) async fn make_curves_svg(st: &AppState, id: i64) -> Result<(), ApiError> {
+    curves(
+        st.clone(),
+        id.to_string(),
+        Scale::default(),
+        CurvesForm::Svg,
+        HeaderMap::new(),
+    )
+    .await
+    .map(drop)
+}

@@ -297,3 +297,44 @@ pub async fn fit_difference_png(
         Freshness::Immutable,
     ))
 }
+
+/// Make (or find cached) the default render of material `sha`'s measured table, as its GET
+/// would: the scene pictures task calls it so a later GET is a cache hit.
+pub(super) async fn make_measured(st: &AppState, sha: &str) -> Result<(), ApiError> {
+    let subject = Subject::Measured(sha.to_string());
+    render_file(
+        st.clone(),
+        subject,
+        RenderQuery::default(),
+        false,
+        HeaderMap::new(),
+    )
+    .await
+    .map(drop)
+}
+
+/// Make (or find cached) the default render of `fit`.
+pub(super) async fn make_fit_render(st: &AppState, fit: StoredFit) -> Result<(), ApiError> {
+    let subject = Subject::Fit(Box::new(fit));
+    render_file(
+        st.clone(),
+        subject,
+        RenderQuery::default(),
+        false,
+        HeaderMap::new(),
+    )
+    .await
+    .map(drop)
+}
+
+/// Make (or find cached) the default difference image of fit `id`.
+pub(super) async fn make_difference(st: &AppState, id: i64) -> Result<(), ApiError> {
+    fit_difference_png(
+        State(st.clone()),
+        Path(id.to_string()),
+        Query(RenderQuery::default()),
+        HeaderMap::new(),
+    )
+    .await
+    .map(drop)
+}

@@ -14,6 +14,7 @@ pub mod plot;
 pub mod progress;
 pub mod render;
 pub mod report;
+pub mod scene;
 pub mod score;
 pub mod serve;
 pub mod synth;
@@ -51,6 +52,8 @@ pub enum Command {
     Export(export::ExportArgs),
     /// Write a material's page (parameters, curves, renders and differences) as files.
     Report(report::ReportArgs),
+    /// Fit the models a renderer needs for a scene of MERL files and write one export file.
+    Scene(scene::SceneArgs),
     /// Run the HTTP fitting service.
     Serve(serve::ServeArgs),
 }
@@ -68,6 +71,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Plot(a) => plot::run(a),
         Command::Export(a) => export::run(a),
         Command::Report(a) => report::run(a),
+        Command::Scene(a) => scene::run(a),
         Command::Serve(a) => serve::run(a),
     }
 }

@@ -10,6 +10,7 @@ pub mod demo;
 mod metrics;
 pub mod priority;
 mod runner;
+pub mod scenes;
 mod submit;
 
 pub use metrics::{BUCKETS_S, Histogram, Metrics};

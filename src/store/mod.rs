@@ -11,6 +11,7 @@ mod lock;
 mod objects;
 mod option_sets;
 mod queue;
+mod scenes;
 
 pub use job_list::JobFilter;
 pub use leases::Interrupted;
@@ -18,6 +19,7 @@ pub use lock::{DataDirLock, LOCK_FILE};
 pub use objects::{ObjectTemp, is_sha256_hex};
 pub use option_sets::{OPTIONS_KEY_DIGITS, OptionSet, is_options_key};
 pub use queue::{JobStatus, NewJob, UnknownJobStatus};
+pub use scenes::{NewSceneMaterial, SceneMaterialRow, SceneRow};
 
 use serde::Serialize;
 use sqlx::sqlite::{

@@ -1,0 +1,113 @@
+//! `facetfit scene MANIFEST.json [--renderer R] [--format F] [--out FILE]`: the scene of
+//! `POST /v1/scenes` on local files. Each manifest material is a path to a MERL `.binary` file
+//! (relative to the manifest); the models the renderer expresses (or those listed) are fitted
+//! here under the scene's options, and one export file is written for the whole scene, as
+//! `GET /v1/scenes/{id}/export` writes it.
+//!
+//! Owns: argument parsing and printing only. Must not touch: which models a renderer needs
+//! (jobs::scenes), the fit, the file formats (export).
+
+use crate::export::{self, Candidate, Format, Material};
+use crate::jobs::scenes::{self, Manifest, Output, Renderer};
+use crate::merl::Merl;
+use anyhow::{Context, bail};
+use sha2::{Digest, Sha256};
+use std::path::PathBuf;
+use std::sync::atomic::AtomicBool;
+
+/// Arguments of `facetfit scene`.
+#[derive(Debug, clap::Args)]
+pub struct SceneArgs {
+    /// The manifest: {"name", "renderer", "materials": [{"material": PATH, "as": ALIAS}, …],
+    /// and optionally "models", "domain", "fresnel", "preset", "seed", "options"}.
+    pub manifest: PathBuf,
+    /// The renderer, instead of the manifest's: mitsuba3, pbrt-v4, blender, gltf or any.
+    #[arg(long, value_parser = |s: &str| s.parse::<Renderer>())]
+    pub renderer: Option<Renderer>,
+    /// The export format (default: the renderer's; required with `any`).
+    #[arg(long, value_parser = |s: &str| s.parse::<Format>())]
+    pub format: Option<Format>,
+    /// Write the file here instead of standard output.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+pub fn run(args: SceneArgs) -> anyhow::Result<()> {
+    let text = std::fs::read_to_string(&args.manifest)
+        .with_context(|| format!("reading {}", args.manifest.display()))?;
+    let mut manifest: Manifest = serde_json::from_str(&text)
+        .with_context(|| format!("{}: not a scene manifest", args.manifest.display()))?;
+    if let Some(r) = args.renderer {
+        manifest.renderer = r;
+    }
+    let format = args
+        .format
+        .or(manifest.renderer.format())
+        .context("the renderer is `any`: give --format mitsuba3, pbrt-v4, blender or gltf")?;
+    let plan = scenes::plan(&manifest)?;
+    if plan.outputs.iter().any(|o| *o != Output::Export) {
+        eprintln!(
+            "note: the command line writes the export only; `facetfit render` and `facetfit \
+             report` make the pictures"
+        );
+    }
+    let base = args
+        .manifest
+        .parent()
+        .map(PathBuf::from)
+        .unwrap_or_default();
+    let mut materials = Vec::with_capacity(manifest.materials.len());
+    for (index, sm) in manifest.materials.iter().enumerate() {
+        let path = base.join(&sm.material);
+        let bytes = std::fs::read(&path)
+            .with_context(|| format!("materials[{index}].material: reading {}", path.display()))?;
+        let sha = hex::encode(Sha256::digest(&bytes));
+        let merl = Merl::from_bytes(&bytes)
+            .with_context(|| format!("materials[{index}].material: {}", path.display()))?;
+        let norm = scenes::normalise_material(&manifest, &plan, &sha)?;
+        let models: Vec<&str> = norm.models.iter().map(|m| m.name()).collect();
+        eprintln!("{}: fitting {} …", sm.alias, models.join(", "));
+        let fits = crate::fit::fit_material(&merl, &norm.options, &|_| {}, &AtomicBool::new(false))
+            .with_context(|| format!("{}: the fit failed", sm.alias))?;
+        let candidates: Vec<Candidate> = fits
+            .iter()
+            .map(|f| Candidate {
+                label: f.params.model.name().to_string(),
+                params: f.params.clone(),
+                eps: Some(f.eps),
+            })
+            .collect();
+        let choice = export::choose(&candidates, format, None)
+            .with_context(|| format!("{}: nothing to export", sm.alias))?;
+        let fit = &fits[choice.index];
+        for f in &fits {
+            eprintln!("{}: {} ε {:.6}", sm.alias, f.params.model, f.eps);
+        }
+        if !choice.note.is_empty() {
+            eprintln!("{}: {}", sm.alias, choice.note);
+        }
+        materials.push(Material {
+            name: sm.alias.clone(),
+            params: fit.params.clone(),
+            smith: fit.options.smith.into(),
+            note: choice.note,
+        });
+    }
+    let text = export::write(format, &materials)?;
+    match &args.out {
+        Some(p) => {
+            std::fs::write(p, &text).with_context(|| format!("writing {}", p.display()))?;
+            eprintln!(
+                "wrote {} ({} materials for {})",
+                p.display(),
+                materials.len(),
+                format.renderer()
+            );
+        }
+        None => print!("{text}"),
+    }
+    if materials.is_empty() {
+        bail!("the scene has no materials");
+    }
+    Ok(())
+}
