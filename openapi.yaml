@@ -1229,6 +1229,217 @@ paths:
             application/problem+json:
               schema:
                 $ref: '#/components/schemas/Problem'
+  /v1/scenes:
+    get:
+      tags:
+      - scenes
+      summary: Scenes, newest first. Pages follow `next_cursor`.
+      operationId: list_scenes
+      parameters:
+      - name: limit
+        in: query
+        description: Page size, 1–1000 (default 100).
+        required: false
+        schema:
+          type: integer
+          format: int64
+          maximum: 1000
+          minimum: 1
+      - name: cursor
+        in: query
+        description: 'Where the page starts: the `next_cursor` of the previous page (omit for the newest).'
+        required: false
+        schema:
+          type: string
+          pattern: ^[0-9]{1,19}$
+      responses:
+        '200':
+          description: OK
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ScenePage'
+        '400':
+          description: A query parameter the route does not take
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '422':
+          description: limit or cursor out of range, named
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+    post:
+      tags:
+      - scenes
+      summary: |-
+        Submit a scene: one fit request per material, of the models the renderer expresses (or
+        those listed in `models`), under the scene's options; identical requests and stored fits
+        are reused, so a scene whose fits are all stored queues nothing.
+      operationId: create_scene
+      requestBody:
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/Manifest'
+        required: true
+      responses:
+        '202':
+          description: The scene, with per material the fits it reuses and the job it queued (or follows)
+          headers:
+            location:
+              schema:
+                type: string
+              description: The scene's URL
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Scene'
+        '400':
+          description: The body is not JSON
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '404':
+          description: A material is not stored; the detail names its index
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '408':
+          description: The body arrived too slowly
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '413':
+          description: The body is larger than 2 MiB
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '415':
+          description: The body is not declared application/json
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '422':
+          description: An invalid manifest (unknown renderer, field or output, bad or repeated alias, no or too many materials, domain out of range, invalid options); the detail names the field
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+  /v1/scenes/{id}:
+    get:
+      tags:
+      - scenes
+      summary: 'A scene: per material its status, job, fits with their ε, and links.'
+      operationId: get_scene
+      parameters:
+      - name: id
+        in: path
+        description: Scene id
+        required: true
+        schema:
+          type: integer
+          format: int64
+      responses:
+        '200':
+          description: OK
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Scene'
+        '404':
+          description: No such scene
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+  /v1/scenes/{id}/export:
+    get:
+      tags:
+      - scenes
+      summary: |-
+        The whole scene as one renderer file: one material per alias (a Mitsuba 3 `<bsdf id>`, a
+        pbrt-v4 `MakeNamedMaterial`, a Blender node material, a glTF material), each the best-ε
+        stored fit of a model the format expresses, with a note where the choice needs one.
+      operationId: scene_export
+      parameters:
+      - name: id
+        in: path
+        description: Scene id
+        required: true
+        schema:
+          type: integer
+          format: int64
+      - name: format
+        in: query
+        description: |-
+          The format: `mitsuba3`, `pbrt-v4`, `blender` or `gltf`. Default: the scene's renderer;
+          required when the renderer is `any`.
+        required: false
+        schema:
+          type: string
+          description: A renderer's file format.
+          enum:
+          - mitsuba3
+          - pbrt-v4
+          - blender
+          - gltf
+      responses:
+        '200':
+          description: 'The file, as an attachment; X-Facetfit-Note carries the notes of the choices (`alias: note; …`), which the file has as comments'
+          headers:
+            content-disposition:
+              schema:
+                type: string
+              description: attachment; filename=SCENE.EXT
+            x-facetfit-note:
+              schema:
+                type: string
+              description: Which fit each material exports and why, where a note is due
+          content:
+            application/xml:
+              schema:
+                type: string
+            text/plain:
+              schema:
+                type: string
+            text/x-python:
+              schema:
+                type: string
+            model/gltf+json:
+              schema:
+                type: string
+        '400':
+          description: A query parameter the route does not take
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '404':
+          description: No such scene
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '409':
+          description: Some material's fits are unfinished (or failed); the detail names them
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+        '422':
+          description: No format given for a scene of renderer `any`, an unknown format, or a material without a fit the format takes
+          content:
+            application/problem+json:
+              schema:
+                $ref: '#/components/schemas/Problem'
   /v1/summary/eps.png:
     get:
       tags:
@@ -1415,6 +1626,22 @@ paths:
                 $ref: '#/components/schemas/Problem'
 components:
   schemas:
+    Domain:
+      type: object
+      description: 'The angles a scene is rendered at: the sample set''s cut-offs.'
+      required:
+      - theta_i_max_deg
+      - theta_o_max_deg
+      properties:
+        theta_i_max_deg:
+          type: number
+          format: double
+          description: Largest incidence angle, degrees, in (0, 90).
+        theta_o_max_deg:
+          type: number
+          format: double
+          description: Largest outgoing angle, degrees, in (0, 90].
+      additionalProperties: false
     Fit:
       type: object
       description: 'One stored fit: the seed''s table row.'
@@ -1624,6 +1851,12 @@ components:
           type: integer
           format: int64
           description: Fits matching the filters in total.
+    Fresnel:
+      type: string
+      description: 'The Fresnel term: `dielectric` (the default, the seed''s real index ni) or `conductor` (a complex index η + iκ per channel; fast engine only).'
+      enum:
+      - dielectric
+      - conductor
     Health:
       type: object
       description: '`GET /healthz`.'
@@ -1897,6 +2130,71 @@ components:
           items:
             $ref: '#/components/schemas/ModelKind'
           description: Models of the request without a stored fit (a failed or cancelled job's remainder).
+    Manifest:
+      type: object
+      description: A scene's manifest.
+      required:
+      - name
+      - renderer
+      - materials
+      properties:
+        domain:
+          oneOf:
+          - $ref: '#/components/schemas/Domain'
+            description: |-
+              The angles the scene needs: the sample set is restricted to them (part of the options
+              key, so a domain fit is a fit of its own). Default: the whole hemisphere.
+          - type: 'null'
+        fresnel:
+          oneOf:
+          - $ref: '#/components/schemas/Fresnel'
+            description: The Fresnel term (default dielectric).
+          - type: 'null'
+        materials:
+          type: array
+          items:
+            $ref: '#/components/schemas/SceneMaterial'
+          description: The materials, 1–500, each with a distinct alias.
+        models:
+          type:
+          - array
+          - 'null'
+          items:
+            $ref: '#/components/schemas/ModelKind'
+          description: |-
+            The models to fit instead of the renderer's (STD and Löw are fitted only when listed
+            here or with `any`); with a renderer other than `any`, at least one it expresses.
+        name:
+          type: string
+          description: The scene's name (1–64 characters).
+        options:
+          type:
+          - object
+          - 'null'
+          description: Further fitting options by name, as in a job request (sample counts, budgets, …).
+        outputs:
+          type:
+          - array
+          - 'null'
+          items:
+            $ref: '#/components/schemas/Output'
+          description: 'What to make: `export` (the default: nothing but the fits), `renders`, `report`.'
+        preset:
+          oneOf:
+          - $ref: '#/components/schemas/Preset'
+            description: The preset (default `fast`).
+          - type: 'null'
+        renderer:
+          $ref: '#/components/schemas/Renderer'
+          description: 'The renderer: decides the models fitted and the default export format.'
+        seed:
+          type:
+          - integer
+          - 'null'
+          format: int64
+          description: The seed (default 0).
+          minimum: 0
+      additionalProperties: false
     Material:
       type: object
       description: A stored material.
@@ -2017,6 +2315,13 @@ components:
           description: The seed.
           maximum: 18446744073709551615
           minimum: 0
+    Output:
+      type: string
+      description: What a scene makes besides its fits.
+      enum:
+      - export
+      - renders
+      - report
     Preset:
       type: string
       description: 'A preset name: `fast` (the default), `thorough` (the fast engine spending about 10 times more) or `paper` (the seed''s GA).'
@@ -2047,6 +2352,302 @@ components:
         type:
           type: string
           description: A URI naming the problem type; `about:blank` means "see the status code".
+    Renderer:
+      type: string
+      description: 'The scene''s renderer: an export format, or `any`.'
+      enum:
+      - mitsuba3
+      - pbrt-v4
+      - blender
+      - gltf
+      - any
+    Scene:
+      type: object
+      description: A scene with its materials' progress.
+      required:
+      - id
+      - name
+      - renderer
+      - status
+      - models
+      - outputs
+      - created_at
+      - counts
+      - materials
+      - links
+      properties:
+        counts:
+          $ref: '#/components/schemas/SceneCounts'
+          description: Counts.
+        created_at:
+          type: integer
+          format: int64
+          description: Creation time, Unix ms.
+        domain:
+          oneOf:
+          - $ref: '#/components/schemas/Domain'
+            description: 'Its domain (null: the whole hemisphere).'
+          - type: 'null'
+        id:
+          type: integer
+          format: int64
+          description: Scene id.
+        links:
+          $ref: '#/components/schemas/SceneLinks'
+          description: Links.
+        materials:
+          type: array
+          items:
+            $ref: '#/components/schemas/SceneMaterialView'
+          description: The materials, in manifest order.
+        models:
+          type: array
+          items:
+            $ref: '#/components/schemas/ModelKind'
+          description: The models fitted per material.
+        name:
+          type: string
+          description: Its name.
+        outputs:
+          type: array
+          items:
+            $ref: '#/components/schemas/Output'
+          description: What it makes.
+        renderer:
+          $ref: '#/components/schemas/Renderer'
+          description: Its renderer.
+        status:
+          $ref: '#/components/schemas/SceneStatus'
+          description: Where it is.
+    SceneCounts:
+      type: object
+      description: Counts over a scene's materials.
+      required:
+      - materials
+      - ready
+      - queued_jobs
+      properties:
+        materials:
+          type: integer
+          description: Materials.
+          minimum: 0
+        queued_jobs:
+          type: integer
+          description: Jobs this scene's request queued.
+          minimum: 0
+        ready:
+          type: integer
+          description: Materials whose fits are all stored.
+          minimum: 0
+    SceneFit:
+      type: object
+      description: One fit of a scene's material.
+      required:
+      - id
+      - model
+      - eps
+      - href
+      properties:
+        eps:
+          type: number
+          format: double
+          description: Its ε over the sample set it was fitted on.
+        href:
+          type: string
+          description: The fit's URL.
+        id:
+          type: integer
+          format: int64
+          description: Fit id.
+        model:
+          $ref: '#/components/schemas/ModelKind'
+          description: Its model.
+    SceneLinks:
+      type: object
+      description: Links of a scene.
+      required:
+      - self
+      - export
+      properties:
+        export:
+          type: string
+          description: The export file (in the renderer's format; for `any`, add `?format=`).
+        self:
+          type: string
+          description: This scene.
+    SceneMaterial:
+      type: object
+      description: One material of a manifest.
+      required:
+      - material
+      - as
+      properties:
+        as:
+          type: string
+          description: |-
+            Its name in the scene and in exported files: a letter or `_`, then letters, digits and
+            `_`, at most 64 characters (an identifier in every format).
+        material:
+          type: string
+          description: |-
+            The material: its sha256 in the service, a path to a MERL file (relative to the
+            manifest) on the command line.
+      additionalProperties: false
+    SceneMaterialLinks:
+      type: object
+      description: Links of a scene's material.
+      required:
+      - material
+      - fits
+      properties:
+        fits:
+          type: string
+          description: Its fits under the scene's options.
+        job:
+          type:
+          - string
+          - 'null'
+          description: The job fitting it (null when every model was stored already).
+        material:
+          type: string
+          description: The material.
+        measured_render:
+          type:
+          - string
+          - 'null'
+          description: The measured render (with outputs `renders` or `report`).
+        render:
+          type:
+          - string
+          - 'null'
+          description: The chosen fit's render (with outputs `renders` or `report`, once fitted).
+        report:
+          type:
+          - string
+          - 'null'
+          description: The material's page (with output `report`).
+    SceneMaterialView:
+      type: object
+      description: One material of a scene and its progress.
+      required:
+      - as
+      - material
+      - options_key
+      - models
+      - status
+      - queued
+      - fits
+      - links
+      properties:
+        as:
+          type: string
+          description: Its alias in the scene.
+        chosen_fit:
+          type:
+          - integer
+          - 'null'
+          format: int64
+          description: |-
+            The chosen fit (the best-ε fit the renderer expresses; for `any`, the best-ε fit), once
+            fitted.
+        fits:
+          type: array
+          items:
+            $ref: '#/components/schemas/SceneFit'
+          description: The stored fits of the models it needs, with their ε.
+        job:
+          type:
+          - integer
+          - 'null'
+          format: int64
+          description: The job fitting it; null when every model was stored already.
+        links:
+          $ref: '#/components/schemas/SceneMaterialLinks'
+          description: Links.
+        material:
+          type: string
+          description: Its sha256.
+        models:
+          type: array
+          items:
+            $ref: '#/components/schemas/ModelKind'
+          description: The models the scene needs of it.
+        options_key:
+          type: string
+          description: The options key its fits are stored under.
+        queued:
+          type: boolean
+          description: |-
+            Whether this scene's request queued that job (false: an identical request's job, or
+            none).
+        reused_fits:
+          type:
+          - array
+          - 'null'
+          items:
+            type: integer
+            format: int64
+          description: |-
+            Fits stored before the scene was submitted and reused by it (in the response to the
+            POST only).
+        status:
+          $ref: '#/components/schemas/JobStatus'
+          description: '`succeeded` once every model needed is stored, else its job''s status.'
+    ScenePage:
+      type: object
+      description: A page of scenes, newest first.
+      required:
+      - items
+      - limit
+      properties:
+        items:
+          type: array
+          items:
+            $ref: '#/components/schemas/SceneSummary'
+          description: The scenes.
+        limit:
+          type: integer
+          format: int64
+          description: Page size used.
+        next_cursor:
+          type:
+          - string
+          - 'null'
+          description: Pass as `cursor` for the next page; null on the last page.
+    SceneStatus:
+      type: string
+      description: Where a scene is.
+      enum:
+      - fitting
+      - ready
+      - failed
+    SceneSummary:
+      type: object
+      description: A scene in a listing.
+      required:
+      - id
+      - name
+      - renderer
+      - created_at
+      - links
+      properties:
+        created_at:
+          type: integer
+          format: int64
+          description: Creation time, Unix ms.
+        id:
+          type: integer
+          format: int64
+          description: Scene id.
+        links:
+          $ref: '#/components/schemas/SceneLinks'
+          description: Links.
+        name:
+          type: string
+          description: Its name.
+        renderer:
+          type: string
+          description: Its renderer's name.
 tags:
 - name: materials
   description: MERL files, content-addressed by sha256
@@ -2054,6 +2655,8 @@ tags:
   description: 'Fit jobs: queue, progress, events, cancel'
 - name: fits
   description: The stored fits table
+- name: scenes
+  description: 'Scenes: the fits a renderer needs for a set of materials, and one export file for them all'
 - name: pictures
   description: Plots, renders and pages of materials and fits, made on first request and cached by content
 - name: ops

@@ -1,0 +1,178 @@
+//! `facetfit scene`, run as a user runs it, from a directory other than the manifest's: the
+//! materials are paths relative to the manifest; a Mitsuba 3 scene fits GGX and Beckmann only
+//! and writes one `<bsdf id=alias>` per material whose α is the σ of the best-ε of the fits
+//! `facetfit fit` makes with the same options (the independent value); a domain gives the fits
+//! of `fit --theta-i-max/--theta-o-max`; `--renderer pbrt-v4` fits GGX alone; `any` needs
+//! `--format`; a bad alias is refused naming the field.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn facetfit() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_facetfit"))
+}
+
+fn ok(cmd: &mut Command) -> Output {
+    let out = cmd.output().expect("runs facetfit");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+fn synth(path: &Path, sigma: &str) {
+    ok(facetfit()
+        .args(["synth", "--model", "ggx", "--rho", "0.1,0.08,0.05"])
+        .args([
+            "--ks",
+            "0.6,0.5,0.4",
+            "--ni",
+            "1.5",
+            "--sigma",
+            sigma,
+            "--gamma",
+            "2",
+        ])
+        .arg("--out")
+        .arg(path));
+}
+
+/// The best-ε fit among GGX and Beckmann by `facetfit fit` with the scene's options.
+fn best_fit(material: &Path, extra: &[&str]) -> serde_json::Value {
+    let out = ok(facetfit()
+        .arg("fit")
+        .arg(material)
+        .args([
+            "--models",
+            "ggx,beckmann",
+            "--seed",
+            "1",
+            "--json",
+            "--quiet",
+        ])
+        .args([
+            "--n-incidence",
+            "6",
+            "--n-outgoing",
+            "200",
+            "--population",
+            "8",
+        ])
+        .args(extra));
+    let fits: Vec<serde_json::Value> = serde_json::from_slice(&out.stdout).expect("fit JSON");
+    assert_eq!(fits.len(), 2);
+    fits.into_iter()
+        .min_by(|a, b| {
+            a["eps"]
+                .as_f64()
+                .unwrap()
+                .total_cmp(&b["eps"].as_f64().unwrap())
+        })
+        .expect("a fit")
+}
+
+fn alpha_of(xml: &str, id: &str) -> (String, f64) {
+    let block = xml
+        .split(&format!("<bsdf type=\"blendbsdf\" id=\"{id}\">"))
+        .nth(1)
+        .unwrap_or_else(|| panic!("no bsdf {id}: {xml}"));
+    let value = |name: &str| {
+        let tag = format!("name=\"{name}\" value=\"");
+        block
+            .split(&tag)
+            .nth(1)
+            .expect(name)
+            .split('"')
+            .next()
+            .unwrap()
+            .to_string()
+    };
+    (value("distribution"), value("alpha").parse().expect("α"))
+}
+
+#[test]
+fn a_scene_of_local_files_fits_what_the_renderer_needs_and_writes_one_file() {
+    let dir = tempfile::tempdir().expect("a temp dir");
+    std::fs::create_dir(dir.path().join("mats")).unwrap();
+    let (a, b) = (
+        dir.path().join("mats/a.binary"),
+        dir.path().join("mats/b.binary"),
+    );
+    synth(&a, "0.15");
+    synth(&b, "0.35");
+    let write = |name: &str, domain: Option<(u32, u32)>, alias_b: &str| {
+        let mut m = serde_json::json!({"name": "shelf", "renderer": "mitsuba3", "seed": 1,
+            "materials": [{"material": "mats/a.binary", "as": "bottle"},
+                          {"material": "mats/b.binary", "as": alias_b}],
+            "options": {"samples": {"n_incidence": 6, "n_outgoing": 200}, "population": 8}});
+        if let Some((i, o)) = domain {
+            m["domain"] = serde_json::json!({"theta_i_max_deg": i, "theta_o_max_deg": o});
+        }
+        let p = dir.path().join(name);
+        std::fs::write(&p, m.to_string()).unwrap();
+        p
+    };
+    let manifest = write("scene.json", None, "cup");
+    let elsewhere = tempfile::tempdir().expect("another dir");
+    let out = dir.path().join("shelf.xml");
+    let run = ok(facetfit()
+        .current_dir(elsewhere.path())
+        .arg("scene")
+        .arg(&manifest)
+        .arg("--out")
+        .arg(&out));
+    assert!(run.stdout.is_empty(), "--out writes nothing to stdout");
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert_eq!(err.matches("fitting ggx, beckmann").count(), 2, "{err}");
+    assert!(!err.contains("std") && !err.contains("low"), "{err}");
+    let xml = std::fs::read_to_string(&out).expect("the file");
+    assert_eq!(xml.matches("<bsdf type=\"blendbsdf\"").count(), 2, "{xml}");
+    for (alias, material) in [("bottle", &a), ("cup", &b)] {
+        let best = best_fit(material, &[]);
+        let (dist, alpha) = alpha_of(&xml, alias);
+        assert_eq!(dist, best["model"].as_str().unwrap(), "{alias}");
+        assert_eq!(alpha, best["sigma"].as_f64().unwrap(), "{alias}: α = σ");
+    }
+
+    // a domain fits on the restricted sample set
+    let domain = write("scene60.json", Some((60, 50)), "cup");
+    let run = ok(facetfit().arg("scene").arg(&domain));
+    let xml = String::from_utf8(run.stdout).expect("UTF-8");
+    let best = best_fit(&a, &["--theta-i-max", "60", "--theta-o-max", "50"]);
+    let (dist, alpha) = alpha_of(&xml, "bottle");
+    assert_eq!(dist, best["model"].as_str().unwrap());
+    assert_eq!(alpha, best["sigma"].as_f64().unwrap());
+
+    // pbrt-v4 takes GGX alone
+    let run = ok(facetfit()
+        .arg("scene")
+        .arg(&manifest)
+        .args(["--renderer", "pbrt-v4"]));
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert_eq!(err.matches("fitting ggx …").count(), 2, "{err}");
+    let text = String::from_utf8(run.stdout).expect("UTF-8");
+    for alias in ["bottle", "cup"] {
+        assert_eq!(
+            text.matches(&format!("MakeNamedMaterial \"{alias}\""))
+                .count(),
+            1
+        );
+    }
+
+    let run = facetfit()
+        .arg("scene")
+        .arg(&manifest)
+        .args(["--renderer", "any"])
+        .output()
+        .unwrap();
+    assert!(!run.status.success());
+    assert!(String::from_utf8_lossy(&run.stderr).contains("--format"));
+
+    let bad = write("bad.json", None, "the cup");
+    let run = facetfit().arg("scene").arg(&bad).output().unwrap();
+    assert!(!run.status.success());
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(err.contains("materials[1].as"), "{err}");
+}
