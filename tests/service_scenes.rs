@@ -512,3 +512,54 @@ async fn pictures_are_made_only_for_scenes_that_ask_for_them() {
     assert_eq!(pictures_made(&srv).await, made, "the GETs were cache hits");
     srv.stop().await;
 }
+
+/// The counts: a Mitsuba 3 scene of 20 materials asks for 2 models per material (not
+/// 4); the identical scene again queues nothing; a scene over 20 materials of which 10 were
+/// fitted before (by a scene of those 10) queues only the other 10.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn twenty_materials_two_models_each_and_ten_fitted_before_queue_nothing() {
+    let fitter = Arc::new(PacedFitter::new(1));
+    let srv = TestServer::start(fitter.clone(), None, |_| {}).await;
+    let mut materials = Vec::new();
+    for k in 0..20 {
+        let sha = srv
+            .upload_lambertian([0.02 + 0.04 * k as f64, 0.3, 0.2])
+            .await;
+        materials.push(json!({"material": sha, "as": format!("m{k:02}")}));
+    }
+    let scene =
+        |name: &str, ms: &[Value]| json!({"name": name, "renderer": "mitsuba3", "materials": ms});
+    let first_ten = post_scene_json(&srv, scene("ten", &materials[..10])).await;
+    assert_eq!(first_ten["counts"]["queued_jobs"], 10);
+    wait_ready(&srv, first_ten["id"].as_i64().unwrap()).await;
+    let jobs = job_count(&srv).await;
+    let all = post_scene_json(&srv, scene("twenty", &materials)).await;
+    assert_eq!(
+        all["counts"]["queued_jobs"], 10,
+        "only the 10 new materials are queued"
+    );
+    for (k, m) in all["materials"].as_array().unwrap().iter().enumerate() {
+        assert_eq!(m["queued"], k >= 10, "{m}");
+    }
+    assert_eq!(job_count(&srv).await, jobs + 10);
+    let ready = wait_ready(&srv, all["id"].as_i64().unwrap()).await;
+    {
+        let asked = fitter.asked.lock().unwrap();
+        assert_eq!(asked.len(), 20, "one fit call per material, never a refit");
+        use facetfit::brdf::ModelKind::{Beckmann, Ggx};
+        assert!(asked.iter().all(|m| m == &vec![Ggx, Beckmann]), "{asked:?}");
+    }
+    for m in ready["materials"].as_array().unwrap() {
+        assert_eq!(m["fits"].as_array().unwrap().len(), 2, "{m}");
+    }
+    let again = post_scene_json(&srv, scene("twenty", &materials)).await;
+    assert_eq!(again["counts"]["queued_jobs"], 0);
+    assert_eq!(again["status"], "ready");
+    assert_eq!(
+        job_count(&srv).await,
+        jobs + 10,
+        "the identical scene queues no job"
+    );
+    assert_eq!(fitter.calls.load(Ordering::SeqCst), 20);
+    srv.stop().await;
+}
