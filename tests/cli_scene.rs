@@ -3,7 +3,8 @@
 //! and writes one `<bsdf id=alias>` per material whose α is the σ of the best-ε of the fits
 //! `facetfit fit` makes with the same options (the independent value); a domain gives the fits
 //! of `fit --theta-i-max/--theta-o-max`; `--renderer pbrt-v4` fits GGX alone; `any` needs
-//! `--format`; a bad alias is refused naming the field.
+//! `--format`; a bad alias is refused naming the field. With `FACETFIT_PYTHON` (a Python with
+//! `mitsuba`), Mitsuba 3 itself loads the scene file and builds one BSDF per alias.
 
 use std::path::Path;
 use std::process::{Command, Output};
@@ -136,6 +137,8 @@ fn a_scene_of_local_files_fits_what_the_renderer_needs_and_writes_one_file() {
         assert_eq!(alpha, best["sigma"].as_f64().unwrap(), "{alias}: α = σ");
     }
 
+    mitsuba_loads(&out, &["bottle", "cup"]);
+
     // a domain fits on the restricted sample set
     let domain = write("scene60.json", Some((60, 50)), "cup");
     let run = ok(facetfit().arg("scene").arg(&domain));
@@ -175,4 +178,44 @@ fn a_scene_of_local_files_fits_what_the_renderer_needs_and_writes_one_file() {
     assert!(!run.status.success());
     let err = String::from_utf8_lossy(&run.stderr);
     assert!(err.contains("materials[1].as"), "{err}");
+}
+
+/// Mitsuba 3 loads `xml` as a scene file and builds each `<bsdf>`; their ids are `ids`.
+/// Skipped without `FACETFIT_PYTHON`, unless `FACETFIT_EXPORT_TESTS=required`.
+fn mitsuba_loads(xml: &Path, ids: &[&str]) {
+    let Some(python) = std::env::var("FACETFIT_PYTHON")
+        .ok()
+        .filter(|p| !p.is_empty())
+    else {
+        assert!(
+            std::env::var("FACETFIT_EXPORT_TESTS").as_deref() != Ok("required"),
+            "FACETFIT_EXPORT_TESTS=required but FACETFIT_PYTHON is unset"
+        );
+        eprintln!("the Mitsuba 3 check is skipped: FACETFIT_PYTHON is unset");
+        return;
+    };
+    let script = r#"
+import sys, xml.etree.ElementTree as ET
+import mitsuba as mi
+mi.set_variant("scalar_rgb")
+mi.load_file(sys.argv[1])
+root = ET.parse(sys.argv[1]).getroot()
+ids = []
+for e in root.findall("bsdf"):
+    e.set("version", root.get("version"))
+    mi.load_string(ET.tostring(e, encoding="unicode"))
+    ids.append(e.get("id"))
+print(",".join(ids))
+"#;
+    let out = Command::new(python)
+        .args(["-c", script])
+        .arg(xml)
+        .output()
+        .expect("runs Python");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(String::from_utf8_lossy(&out.stdout).trim(), ids.join(","));
 }
