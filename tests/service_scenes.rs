@@ -11,7 +11,8 @@
 //! - an export while fits run is 409 naming the materials; bad manifests are 422 (404 for an
 //!   unknown material) naming the field;
 //! - an export-only scene makes no picture; a renders scene makes the renders, and the GET of
-//!   its render link is then a cache hit.
+//!   its render link is then a cache hit; a report scene also makes its fit's curves and
+//!   difference image, which are then cache hits too.
 
 mod service_support;
 
@@ -508,6 +509,42 @@ async fn pictures_are_made_only_for_scenes_that_ask_for_them() {
         let r = srv.get(link.as_str().expect("a render link")).await;
         assert_eq!(r.status(), 200);
         assert_eq!(header(&r, "content-type").as_deref(), Some("image/png"));
+    }
+    assert_eq!(pictures_made(&srv).await, made, "the GETs were cache hits");
+
+    // a report scene also makes its fit's curves and difference image
+    let c = srv.upload_lambertian([0.2, 0.2, 0.2]).await;
+    let report = post_scene_json(
+        &srv,
+        json!({"name": "page", "renderer": "gltf", "outputs": ["report"],
+               "materials": [{"material": c, "as": "c"}]}),
+    )
+    .await;
+    let ready = wait_ready(&srv, report["id"].as_i64().unwrap()).await;
+    let m = &ready["materials"][0];
+    assert!(
+        m["links"]["report"]
+            .as_str()
+            .unwrap()
+            .ends_with("/report.html")
+    );
+    let fit = m["chosen_fit"].as_i64().expect("a chosen fit");
+    let t0 = Instant::now();
+    // the measured render, the fit's render, its difference image and its curves
+    while pictures_made(&srv).await < made + 4 {
+        assert!(
+            t0.elapsed() < Duration::from_secs(60),
+            "the report's pictures were never made"
+        );
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    let made = pictures_made(&srv).await;
+    for path in [
+        format!("/v1/fits/{fit}/plot.svg"),
+        format!("/v1/fits/{fit}/difference.png"),
+        format!("/v1/fits/{fit}/render.png"),
+    ] {
+        assert_eq!(srv.get(&path).await.status(), 200, "{path}");
     }
     assert_eq!(pictures_made(&srv).await, made, "the GETs were cache hits");
     srv.stop().await;
