@@ -33,7 +33,7 @@ pub struct ExportQuery {
 pub const NOTE_HEADER: &str = "x-facetfit-note";
 
 /// `s` as a header value: printable ASCII (ε spelt `eps`, other letters outside ASCII `?`).
-fn ascii(s: &str) -> String {
+pub(super) fn ascii(s: &str) -> String {
     s.replace('ε', "eps")
         .replace('ö', "o")
         .chars()

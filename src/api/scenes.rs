@@ -9,7 +9,7 @@
 
 use super::AppState;
 use super::error::{ApiError, Json, Problem, Query};
-use super::exports::NOTE_HEADER;
+use super::exports::{NOTE_HEADER, ascii};
 use super::pictures::StoredFit;
 use super::scene_view::{
     MaterialState, Scene, ScenePage, SceneSummary, chosen_fit, material_status, row_models,
@@ -317,15 +317,6 @@ pub struct SceneExportQuery {
     /// required when the renderer is `any`.
     #[param(inline)]
     pub format: Option<Format>,
-}
-
-/// `s` as a header value: printable ASCII.
-fn ascii(s: &str) -> String {
-    s.replace('ε', "eps")
-        .replace('ö', "o")
-        .chars()
-        .map(|c| if (' '..='~').contains(&c) { c } else { '?' })
-        .collect()
 }
 
 /// The whole scene as one renderer file: one material per alias (a Mitsuba 3 `<bsdf id>`, a

@@ -10,7 +10,7 @@
 use crate::export::{self, Candidate, Format, Material};
 use crate::jobs::scenes::{self, Manifest, Output, Renderer};
 use crate::merl::Merl;
-use anyhow::{Context, bail};
+use anyhow::Context;
 use sha2::{Digest, Sha256};
 use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
@@ -105,9 +105,6 @@ pub fn run(args: SceneArgs) -> anyhow::Result<()> {
             );
         }
         None => print!("{text}"),
-    }
-    if materials.is_empty() {
-        bail!("the scene has no materials");
     }
     Ok(())
 }
