@@ -274,7 +274,10 @@ async fn main() {
             let eps = |rows: &[facetfit::store::FitRow]| {
                 let row = rows.iter().find(|r| r.model == model).expect("a fit");
                 let params: ModelParams = serde_json::from_str(&row.params).expect("params");
-                let opts: FitOptions = serde_json::from_str(&row.fit_key).expect("options");
+                // the options key is the options without their model list
+                let mut key: Value = serde_json::from_str(&row.fit_key).expect("options");
+                key["models"] = json!([model]);
+                let opts: FitOptions = serde_json::from_value(key).expect("options");
                 score_params(
                     merl,
                     &params,
