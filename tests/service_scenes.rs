@@ -7,7 +7,8 @@
 //!   says Beckmann has no pbrt-v4 equivalent where Beckmann won;
 //! - a second identical scene queues no job and answers with the same jobs and fits;
 //! - materials fitted before queue nothing; a domain scene fits anew under another options
-//!   key, and a second domain scene reuses those fits;
+//!   key, and a second domain scene reuses those fits; a height-correlated scene's Mitsuba file
+//!   says its G differs from Mitsuba's separable one;
 //! - an export while fits run is 409 naming the materials; bad manifests are 422 (404 for an
 //!   unknown material) naming the field;
 //! - an export-only scene makes no picture; a renders scene makes the renders, and the GET of
@@ -343,6 +344,22 @@ async fn stored_fits_are_reused_and_the_domain_is_part_of_the_options_key() {
         assert_eq!(a["fits"], b["fits"]);
     }
     assert_eq!(fitter.calls.load(Ordering::SeqCst), calls);
+
+    // the Smith form of the options reaches the file: Mitsuba's G is separable, and the file
+    // says so for height-correlated fits
+    let hc = post_scene_json(
+        &srv,
+        json!({"name": "hc", "renderer": "mitsuba3", "materials": [materials[0].clone()],
+               "options": {"smith": "height-correlated"}}),
+    )
+    .await;
+    let id = wait_ready(&srv, hc["id"].as_i64().unwrap()).await["id"].clone();
+    let xml = srv.get_text(&format!("/v1/scenes/{id}/export")).await;
+    assert!(xml.contains("this fit's is height-correlated"), "{xml}");
+    let xml = srv
+        .get_text(&format!("/v1/scenes/{}/export?format=mitsuba3", d2["id"]))
+        .await;
+    assert!(!xml.contains("height-correlated"), "{xml}");
     srv.stop().await;
 }
 

@@ -10,7 +10,7 @@ use super::AppState;
 use super::cache::{self, Freshness, Key};
 use super::error::{ApiError, Query};
 use crate::brdf::{ModelParams, Smith};
-use crate::fit::FitOptions;
+use crate::fit::SmithForm;
 use crate::merl::Merl;
 use crate::store::FitRow;
 use crate::viz::VizError;
@@ -140,12 +140,23 @@ impl StoredFit {
     /// Parse a row's parameters and options.
     pub fn of(row: FitRow) -> Result<StoredFit, ApiError> {
         let params: ModelParams = serde_json::from_str(&row.params).map_err(ApiError::internal)?;
-        // the fit key is the canonical JSON of the fit's options
-        let smith = serde_json::from_str::<FitOptions>(&row.fit_key)
-            .map(|o| o.smith.into())
-            .unwrap_or_default();
-        Ok(StoredFit { row, params, smith })
+        Ok(StoredFit {
+            smith: smith_of_key(&row.fit_key),
+            row,
+            params,
+        })
     }
+}
+
+/// The Smith form of an options key: the canonical JSON of the fit's options without their
+/// model list (so it is read as a field, not as a whole [`crate::fit::FitOptions`], which
+/// needs the list); options stored without one are separable.
+fn smith_of_key(fit_key: &str) -> Smith {
+    serde_json::from_str::<serde_json::Value>(fit_key)
+        .ok()
+        .and_then(|v| serde_json::from_value::<SmithForm>(v.get("smith")?.clone()).ok())
+        .unwrap_or_default()
+        .into()
 }
 
 /// The material's display name: its upload name, else the start of its sha256.
@@ -331,4 +342,26 @@ pub(super) async fn make_curves_svg(st: &AppState, id: i64) -> Result<(), ApiErr
     )
     .await
     .map(drop)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_smith_form_is_read_from_the_options_key() {
+        let sha = "ab".repeat(32);
+        let key = |smith: &str| {
+            let extra = serde_json::json!({ "smith": smith });
+            crate::jobs::normalise(&sha, None, None, None, extra.as_object().cloned())
+                .unwrap()
+                .fit_key
+        };
+        assert_eq!(
+            smith_of_key(&key("height-correlated")),
+            Smith::HeightCorrelated
+        );
+        assert_eq!(smith_of_key(&key("separable")), Smith::Separable);
+        assert_eq!(smith_of_key("{}"), Smith::Separable);
+    }
 }
