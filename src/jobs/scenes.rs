@@ -546,6 +546,34 @@ mod tests {
     }
 
     #[test]
+    fn fresnel_and_options_reach_the_request_once() {
+        let sha = "ab".repeat(32);
+        let mut m = manifest(Renderer::Mitsuba3);
+        m.fresnel = Some(Fresnel::Conductor);
+        m.options = serde_json::json!({"population": 30}).as_object().cloned();
+        let n = normalise_material(&m, &plan(&m).unwrap(), &sha).unwrap();
+        assert_eq!(n.options.fresnel, Fresnel::Conductor);
+        assert_eq!(n.options.population, Some(30));
+        let plain = manifest(Renderer::Mitsuba3);
+        let p = normalise_material(&plain, &plan(&plain).unwrap(), &sha).unwrap();
+        assert_ne!(n.fit_key, p.fit_key);
+        m.options = serde_json::json!({"fresnel": "dielectric"})
+            .as_object()
+            .cloned();
+        assert!(matches!(plan(&m), Err(SceneError::Repeated("fresnel"))));
+        m.fresnel = None;
+        m.domain = Some(Domain {
+            theta_i_max_deg: 45.0,
+            theta_o_max_deg: 45.0,
+        });
+        m.options = serde_json::json!({"samples": {"theta_o_max_deg": 30}})
+            .as_object()
+            .cloned();
+        let err = plan(&m).unwrap_err().to_string();
+        assert!(err.contains("options.samples.theta_o_max_deg"), "{err}");
+    }
+
+    #[test]
     fn aliases_must_be_distinct_identifiers() {
         for bad in ["", "1a", "a-b", "a b", "ä", &"a".repeat(65)] {
             assert!(!is_alias(bad), "{bad:?}");
