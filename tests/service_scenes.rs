@@ -374,6 +374,14 @@ async fn unfinished_scenes_are_409_and_bad_manifests_422_naming_the_field() {
     .await;
     assert_eq!(scene["models"], json!(["std", "ggx", "beckmann", "low"]));
     let id = scene["id"].as_i64().unwrap();
+    let (_, progress) = srv.get_json(&format!("/v1/scenes/{id}")).await;
+    assert_eq!(progress["status"], "fitting", "{progress}");
+    let m = &progress["materials"][0];
+    assert!(m["status"] == "queued" || m["status"] == "running", "{m}");
+    assert!(
+        m["chosen_fit"].is_null() && m["reused_fits"].is_null(),
+        "{m}"
+    );
     assert_problem(
         srv.get(&format!("/v1/scenes/{id}/export?format=gltf"))
             .await,
@@ -401,6 +409,9 @@ async fn unfinished_scenes_are_409_and_bad_manifests_422_naming_the_field() {
     .await;
     assert_problem(srv.get("/v1/scenes/999").await, 404, "no scene 999").await;
     assert_problem(srv.get("/v1/scenes/x").await, 404, "positive integers").await;
+    assert_problem(srv.get("/v1/scenes?cursor=x").await, 422, "cursor").await;
+    assert_problem(srv.get("/v1/scenes?limit=0").await, 422, "limit").await;
+    assert_problem(srv.get("/v1/scenes?page=2").await, 400, "page").await;
 
     let m = |material: &str, alias: &str| json!({"material": material, "as": alias});
     let base =

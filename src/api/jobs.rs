@@ -69,21 +69,7 @@ pub async fn list_jobs(
             "material must be a sha256 (64 lowercase hex digits); got '{m}'"
         )));
     }
-    // A cursor is the id the page starts below. Any run of digits is one (an id past every
-    // job's starts at the newest, 0 gives an empty page), so every value the schema allows
-    // is answered with a page.
-    let before = match &q.cursor {
-        None => None,
-        Some(c) if !c.is_empty() && c.len() <= 19 && c.bytes().all(|b| b.is_ascii_digit()) => Some(
-            c.parse::<u64>()
-                .map_or(i64::MAX, |n| i64::try_from(n).unwrap_or(i64::MAX)),
-        ),
-        Some(c) => {
-            return Err(ApiError::unprocessable(format!(
-                "cursor must be the next_cursor of a previous page; got '{c}'"
-            )));
-        }
-    };
+    let before = super::materials::cursor(q.cursor.as_deref())?;
     let filter = JobFilter {
         status: q.status,
         material: q.material,

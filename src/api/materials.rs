@@ -53,6 +53,23 @@ pub(crate) fn page(limit: Option<i64>, offset: Option<i64>) -> Result<(i64, i64)
     Ok((limit, offset))
 }
 
+/// A listing's `cursor`: the id the page starts below. Any run of up to 19 digits is one (an id
+/// past every row's starts at the newest, 0 gives an empty page), so every value the schema
+/// allows is answered with a page.
+pub(crate) fn cursor(c: Option<&str>) -> Result<Option<i64>, ApiError> {
+    match c {
+        None => Ok(None),
+        Some(c) if !c.is_empty() && c.len() <= 19 && c.bytes().all(|b| b.is_ascii_digit()) => {
+            Ok(Some(c.parse::<u64>().map_or(i64::MAX, |n| {
+                i64::try_from(n).unwrap_or(i64::MAX)
+            })))
+        }
+        Some(c) => Err(ApiError::unprocessable(format!(
+            "cursor must be the next_cursor of a previous page; got '{c}'"
+        ))),
+    }
+}
+
 fn too_large(limit: usize) -> ApiError {
     ApiError::new(
         StatusCode::PAYLOAD_TOO_LARGE,

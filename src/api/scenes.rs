@@ -260,18 +260,7 @@ pub async fn list_scenes(
     Query(q): Query<ScenesQuery>,
 ) -> Result<Json<ScenePage>, ApiError> {
     let (limit, _) = super::materials::page(q.limit, None)?;
-    let before = match &q.cursor {
-        None => None,
-        Some(c) if !c.is_empty() && c.len() <= 19 && c.bytes().all(|b| b.is_ascii_digit()) => Some(
-            c.parse::<u64>()
-                .map_or(i64::MAX, |n| i64::try_from(n).unwrap_or(i64::MAX)),
-        ),
-        Some(c) => {
-            return Err(ApiError::unprocessable(format!(
-                "cursor must be the next_cursor of a previous page; got '{c}'"
-            )));
-        }
-    };
+    let before = super::materials::cursor(q.cursor.as_deref())?;
     let (rows, next) = st.store.list_scenes(limit, before).await?;
     Ok(Json(ScenePage {
         items: rows
