@@ -183,8 +183,17 @@ async fn main() {
     let any = b
         .post_scene(&manifest("nbrdf20", "any", &shas, false))
         .await;
-    b.wait_ready(any["id"].as_i64().expect("id")).await;
+    let any = b.wait_ready(any["id"].as_i64().expect("id")).await;
     let wall_any = t.elapsed().as_secs_f64();
+    let fits_of = |scene: &Value| -> usize {
+        scene["materials"]
+            .as_array()
+            .expect("materials")
+            .iter()
+            .map(|m| m["fits"].as_array().expect("fits").len())
+            .sum()
+    };
+    let (n_mitsuba, n_any) = (fits_of(&full), fits_of(&any));
     b.stop().await;
 
     // 2. the identical scene again: every fit reused
@@ -215,8 +224,8 @@ async fn main() {
     println!();
     println!("| scene | models per material | fits | wall |");
     println!("|---|---|---|---|");
-    println!("| `mitsuba3` | GGX, Beckmann | 40 | {wall_mitsuba:.1} s |");
-    println!("| `any` | STD, GGX, Beckmann, Löw | 80 | {wall_any:.1} s |");
+    println!("| `mitsuba3` | GGX, Beckmann | {n_mitsuba} | {wall_mitsuba:.1} s |");
+    println!("| `any` | STD, GGX, Beckmann, Löw | {n_any} | {wall_any:.1} s |");
     println!("| ratio | | | {:.2} |", wall_mitsuba / wall_any);
     println!();
     println!("## 2. A fully reused identical scene request (25 requests, 20 materials)");
