@@ -11,6 +11,7 @@ pub mod demo;
 mod metrics;
 pub mod priority;
 mod runner;
+pub mod scenes;
 mod submit;
 
 pub use bounds::{JobBounds, OutOfBounds};
