@@ -5,7 +5,8 @@
 //! * an option past its bound is 422 naming the option, its value and the bound, for the
 //!   default bounds and for configured ones, and queues nothing;
 //! * with one worker, owner A queues 20 jobs, then owner B one: B's starts before A's third;
-//! * a render past the configured size or samples per pixel is 422 naming it.
+//! * a render past the configured size or samples per pixel is 422 naming it;
+//! * a scene's jobs are its caller's and count against its quota of active jobs.
 
 mod service_support;
 
@@ -306,5 +307,66 @@ async fn renders_past_the_configured_size_or_samples_are_422() {
     assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
     // width and height in the IHDR chunk
     assert_eq!(&png[16..24], [0, 0, 0, 32, 0, 0, 0, 32]);
+    srv.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_scenes_jobs_are_its_callers_and_count_against_its_quota() {
+    let dir = Arc::new(tempfile::tempdir().unwrap());
+    let carol = create_token(dir.path(), "carol", &["--max-jobs", "2"]);
+    let srv = TestServer::start(Arc::new(PacedFitter::new(200)), Some(dir), |c| {
+        c.auth = AuthMode::Writes;
+    })
+    .await;
+    let mut shas = Vec::new();
+    for rho in [0.5, 0.4, 0.3] {
+        let bytes = lambertian_merl([rho, 0.25, 0.125]);
+        shas.push(sha256_hex(&bytes));
+        assert_eq!(upload(&srv, &carol, bytes).await.status(), 201);
+    }
+    let materials: Vec<serde_json::Value> = shas
+        .iter()
+        .enumerate()
+        .map(|(k, sha)| serde_json::json!({"material": sha, "as": format!("m{k}")}))
+        .collect();
+    let over = srv
+        .client
+        .post(srv.url("/v1/scenes"))
+        .bearer_auth(&carol)
+        .json(&serde_json::json!({"name": "three", "renderer": "gltf", "materials": materials}))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(over.headers()["retry-after"], "60");
+    assert_problem(
+        over,
+        429,
+        "`materials[2]`: the quota of active jobs is used up: 'carol' has 2 job(s) queued or running and may have 2",
+    )
+    .await;
+    // the two jobs queued before the quota was reached are carol's
+    let mine = srv
+        .client
+        .get(srv.url("/v1/jobs?owner=me"))
+        .bearer_auth(&carol)
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(mine.status(), 200);
+    let mine: serde_json::Value = mine.json().await.unwrap();
+    let items = mine["items"].as_array().unwrap();
+    assert_eq!(items.len(), 2, "{mine}");
+    assert!(items.iter().all(|j| j["owner"] == "carol"), "{mine}");
+    assert_eq!(
+        job_total(&srv).await,
+        2,
+        "the third material queued nothing"
+    );
+    let (_, scenes) = srv.get_json("/v1/scenes").await;
+    assert_eq!(
+        scenes["items"].as_array().unwrap().len(),
+        0,
+        "no scene was stored"
+    );
     srv.stop().await;
 }
