@@ -219,3 +219,113 @@ print(",".join(ids))
     );
     assert_eq!(String::from_utf8_lossy(&out.stdout).trim(), ids.join(","));
 }
+
+fn png_size(path: &Path) -> (u32, u32) {
+    let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let r = png::Decoder::new(std::io::Cursor::new(bytes))
+        .read_info()
+        .expect("a PNG");
+    (r.info().width, r.info().height)
+}
+
+/// The file names in `dir`, sorted.
+fn names(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn a_scenes_renders_and_report_outputs_write_pictures_per_alias_and_export_alone_none() {
+    let dir = tempfile::tempdir().expect("a temp dir");
+    let a = dir.path().join("a.binary");
+    synth(&a, "0.2");
+    let manifest = |outputs: serde_json::Value| {
+        let m = serde_json::json!({"name": "desk", "renderer": "mitsuba3", "seed": 1,
+            "materials": [{"material": "a.binary", "as": "lamp"}], "outputs": outputs,
+            "options": {"samples": {"n_incidence": 6, "n_outgoing": 200}, "population": 8}});
+        let p = dir.path().join("scene.json");
+        std::fs::write(&p, m.to_string()).unwrap();
+        p
+    };
+    let small = ["--size", "16", "--spp", "1"];
+    let xml = dir.path().join("desk.xml");
+
+    // renders: the measured table and the exported fit, nothing else
+    let pictures = dir.path().join("renders");
+    ok(facetfit()
+        .arg("scene")
+        .arg(manifest(serde_json::json!(["export", "renders"])))
+        .arg("--out")
+        .arg(&xml)
+        .arg("--pictures")
+        .arg(&pictures)
+        .args(small));
+    let (dist, _) = alpha_of(&std::fs::read_to_string(&xml).unwrap(), "lamp");
+    let stem = if dist == "ggx" { "ggx" } else { "beckmann" };
+    let mut want = vec![
+        "measured.exr".to_string(),
+        "measured.png".into(),
+        format!("{stem}-difference.png"),
+        format!("{stem}.exr"),
+        format!("{stem}.png"),
+    ];
+    want.sort();
+    assert_eq!(
+        names(&pictures.join("lamp")),
+        want,
+        "the exported fit is {dist}"
+    );
+    assert_eq!(png_size(&pictures.join("lamp/measured.png")), (16, 16));
+    assert_eq!(
+        png_size(&pictures.join(format!("lamp/{stem}.png"))),
+        (16, 16)
+    );
+
+    // report: the page with both fitted models
+    let pictures = dir.path().join("report");
+    ok(facetfit()
+        .arg("scene")
+        .arg(manifest(serde_json::json!(["report"])))
+        .arg("--out")
+        .arg(&xml)
+        .arg("--pictures")
+        .arg(&pictures)
+        .args(small));
+    let got = names(&pictures.join("lamp"));
+    for f in [
+        "report.html",
+        "ggx-curves.svg",
+        "beckmann-curves.svg",
+        "ggx.png",
+        "beckmann.png",
+    ] {
+        assert!(got.contains(&f.to_string()), "{f} missing from {got:?}");
+    }
+    let html = std::fs::read_to_string(pictures.join("lamp/report.html")).unwrap();
+    assert!(html.contains("ggx-curves.svg") && html.contains("beckmann.png"));
+
+    // export alone writes no picture, and pictures need a folder
+    let pictures = dir.path().join("none");
+    let run = ok(facetfit()
+        .arg("scene")
+        .arg(manifest(serde_json::json!(["export"])))
+        .arg("--out")
+        .arg(&xml)
+        .arg("--pictures")
+        .arg(&pictures));
+    assert!(!pictures.exists());
+    assert!(String::from_utf8_lossy(&run.stderr).contains("--pictures is unused"));
+    let run = facetfit()
+        .arg("scene")
+        .arg(manifest(serde_json::json!(["renders"])))
+        .arg("--out")
+        .arg(&xml)
+        .output()
+        .unwrap();
+    assert!(!run.status.success());
+    assert!(String::from_utf8_lossy(&run.stderr).contains("give --pictures DIR"));
+}

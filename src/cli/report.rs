@@ -5,7 +5,7 @@
 //! Owns: argument parsing and the page's file layout. Must not touch: markup, drawing or
 //! rendering (it calls `viz` and `render`).
 
-use super::fitfile;
+use super::fitfile::{self, FitEntry};
 use super::plot::{material_name, write_timed};
 use super::render::{RenderFlags, render_all, stems};
 use crate::brdf::ModelKind;
@@ -13,8 +13,9 @@ use crate::merl::Merl;
 use crate::viz::curves::Curves;
 use crate::viz::html::{self, Report, ReportFit};
 use crate::viz::plot::{self, Scale};
+use crate::viz::render::RenderSettings;
 use anyhow::Context;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// Arguments of `facetfit report`.
@@ -47,18 +48,32 @@ pub fn run(args: ReportArgs) -> anyhow::Result<()> {
     let fits = fitfile::read(&args.fit, &args.models)?;
     let merl = Merl::from_file(&args.file)
         .with_context(|| format!("reading the MERL file {}", args.file.display()))?;
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("creating the folder {}", args.out.display()))?;
     let name = material_name(args.name.as_deref(), &args.file);
+    write_report(&merl, &name, &fits, &settings, args.scale, &args.out)
+}
+
+/// Write the page of `merl`, named `name`, with `fits` into the folder `out` (created if
+/// missing): `report.html`, each fit's curves as SVG and JSON, and the renders of
+/// [`render_all`]. `facetfit scene` calls it for a scene's `report` output.
+pub fn write_report(
+    merl: &Merl,
+    name: &str,
+    fits: &[FitEntry],
+    settings: &RenderSettings,
+    scale: Scale,
+    out: &Path,
+) -> anyhow::Result<()> {
+    std::fs::create_dir_all(out)
+        .with_context(|| format!("creating the folder {}", out.display()))?;
     let mut shown = Vec::with_capacity(fits.len());
-    for (fit, stem) in fits.iter().zip(stems(&fits)) {
+    for (fit, stem) in fits.iter().zip(stems(fits)) {
         let t = Instant::now();
-        let curves = Curves::compute(&name, &merl, &fit.params, fit.smith)?;
-        let svg = plot::curves_svg(&curves, args.scale)?;
-        write_timed(&args.out, &format!("{stem}-curves.svg"), svg.as_bytes(), t)?;
+        let curves = Curves::compute(name, merl, &fit.params, fit.smith)?;
+        let svg = plot::curves_svg(&curves, scale)?;
+        write_timed(out, &format!("{stem}-curves.svg"), svg.as_bytes(), t)?;
         let t = Instant::now();
         let json = serde_json::to_vec_pretty(&curves)?;
-        write_timed(&args.out, &format!("{stem}-curves.json"), &json, t)?;
+        write_timed(out, &format!("{stem}-curves.json"), &json, t)?;
         shown.push(ReportFit {
             model: stem.clone(),
             preset: fit.preset.clone().unwrap_or_else(|| "—".into()),
@@ -71,17 +86,17 @@ pub fn run(args: ReportArgs) -> anyhow::Result<()> {
             difference_href: format!("{stem}-difference.png"),
         });
     }
-    render_all(&merl, &fits, &settings, &args.out)?;
+    render_all(merl, fits, settings, out)?;
     let page = Report {
-        material: name,
+        material: name.to_string(),
         sha256: merl.sha256_hex(),
         measured_render_href: "measured.png".into(),
-        render_settings: html::describe_settings(&settings),
+        render_settings: html::describe_settings(settings),
         fits: shown,
         links: Vec::new(),
     };
     write_timed(
-        &args.out,
+        out,
         "report.html",
         html::report(&page).as_bytes(),
         Instant::now(),

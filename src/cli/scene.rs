@@ -1,15 +1,22 @@
-//! `facetfit scene MANIFEST.json [--renderer R] [--format F] [--out FILE]`: the scene of
-//! `POST /v1/scenes` on local files. Each manifest material is a path to a MERL `.binary` file
-//! (relative to the manifest); the models the renderer expresses (or those listed) are fitted
-//! here under the scene's options, and one export file is written for the whole scene, as
-//! `GET /v1/scenes/{id}/export` writes it.
+//! `facetfit scene MANIFEST.json [--renderer R] [--format F] [--out FILE] [--pictures DIR]`:
+//! the scene of `POST /v1/scenes` on local files. Each manifest material is a path to a MERL
+//! `.binary` file (relative to the manifest); the models the renderer expresses (or those
+//! listed) are fitted here under the scene's options, and one export file is written for the
+//! whole scene, as `GET /v1/scenes/{id}/export` writes it. The manifest's `renders` output
+//! writes each material's measured render and its exported fit's render into `DIR/<alias>/`,
+//! and `report` its page with every fit (as `facetfit report` does); `export` alone writes no
+//! picture.
 //!
 //! Owns: argument parsing and printing only. Must not touch: which models a renderer needs
-//! (jobs::scenes), the fit, the file formats (export).
+//! (jobs::scenes), the fit, the file formats (export), the pictures (render, report).
 
+use super::fitfile::FitEntry;
+use super::render::{RenderFlags, render_all};
+use super::report::write_report;
 use crate::export::{self, Candidate, Format, Material};
 use crate::jobs::scenes::{self, Manifest, Output, Renderer};
 use crate::merl::Merl;
+use crate::viz::plot::Scale;
 use anyhow::Context;
 use sha2::{Digest, Sha256};
 use std::path::PathBuf;
@@ -30,6 +37,13 @@ pub struct SceneArgs {
     /// Write the file here instead of standard output.
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// The folder for the pictures of the manifest's `renders` and `report` outputs, one
+    /// sub-folder per alias (needed, with `--out`, when the manifest asks for either).
+    #[arg(long)]
+    pub pictures: Option<PathBuf>,
+    /// Size, samples, environment and seed of the renders.
+    #[command(flatten)]
+    pub render: RenderFlags,
 }
 
 pub fn run(args: SceneArgs) -> anyhow::Result<()> {
@@ -45,12 +59,26 @@ pub fn run(args: SceneArgs) -> anyhow::Result<()> {
         .or(manifest.renderer.format())
         .context("the renderer is `any`: give --format mitsuba3, pbrt-v4, blender or gltf")?;
     let plan = scenes::plan(&manifest)?;
-    if plan.outputs.iter().any(|o| *o != Output::Export) {
-        eprintln!(
-            "note: the command line writes the export only; `facetfit render` and `facetfit \
-             report` make the pictures"
+    let report = plan.outputs.contains(&Output::Report);
+    let pictures = if report || plan.outputs.contains(&Output::Renders) {
+        let dir = args.pictures.clone().context(
+            "the manifest's outputs ask for pictures: give --pictures DIR, the folder to write \
+             them into",
+        )?;
+        // the pictures' progress lines go to standard output
+        anyhow::ensure!(
+            args.out.is_some(),
+            "the manifest's outputs ask for pictures: give --out FILE for the export too \
+             (standard output carries the pictures' progress)"
         );
-    }
+        Some(dir)
+    } else {
+        if args.pictures.is_some() {
+            eprintln!("note: the manifest's outputs ask for no pictures; --pictures is unused");
+        }
+        None
+    };
+    let settings = args.render.settings()?;
     let base = args
         .manifest
         .parent()
@@ -85,6 +113,27 @@ pub fn run(args: SceneArgs) -> anyhow::Result<()> {
         }
         if !choice.note.is_empty() {
             eprintln!("{}: {}", sm.alias, choice.note);
+        }
+        if let Some(dir) = &pictures {
+            let entries: Vec<FitEntry> = fits
+                .iter()
+                .map(|f| FitEntry {
+                    params: f.params.clone(),
+                    smith: f.options.smith.into(),
+                    eps: Some(f.eps),
+                    rmse: Some(f.rmse),
+                    preset: Some(f.options.preset.name().to_string()),
+                })
+                .collect();
+            let dir = dir.join(&sm.alias);
+            if report {
+                write_report(&merl, &sm.alias, &entries, &settings, Scale::Log, &dir)?;
+            } else {
+                std::fs::create_dir_all(&dir)
+                    .with_context(|| format!("creating the folder {}", dir.display()))?;
+                let chosen = &entries[choice.index..=choice.index];
+                render_all(&merl, chosen, &settings, &dir)?;
+            }
         }
         materials.push(Material {
             name: sm.alias.clone(),
