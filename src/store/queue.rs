@@ -1,13 +1,15 @@
-//! The job queue in SQLite: the status enum, insert (with the identical-request dedupe index),
-//! each finished model's fit (stored in the transaction that removes it from the job's pending
-//! models), completion (the rest and the status in one transaction, so a fit is stored exactly
-//! once), bounded retries and cancel. Claims, heartbeats and interruptions are in `leases`.
+//! The job queue: the status enum (stored as its name, in SQLite and PostgreSQL), insert (with
+//! the identical-request dedupe index), each finished model's fit (stored in the transaction
+//! that removes it from the job's pending models), completion (the rest and the status in one
+//! transaction, so a fit is stored exactly once), bounded retries and cancel. Claims,
+//! heartbeats and interruptions are in `leases`.
 //!
 //! Owns: every job state transition but the leases'. Must not touch: what a job computes.
 
 use super::{FitRow, JobRow, NewFit, Store, StoreError, now_ms};
 use sqlx::encode::IsNull;
 use sqlx::error::BoxDynError;
+use sqlx::postgres::{PgArgumentBuffer, PgTypeInfo, PgValueRef, Postgres};
 use sqlx::sqlite::{Sqlite, SqliteArgumentsBuffer, SqliteTypeInfo, SqliteValueRef};
 
 /// The states of a job. `queued → running → succeeded | failed | cancelled`, with
@@ -108,6 +110,25 @@ impl<'r> sqlx::Decode<'r, Sqlite> for JobStatus {
 impl sqlx::Encode<'_, Sqlite> for JobStatus {
     fn encode_by_ref(&self, buf: &mut SqliteArgumentsBuffer) -> Result<IsNull, BoxDynError> {
         <&str as sqlx::Encode<Sqlite>>::encode_by_ref(&self.as_str(), buf)
+    }
+}
+
+impl sqlx::Type<Postgres> for JobStatus {
+    fn type_info() -> PgTypeInfo {
+        <str as sqlx::Type<Postgres>>::type_info()
+    }
+}
+
+impl<'r> sqlx::Decode<'r, Postgres> for JobStatus {
+    fn decode(value: PgValueRef<'r>) -> Result<Self, BoxDynError> {
+        let name = <&str as sqlx::Decode<Postgres>>::decode(value)?;
+        Ok(JobStatus::try_from(name)?)
+    }
+}
+
+impl sqlx::Encode<'_, Postgres> for JobStatus {
+    fn encode_by_ref(&self, buf: &mut PgArgumentBuffer) -> Result<IsNull, BoxDynError> {
+        <&str as sqlx::Encode<Postgres>>::encode_by_ref(&self.as_str(), buf)
     }
 }
 
