@@ -26,11 +26,11 @@ impl Store {
         before: Option<i64>,
     ) -> Result<(Vec<JobRow>, Option<i64>), StoreError> {
         // one row more than the page tells whether another page follows
-        let mut rows: Vec<JobRow> = sqlx::query_as(
-            "SELECT * FROM jobs WHERE (?1 IS NULL OR status = ?1) \
-             AND (?2 IS NULL OR material_sha256 = ?2) AND (?3 IS NULL OR id < ?3) \
-             AND (?5 = 0 OR owner IS ?6) \
-             ORDER BY id DESC LIMIT ?4",
+        let mut rows: Vec<JobRow> = on_db!(self, pool => sqlx::query_as(
+            "SELECT * FROM jobs WHERE ($1 IS NULL OR status = $1) \
+             AND ($2 IS NULL OR material_sha256 = $2) AND ($3 IS NULL OR id < $3) \
+             AND ($5 = FALSE OR owner IS NOT DISTINCT FROM $6) \
+             ORDER BY id DESC LIMIT $4",
         )
         .bind(filter.status)
         .bind(&filter.material)
@@ -38,8 +38,8 @@ impl Store {
         .bind(limit.saturating_add(1))
         .bind(filter.owner.is_some())
         .bind(filter.owner.clone().flatten())
-        .fetch_all(&self.pool)
-        .await?;
+        .fetch_all(pool)
+        .await)?;
         let next = if rows.len() as i64 > limit {
             rows.truncate(limit.max(0) as usize);
             rows.last().map(|r| r.id)

@@ -8,8 +8,7 @@
 //!
 //! Owns: every transition of a lease. Must not touch: what a job computes.
 
-use super::{JobRow, JobStatus, Store, StoreError, now_ms};
-use sqlx::SqliteConnection;
+use super::{BeginWrite, Db, JobRow, JobStatus, Store, StoreError, now_ms};
 
 /// How many jobs an interruption put back in the queue and how many it failed (bound reached).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -27,47 +26,88 @@ const BOUND_ERROR: &str = "COALESCE(error || '; ', '') || 'the server stopped ' 
      ' while fitting this job; it may crash the fit: look for what \
      killed the process (out of memory, a crash) in the system log before submitting it again'";
 
-/// End the attempts of running jobs whose lease expired, or whose owner starts with
-/// `owner_prefix` (a dead process of this node): back to `queued` without counting the attempt,
-/// one interruption more; `failed` with the reason when that interruption is the
-/// `max_interruptions`-th.
-async fn interrupt_stopped(
-    conn: &mut SqliteConnection,
-    now: i64,
-    owner_prefix: Option<&str>,
-    max_interruptions: i64,
-) -> Result<Interrupted, StoreError> {
-    let pattern = owner_prefix.map(|p| format!("{p}%"));
-    let stopped =
-        "status = ?4 AND (lease_expires_at < ?1 OR (?2 IS NOT NULL AND lease_owner LIKE ?2))";
-    let failed = sqlx::query(sqlx::AssertSqlSafe(format!(
-        "UPDATE jobs SET status = ?5, lease_owner = NULL, lease_expires_at = NULL, \
-         finished_at = ?1, attempts = MAX(attempts - 1, 0), interruptions = interruptions + 1, \
-         error = {BOUND_ERROR} \
-         WHERE {stopped} AND interruptions + 1 >= ?3"
-    )))
-    .bind(now)
-    .bind(&pattern)
-    .bind(max_interruptions)
-    .bind(JobStatus::Running)
-    .bind(JobStatus::Failed)
-    .execute(&mut *conn)
-    .await?
-    .rows_affected();
-    let requeued = sqlx::query(sqlx::AssertSqlSafe(format!(
-        "UPDATE jobs SET status = ?5, lease_owner = NULL, lease_expires_at = NULL, \
-         run_after = ?1, attempts = MAX(attempts - 1, 0), interruptions = interruptions + 1 \
-         WHERE {stopped}"
-    )))
-    .bind(now)
-    .bind(&pattern)
-    .bind(max_interruptions)
-    .bind(JobStatus::Running)
-    .bind(JobStatus::Queued)
-    .execute(&mut *conn)
-    .await?
-    .rows_affected();
-    Ok(Interrupted { requeued, failed })
+/// The end of the running jobs' attempts whose lease expired, or whose owner starts with
+/// `$pattern` (`Some("prefix%")`: a dead process of this node): back to `queued` without
+/// counting the attempt, one interruption more; `failed` with the reason when that
+/// interruption is the `$max`-th. Run in transaction `$tx` with `$greatest`, the back-end's
+/// larger-of-two function (SQLite `MAX`, PostgreSQL `GREATEST`); evaluates to [`Interrupted`].
+macro_rules! interrupt_stopped {
+    ($tx:expr, $greatest:literal, $now:expr, $pattern:expr, $max:expr) => {{
+        // $1 now, $2 the owner pattern, $3 running, $4 the new status, $5 the bound
+        let stopped = "status = $3 AND (lease_expires_at < $1 \
+                       OR ($2 IS NOT NULL AND lease_owner LIKE $2))";
+        let failed = sqlx::query(sqlx::AssertSqlSafe(format!(
+            "UPDATE jobs SET status = $4, lease_owner = NULL, lease_expires_at = NULL, \
+             finished_at = $1, attempts = {}(attempts - 1, 0), \
+             interruptions = interruptions + 1, error = {BOUND_ERROR} \
+             WHERE {stopped} AND interruptions + 1 >= $5",
+            $greatest
+        )))
+        .bind($now)
+        .bind($pattern)
+        .bind(JobStatus::Running)
+        .bind(JobStatus::Failed)
+        .bind($max)
+        .execute(&mut *$tx)
+        .await?
+        .rows_affected();
+        let requeued = sqlx::query(sqlx::AssertSqlSafe(format!(
+            "UPDATE jobs SET status = $4, lease_owner = NULL, lease_expires_at = NULL, \
+             run_after = $1, attempts = {}(attempts - 1, 0), interruptions = interruptions + 1 \
+             WHERE {stopped}",
+            $greatest
+        )))
+        .bind($now)
+        .bind($pattern)
+        .bind(JobStatus::Running)
+        .bind(JobStatus::Queued)
+        .execute(&mut *$tx)
+        .await?
+        .rows_affected();
+        Interrupted { requeued, failed }
+    }};
+}
+
+/// The claim's choice of a queued job, fair across owners (see [`Store::claim_job`]); `$4` is
+/// `running`, `$5` `queued`, `$3` now.
+macro_rules! claim_choice {
+    () => {
+        "SELECT q.id FROM jobs q WHERE q.status = $5 AND q.run_after <= $3 \
+         ORDER BY \
+           (SELECT COUNT(*) FROM jobs r \
+             WHERE r.owner IS NOT DISTINCT FROM q.owner AND r.status = $4), \
+           (SELECT COALESCE(MAX(c.started_at), 0) FROM jobs c \
+             WHERE c.owner IS NOT DISTINCT FROM q.owner AND c.started_at IS NOT NULL), \
+           q.run_after, q.id LIMIT 1"
+    };
+}
+
+/// The claim: the chosen job, running under the new lease (`$1` owner, `$2` expiry).
+macro_rules! claim_update {
+    ($choice:expr) => {
+        concat!(
+            "UPDATE jobs SET status = $4, lease_owner = $1, lease_expires_at = $2, \
+             attempts = attempts + 1, cancel_requested = FALSE, \
+             started_at = COALESCE(started_at, $3) WHERE id = (",
+            $choice,
+            ") RETURNING *"
+        )
+    };
+}
+
+/// The release of a lease up to the new attempt count (SQL text, see [`Store::release_job`]).
+macro_rules! release {
+    () => {
+        "UPDATE jobs SET status = $1, lease_owner = NULL, lease_expires_at = NULL, \
+         interruptions = interruptions + 1, run_after = $2, attempts = "
+    };
+}
+
+/// The release's condition: `owner` holds the running job.
+macro_rules! release_where {
+    () => {
+        " WHERE id = $3 AND lease_owner = $4 AND status = $5"
+    };
 }
 
 impl Store {
@@ -85,8 +125,43 @@ impl Store {
         max_interruptions: i64,
     ) -> Result<Option<JobRow>, StoreError> {
         let now = now_ms();
-        let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await?;
-        let taken = interrupt_stopped(&mut tx, now, None, max_interruptions).await?;
+        let none: Option<String> = None;
+        let (taken, row): (Interrupted, Option<JobRow>) = match &self.db {
+            Db::Sqlite(pool) => {
+                // the write lock of BEGIN IMMEDIATE makes the choice and the update one step
+                let mut tx = pool.begin_write().await?;
+                let taken = interrupt_stopped!(tx, "MAX", now, &none, max_interruptions);
+                let row = sqlx::query_as(claim_update!(claim_choice!()))
+                    .bind(owner)
+                    .bind(now + lease_ms)
+                    .bind(now)
+                    .bind(JobStatus::Running)
+                    .bind(JobStatus::Queued)
+                    .fetch_optional(&mut *tx)
+                    .await?;
+                tx.commit().await?;
+                (taken, row)
+            }
+            Db::Postgres(pool) => {
+                // workers claim side by side: the chosen row is locked, and a row another
+                // claim holds is skipped rather than waited for
+                let mut tx = pool.begin_write().await?;
+                let taken = interrupt_stopped!(tx, "GREATEST", now, &none, max_interruptions);
+                let row = sqlx::query_as(claim_update!(concat!(
+                    claim_choice!(),
+                    " FOR UPDATE OF q SKIP LOCKED"
+                )))
+                .bind(owner)
+                .bind(now + lease_ms)
+                .bind(now)
+                .bind(JobStatus::Running)
+                .bind(JobStatus::Queued)
+                .fetch_optional(&mut *tx)
+                .await?;
+                tx.commit().await?;
+                (taken, row)
+            }
+        };
         if taken != Interrupted::default() {
             tracing::info!(
                 requeued = taken.requeued,
@@ -94,26 +169,6 @@ impl Store {
                 "took over jobs whose lease expired"
             );
         }
-        let row: Option<JobRow> = sqlx::query_as(
-            "UPDATE jobs SET status = ?4, lease_owner = ?1, lease_expires_at = ?2, \
-             attempts = attempts + 1, cancel_requested = 0, \
-             started_at = COALESCE(started_at, ?3) \
-             WHERE id = (SELECT q.id FROM jobs q WHERE q.status = ?5 AND q.run_after <= ?3 \
-               ORDER BY \
-                 (SELECT COUNT(*) FROM jobs r WHERE r.owner IS q.owner AND r.status = ?4), \
-                 (SELECT COALESCE(MAX(c.started_at), 0) FROM jobs c \
-                   WHERE c.owner IS q.owner AND c.started_at IS NOT NULL), \
-                 q.run_after, q.id LIMIT 1) \
-             RETURNING *",
-        )
-        .bind(owner)
-        .bind(now + lease_ms)
-        .bind(now)
-        .bind(JobStatus::Running)
-        .bind(JobStatus::Queued)
-        .fetch_optional(&mut *tx)
-        .await?;
-        tx.commit().await?;
         Ok(row)
     }
 
@@ -127,9 +182,9 @@ impl Store {
         lease_ms: i64,
         progress: Option<&str>,
     ) -> Result<Option<bool>, StoreError> {
-        Ok(sqlx::query_scalar(
-            "UPDATE jobs SET lease_expires_at = ?1, progress = COALESCE(?2, progress) \
-             WHERE id = ?3 AND lease_owner = ?4 AND status = ?5 \
+        Ok(on_db!(self, pool => sqlx::query_scalar(
+            "UPDATE jobs SET lease_expires_at = $1, progress = COALESCE($2, progress) \
+             WHERE id = $3 AND lease_owner = $4 AND status = $5 \
              RETURNING cancel_requested",
         )
         .bind(now_ms() + lease_ms)
@@ -137,26 +192,26 @@ impl Store {
         .bind(id)
         .bind(owner)
         .bind(JobStatus::Running)
-        .fetch_optional(&self.pool)
-        .await?)
+        .fetch_optional(pool)
+        .await)?)
     }
 
     /// Put a running job back in the queue on a shutdown: the attempt is not counted, the
     /// interruption is. A shutdown is never the job's doing, so it does not apply the bound.
     pub async fn release_job(&self, id: i64, owner: &str) -> Result<bool, StoreError> {
-        Ok(sqlx::query(
-            "UPDATE jobs SET status = ?, lease_owner = NULL, lease_expires_at = NULL, \
-             attempts = MAX(attempts - 1, 0), interruptions = interruptions + 1, run_after = ? \
-             WHERE id = ? AND lease_owner = ? AND status = ?",
-        )
-        .bind(JobStatus::Queued)
-        .bind(now_ms())
-        .bind(id)
-        .bind(owner)
-        .bind(JobStatus::Running)
-        .execute(&self.pool)
-        .await?
-        .rows_affected()
+        let sql = match self.db {
+            Db::Sqlite(_) => concat!(release!(), "MAX(attempts - 1, 0)", release_where!()),
+            Db::Postgres(_) => concat!(release!(), "GREATEST(attempts - 1, 0)", release_where!()),
+        };
+        Ok(on_db!(self, pool => sqlx::query(sql)
+            .bind(JobStatus::Queued)
+            .bind(now_ms())
+            .bind(id)
+            .bind(owner)
+            .bind(JobStatus::Running)
+            .execute(pool)
+            .await
+            .map(|r| r.rows_affected()))?
             == 1)
     }
 
@@ -169,11 +224,22 @@ impl Store {
         owner_prefix: &str,
         max_interruptions: i64,
     ) -> Result<Interrupted, StoreError> {
-        let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await?;
-        let done =
-            interrupt_stopped(&mut tx, now_ms(), Some(owner_prefix), max_interruptions).await?;
-        tx.commit().await?;
-        Ok(done)
+        let pattern = Some(format!("{owner_prefix}%"));
+        let now = now_ms();
+        Ok(match &self.db {
+            Db::Sqlite(pool) => {
+                let mut tx = pool.begin_write().await?;
+                let done = interrupt_stopped!(tx, "MAX", now, &pattern, max_interruptions);
+                tx.commit().await?;
+                done
+            }
+            Db::Postgres(pool) => {
+                let mut tx = pool.begin_write().await?;
+                let done = interrupt_stopped!(tx, "GREATEST", now, &pattern, max_interruptions);
+                tx.commit().await?;
+                done
+            }
+        })
     }
 }
 
@@ -184,9 +250,9 @@ mod tests {
     use super::*;
 
     async fn expire(store: &Store, id: i64) {
-        sqlx::query("UPDATE jobs SET lease_expires_at = 0 WHERE id = ?")
+        sqlx::query("UPDATE jobs SET lease_expires_at = 0 WHERE id = $1")
             .bind(id)
-            .execute(&store.pool)
+            .execute(store.sqlite())
             .await
             .unwrap();
     }

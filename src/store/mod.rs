@@ -1,9 +1,24 @@
-//! Storage: the SQLite database (sqlx, WAL, `busy_timeout`, migrations in `migrations/sqlite`)
-//! and the material bytes, content-addressed by sha256 under the data directory.
+//! Storage on one of two back-ends: the embedded SQLite database of a data directory (sqlx,
+//! WAL, `busy_timeout`, migrations in `migrations/sqlite`) with the material bytes
+//! content-addressed by sha256 under that directory, or a shared PostgreSQL database
+//! (migrations in `migrations/postgres`) holding the bytes too, so every machine needs only its
+//! URL. Each method runs the SQL of the store's back-end: one text where both accept it
+//! (`$N` parameters), a text per back-end where they differ.
 //!
 //! Owns: SQL and files in the data directory. Must not touch: fitting internals, HTTP. Values are
 //! stored as the strings and JSON the layers above hand in; this module decides no policy beyond
 //! the job queue's state transitions, which must be atomic and so live next to their SQL.
+
+/// Run `$body` with `$pool` bound to the store's pool, whichever back-end it is: the body is
+/// compiled once per back-end, so one SQL text serves both.
+macro_rules! on_db {
+    ($store:expr, $pool:ident => $body:expr) => {
+        match &$store.db {
+            $crate::store::Db::Sqlite($pool) => $body,
+            $crate::store::Db::Postgres($pool) => $body,
+        }
+    };
+}
 
 mod job_list;
 mod leases;
@@ -22,11 +37,53 @@ pub use queue::{JobStatus, NewJob, UnknownJobStatus};
 pub use tokens::{NewToken, SECRET_PREFIX, TokenRow, Usage, is_token_name, secret_hash};
 
 use serde::Serialize;
+use sqlx::postgres::{PgPool, PgPoolOptions, Postgres};
 use sqlx::sqlite::{
-    SqliteConnectOptions, SqliteJournalMode, SqlitePool, SqlitePoolOptions, SqliteSynchronous,
+    Sqlite, SqliteConnectOptions, SqliteJournalMode, SqlitePool, SqlitePoolOptions,
+    SqliteSynchronous,
 };
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::time::Duration;
+
+/// The pool of the store's back-end.
+#[derive(Debug, Clone)]
+pub(crate) enum Db {
+    /// The data directory's SQLite database.
+    Sqlite(SqlitePool),
+    /// A shared PostgreSQL database.
+    Postgres(PgPool),
+}
+
+/// A transaction that writes: SQLite's takes the write lock at its start (`BEGIN IMMEDIATE`,
+/// so two writers never deadlock upgrading), PostgreSQL's locks the rows it touches.
+pub(crate) trait BeginWrite {
+    /// The back-end.
+    type Db: sqlx::Database;
+    /// Begin.
+    fn begin_write(
+        &self,
+    ) -> impl Future<Output = Result<sqlx::Transaction<'static, Self::Db>, sqlx::Error>> + Send;
+}
+
+impl BeginWrite for SqlitePool {
+    type Db = Sqlite;
+    fn begin_write(
+        &self,
+    ) -> impl Future<Output = Result<sqlx::Transaction<'static, Sqlite>, sqlx::Error>> + Send {
+        self.begin_with("BEGIN IMMEDIATE")
+    }
+}
+
+impl BeginWrite for PgPool {
+    type Db = Postgres;
+    fn begin_write(
+        &self,
+    ) -> impl Future<Output = Result<sqlx::Transaction<'static, Postgres>, sqlx::Error>> + Send
+    {
+        self.begin()
+    }
+}
 
 /// Errors of the store.
 #[derive(Debug, thiserror::Error)]
@@ -226,13 +283,13 @@ macro_rules! fit_columns {
     };
 }
 
-/// The fits table's filter, shared by the page and its count (bound as ?1 … ?6).
+/// The fits table's filter, shared by the page and its count (bound as $1 … $6).
 macro_rules! fit_filter {
     () => {
-        "WHERE (?1 IS NULL OR f.material_sha256 = ?1) \
-         AND (?2 IS NULL OR f.model = ?2) AND (?3 IS NULL OR f.preset = ?3) \
-         AND (?4 IS NULL OR o.options_key = ?4) AND (?5 IS NULL OR o.seed = ?5) \
-         AND (?6 IS NULL OR f.job_id = ?6) "
+        "WHERE ($1 IS NULL OR f.material_sha256 = $1) \
+         AND ($2 IS NULL OR f.model = $2) AND ($3 IS NULL OR f.preset = $3) \
+         AND ($4 IS NULL OR o.options_key = $4) AND ($5 IS NULL OR o.seed = $5) \
+         AND ($6 IS NULL OR f.job_id = $6) "
     };
 }
 
@@ -253,12 +310,23 @@ pub struct FitFilter {
     pub job: Option<i64>,
 }
 
-/// The store of one data directory. Cheap to clone (a pool handle and two paths).
+/// The store: of one data directory (SQLite) or of a PostgreSQL database shared by several
+/// processes. Cheap to clone (a pool handle and two paths).
 #[derive(Debug, Clone)]
 pub struct Store {
-    pub(crate) pool: SqlitePool,
+    pub(crate) db: Db,
+    /// SQLite: the material bytes. PostgreSQL: only the temporaries of uploads, in `scratch`.
     objects: objects::Objects,
     data_dir: PathBuf,
+    /// PostgreSQL: this process's node id and the temporary directory of its uploads.
+    shared: Option<Arc<Shared>>,
+}
+
+/// What a store on PostgreSQL keeps per process.
+#[derive(Debug)]
+struct Shared {
+    node_id: String,
+    _scratch: tempfile::TempDir,
 }
 
 impl Store {
@@ -280,15 +348,65 @@ impl Store {
             .await?;
         sqlx::migrate!("migrations/sqlite").run(&pool).await?;
         let store = Self {
-            pool,
+            db: Db::Sqlite(pool),
             objects,
             data_dir: data_dir.to_path_buf(),
+            shared: None,
         };
         store.register_unknown_option_sets().await?;
         Ok(store)
     }
 
-    /// The data directory this store lives in.
+    /// Connect to the PostgreSQL database at `url` (`postgres://…`), migrated to the current
+    /// schema. Several processes on several machines may share it; each gets a node id of its
+    /// own and a temporary directory for uploads in progress.
+    pub async fn connect(url: &str) -> Result<Self, StoreError> {
+        let pool = PgPoolOptions::new()
+            .max_connections(8)
+            .acquire_timeout(Duration::from_secs(10))
+            .connect(url)
+            .await?;
+        sqlx::migrate!("migrations/postgres").run(&pool).await?;
+        let scratch = tempfile::Builder::new()
+            .prefix("facetfit-uploads-")
+            .tempdir()?;
+        let objects = objects::Objects::open(scratch.path())?;
+        use sha2::Digest;
+        let seed = format!(
+            "{url} {} {} {:?}",
+            std::process::id(),
+            now_ms(),
+            scratch.path()
+        );
+        let node_id = format!("pg-{}", &hex::encode(sha2::Sha256::digest(seed))[..12]);
+        let store = Self {
+            db: Db::Postgres(pool),
+            objects,
+            data_dir: scratch.path().to_path_buf(),
+            shared: Some(Arc::new(Shared {
+                node_id,
+                _scratch: scratch,
+            })),
+        };
+        store.register_unknown_option_sets().await?;
+        Ok(store)
+    }
+
+    /// Whether this store is a shared PostgreSQL database (not a data directory's SQLite).
+    pub fn is_shared(&self) -> bool {
+        matches!(self.db, Db::Postgres(_))
+    }
+
+    /// The SQLite pool, for tests of SQLite specifics.
+    #[cfg(test)]
+    pub(crate) fn sqlite(&self) -> &SqlitePool {
+        match &self.db {
+            Db::Sqlite(pool) => pool,
+            Db::Postgres(_) => panic!("a SQLite test on a PostgreSQL store"),
+        }
+    }
+
+    /// The data directory this store lives in (PostgreSQL: the temporary directory of uploads).
     pub fn data_dir(&self) -> &Path {
         &self.data_dir
     }
@@ -296,6 +414,9 @@ impl Store {
     /// This data directory's node id (created on first use): the prefix of the leases its
     /// processes take, so a restart recognises the leases of a process that died.
     pub fn node_id(&self) -> Result<String, StoreError> {
+        if let Some(shared) = &self.shared {
+            return Ok(shared.node_id.clone());
+        }
         let path = self.data_dir.join("node-id");
         if let Ok(id) = std::fs::read_to_string(&path) {
             let id = id.trim().to_string();
@@ -312,22 +433,33 @@ impl Store {
 
     /// Check that the database answers.
     pub async fn ping(&self) -> Result<(), StoreError> {
-        sqlx::query("SELECT 1").execute(&self.pool).await?;
+        on_db!(self, pool => sqlx::query("SELECT 1").execute(pool).await.map(|_| ()))?;
         Ok(())
     }
 
     /// Close the pool (waits for connections to be returned).
     pub async fn close(&self) {
-        self.pool.close().await;
+        on_db!(self, pool => pool.close().await);
     }
 
-    /// Write the material bytes `bytes` as object `sha` (temp file, fsync, rename), off the
-    /// async runtime.
+    /// Write the material bytes `bytes` as object `sha`: SQLite, a file (temp file, fsync,
+    /// rename) off the async runtime; PostgreSQL, a row of `objects` (kept if present).
     pub async fn put_object(
         &self,
         sha: &str,
         bytes: std::sync::Arc<Vec<u8>>,
     ) -> Result<(), StoreError> {
+        if let Db::Postgres(pool) = &self.db {
+            objects::check_name(sha)?;
+            sqlx::query(
+                "INSERT INTO objects (sha256, data) VALUES ($1, $2) ON CONFLICT DO NOTHING",
+            )
+            .bind(sha)
+            .bind(bytes.as_slice())
+            .execute(pool)
+            .await?;
+            return Ok(());
+        }
         let objects = self.objects.clone();
         let sha = sha.to_string();
         tokio::task::spawn_blocking(move || objects.put_blocking(&sha, &bytes))
@@ -344,9 +476,16 @@ impl Store {
             .map_err(|e| StoreError::Task(e.to_string()))?
     }
 
-    /// Make `temp` the object `sha` (the caller computed the hash): fsync and rename, no copy.
+    /// Make `temp` the object `sha` (the caller computed the hash): SQLite, fsync and rename,
+    /// no copy; PostgreSQL, its bytes written to `objects`.
     pub async fn put_object_temp(&self, sha: &str, temp: ObjectTemp) -> Result<(), StoreError> {
         let (file, path) = temp.into_parts().await?;
+        if matches!(self.db, Db::Postgres(_)) {
+            drop(file);
+            let bytes = tokio::fs::read(&path).await;
+            let _ = tokio::fs::remove_file(&path).await;
+            return self.put_object(sha, std::sync::Arc::new(bytes?)).await;
+        }
         let objects = self.objects.clone();
         let sha = sha.to_string();
         tokio::task::spawn_blocking(move || objects.persist_blocking(&sha, file, path))
@@ -356,7 +495,23 @@ impl Store {
 
     /// Read the bytes of object `sha`.
     pub async fn read_object(&self, sha: &str) -> Result<Vec<u8>, StoreError> {
-        Ok(tokio::fs::read(self.objects.path(sha)?).await?)
+        match &self.db {
+            Db::Sqlite(_) => Ok(tokio::fs::read(self.objects.path(sha)?).await?),
+            Db::Postgres(pool) => {
+                objects::check_name(sha)?;
+                let data: Option<Vec<u8>> =
+                    sqlx::query_scalar("SELECT data FROM objects WHERE sha256 = $1")
+                        .bind(sha)
+                        .fetch_optional(pool)
+                        .await?;
+                data.ok_or_else(|| {
+                    StoreError::Io(std::io::Error::new(
+                        std::io::ErrorKind::NotFound,
+                        format!("no object {sha}"),
+                    ))
+                })
+            }
+        }
     }
 
     /// Record a material whose object is already written, owned by `owner`. Returns the row
@@ -369,17 +524,17 @@ impl Store {
         bytes: i64,
         owner: Option<&str>,
     ) -> Result<(MaterialRow, bool), StoreError> {
-        let inserted: Option<MaterialRow> = sqlx::query_as(
+        let inserted: Option<MaterialRow> = on_db!(self, pool => sqlx::query_as(
             "INSERT INTO materials (sha256, name, bytes, created_at, owner) \
-             VALUES (?, ?, ?, ?, ?) ON CONFLICT DO NOTHING RETURNING *",
+             VALUES ($1, $2, $3, $4, $5) ON CONFLICT DO NOTHING RETURNING *",
         )
         .bind(sha)
         .bind(name)
         .bind(bytes)
         .bind(now_ms())
         .bind(owner)
-        .fetch_optional(&self.pool)
-        .await?;
+        .fetch_optional(pool)
+        .await)?;
         match inserted {
             Some(row) => Ok((row, true)),
             None => {
@@ -394,10 +549,12 @@ impl Store {
 
     /// One material.
     pub async fn get_material(&self, sha: &str) -> Result<Option<MaterialRow>, StoreError> {
-        Ok(sqlx::query_as("SELECT * FROM materials WHERE sha256 = ?")
+        Ok(
+            on_db!(self, pool => sqlx::query_as("SELECT * FROM materials WHERE sha256 = $1")
             .bind(sha)
-            .fetch_optional(&self.pool)
-            .await?)
+            .fetch_optional(pool)
+            .await)?,
+        )
     }
 
     /// A page of materials, newest first, and the total count.
@@ -406,45 +563,57 @@ impl Store {
         limit: i64,
         offset: i64,
     ) -> Result<(Vec<MaterialRow>, i64), StoreError> {
-        let rows = sqlx::query_as(
-            "SELECT * FROM materials ORDER BY created_at DESC, sha256 LIMIT ? OFFSET ?",
+        let rows = on_db!(self, pool => sqlx::query_as(
+            "SELECT * FROM materials ORDER BY created_at DESC, sha256 LIMIT $1 OFFSET $2",
         )
         .bind(limit)
         .bind(offset)
-        .fetch_all(&self.pool)
-        .await?;
-        let total: i64 = sqlx::query_scalar("SELECT COUNT(*) FROM materials")
-            .fetch_one(&self.pool)
-            .await?;
+        .fetch_all(pool)
+        .await)?;
+        let total: i64 = on_db!(self, pool => sqlx::query_scalar("SELECT COUNT(*) FROM materials")
+            .fetch_one(pool)
+            .await)?;
         Ok((rows, total))
     }
 
     /// Delete a material with its jobs and fits, then its bytes. Refused while a job on it is
     /// queued or running (cancel the job first). Returns false when there is no such material.
     pub async fn delete_material(&self, sha: &str) -> Result<bool, StoreError> {
-        let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await?;
-        let live: i64 = sqlx::query_scalar(
-            "SELECT COUNT(*) FROM jobs WHERE material_sha256 = ? AND status IN (?, ?)",
-        )
-        .bind(sha)
-        .bind(JobStatus::Queued)
-        .bind(JobStatus::Running)
-        .fetch_one(&mut *tx)
-        .await?;
-        if live > 0 {
-            return Err(StoreError::Conflict(format!(
-                "material {sha} has {live} queued or running job(s); cancel them \
-                 (DELETE /v1/jobs/{{id}}) and delete the material again"
-            )));
-        }
-        let deleted = sqlx::query("DELETE FROM materials WHERE sha256 = ?")
+        let deleted = on_db!(self, pool => {
+            let mut tx = pool.begin_write().await?;
+            let live: i64 = sqlx::query_scalar(
+                "SELECT COUNT(*) FROM jobs WHERE material_sha256 = $1 AND status IN ($2, $3)",
+            )
             .bind(sha)
-            .execute(&mut *tx)
-            .await?
-            .rows_affected();
-        tx.commit().await?;
+            .bind(JobStatus::Queued)
+            .bind(JobStatus::Running)
+            .fetch_one(&mut *tx)
+            .await?;
+            if live > 0 {
+                return Err(StoreError::Conflict(format!(
+                    "material {sha} has {live} queued or running job(s); cancel them \
+                     (DELETE /v1/jobs/{{id}}) and delete the material again"
+                )));
+            }
+            let deleted = sqlx::query("DELETE FROM materials WHERE sha256 = $1")
+                .bind(sha)
+                .execute(&mut *tx)
+                .await?
+                .rows_affected();
+            if self.is_shared() {
+                sqlx::query("DELETE FROM objects WHERE sha256 = $1")
+                    .bind(sha)
+                    .execute(&mut *tx)
+                    .await?;
+            }
+            tx.commit().await?;
+            deleted
+        });
         if deleted == 0 {
             return Ok(false);
+        }
+        if self.is_shared() {
+            return Ok(true);
         }
         let objects = self.objects.clone();
         let sha = sha.to_string();
@@ -460,13 +629,13 @@ impl Store {
         material: &str,
         fit_key: &str,
     ) -> Result<Vec<String>, StoreError> {
-        Ok(sqlx::query_scalar(
-            "SELECT model FROM fits WHERE material_sha256 = ? AND fit_key = ? ORDER BY model",
+        Ok(on_db!(self, pool => sqlx::query_scalar(
+            "SELECT model FROM fits WHERE material_sha256 = $1 AND fit_key = $2 ORDER BY model",
         )
         .bind(material)
         .bind(fit_key)
-        .fetch_all(&self.pool)
-        .await?)
+        .fetch_all(pool)
+        .await)?)
     }
 
     /// The stored fits of (material, options key), all models.
@@ -475,14 +644,14 @@ impl Store {
         material: &str,
         fit_key: &str,
     ) -> Result<Vec<FitRow>, StoreError> {
-        Ok(sqlx::query_as(concat!(
+        Ok(on_db!(self, pool => sqlx::query_as(concat!(
             fit_columns!(),
-            "WHERE f.material_sha256 = ? AND f.fit_key = ? ORDER BY f.id"
+            "WHERE f.material_sha256 = $1 AND f.fit_key = $2 ORDER BY f.id"
         ))
         .bind(material)
         .bind(fit_key)
-        .fetch_all(&self.pool)
-        .await?)
+        .fetch_all(pool)
+        .await)?)
     }
 
     /// A page of fits matching `filter`, in id order, and the total matching count.
@@ -492,10 +661,10 @@ impl Store {
         limit: i64,
         offset: i64,
     ) -> Result<(Vec<FitRow>, i64), StoreError> {
-        let rows = sqlx::query_as(concat!(
+        let rows = on_db!(self, pool => sqlx::query_as(concat!(
             fit_columns!(),
             fit_filter!(),
-            "ORDER BY f.id LIMIT ?7 OFFSET ?8"
+            "ORDER BY f.id LIMIT $7 OFFSET $8"
         ))
         .bind(&filter.material)
         .bind(&filter.model)
@@ -505,9 +674,9 @@ impl Store {
         .bind(filter.job)
         .bind(limit)
         .bind(offset)
-        .fetch_all(&self.pool)
-        .await?;
-        let total: i64 = sqlx::query_scalar(concat!(
+        .fetch_all(pool)
+        .await)?;
+        let total: i64 = on_db!(self, pool => sqlx::query_scalar(concat!(
             "SELECT COUNT(*) FROM fits f LEFT JOIN option_sets o ON o.fit_key = f.fit_key ",
             fit_filter!()
         ))
@@ -517,17 +686,19 @@ impl Store {
         .bind(&filter.options_key)
         .bind(&filter.seed)
         .bind(filter.job)
-        .fetch_one(&self.pool)
-        .await?;
+        .fetch_one(pool)
+        .await)?;
         Ok((rows, total))
     }
 
     /// One fit.
     pub async fn get_fit(&self, id: i64) -> Result<Option<FitRow>, StoreError> {
-        Ok(sqlx::query_as(concat!(fit_columns!(), "WHERE f.id = ?"))
+        Ok(
+            on_db!(self, pool => sqlx::query_as(concat!(fit_columns!(), "WHERE f.id = $1"))
             .bind(id)
-            .fetch_optional(&self.pool)
-            .await?)
+            .fetch_optional(pool)
+            .await)?,
+        )
     }
 }
 
@@ -589,7 +760,7 @@ mod tests {
                 .await
                 .unwrap();
             let mode: String = sqlx::query_scalar("PRAGMA journal_mode")
-                .fetch_one(&store.pool)
+                .fetch_one(store.sqlite())
                 .await
                 .unwrap();
             assert_eq!(mode, "wal");

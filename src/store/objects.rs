@@ -28,6 +28,17 @@ pub fn is_sha256_hex(sha: &str) -> bool {
             .all(|b| b.is_ascii_digit() || (b'a'..=b'f').contains(&b))
 }
 
+/// `sha` as an object's name, or the [`StoreError::BadId`] that says why it is none.
+pub(crate) fn check_name(sha: &str) -> Result<(), StoreError> {
+    if is_sha256_hex(sha) {
+        Ok(())
+    } else {
+        Err(StoreError::BadId(format!(
+            "'{sha}' is not a sha256 (64 lowercase hex digits)"
+        )))
+    }
+}
+
 impl Objects {
     /// Create `objects/` and `tmp/` under `data_dir` and clear temporaries a crash left behind.
     pub(crate) fn open(data_dir: &Path) -> Result<Self, StoreError> {
@@ -45,11 +56,7 @@ impl Objects {
 
     /// The path of the object named `sha`.
     pub(crate) fn path(&self, sha: &str) -> Result<PathBuf, StoreError> {
-        if !is_sha256_hex(sha) {
-            return Err(StoreError::BadId(format!(
-                "'{sha}' is not a sha256 (64 lowercase hex digits)"
-            )));
-        }
+        check_name(sha)?;
         Ok(self.root.join(&sha[..2]).join(&sha[2..]))
     }
 

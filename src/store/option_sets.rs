@@ -49,28 +49,29 @@ impl Store {
     /// Record the option set `fit_key` (nothing when it is known already).
     pub async fn register_option_set(&self, fit_key: &str) -> Result<OptionSet, StoreError> {
         let set = OptionSet::of(fit_key);
-        sqlx::query(
+        on_db!(self, pool => sqlx::query(
             "INSERT INTO option_sets (fit_key, options_key, seed, created_at) \
-             VALUES (?, ?, ?, ?) ON CONFLICT (fit_key) DO NOTHING",
+             VALUES ($1, $2, $3, $4) ON CONFLICT (fit_key) DO NOTHING",
         )
         .bind(&set.fit_key)
         .bind(&set.options_key)
         .bind(&set.seed)
         .bind(now_ms())
-        .execute(&self.pool)
-        .await?;
+        .execute(pool)
+        .await
+        .map(|_| ()))?;
         Ok(set)
     }
 
     /// Record the option sets of jobs and fits stored before the table existed (or by a
     /// version that did not write it). Runs at start-up; a no-op once every set is known.
     pub(crate) async fn register_unknown_option_sets(&self) -> Result<u64, StoreError> {
-        let unknown: Vec<String> = sqlx::query_scalar(
+        let unknown: Vec<String> = on_db!(self, pool => sqlx::query_scalar(
             "SELECT fit_key FROM jobs WHERE fit_key NOT IN (SELECT fit_key FROM option_sets) \
              UNION SELECT fit_key FROM fits WHERE fit_key NOT IN (SELECT fit_key FROM option_sets)",
         )
-        .fetch_all(&self.pool)
-        .await?;
+        .fetch_all(pool)
+        .await)?;
         for key in &unknown {
             self.register_option_set(key).await?;
         }
@@ -79,12 +80,12 @@ impl Store {
 
     /// The option set named `options_key`.
     pub async fn option_set(&self, options_key: &str) -> Result<Option<OptionSet>, StoreError> {
-        Ok(sqlx::query_as(
-            "SELECT fit_key, options_key, seed FROM option_sets WHERE options_key = ?",
+        Ok(on_db!(self, pool => sqlx::query_as(
+            "SELECT fit_key, options_key, seed FROM option_sets WHERE options_key = $1",
         )
         .bind(options_key)
-        .fetch_optional(&self.pool)
-        .await?)
+        .fetch_optional(pool)
+        .await)?)
     }
 }
 
@@ -116,11 +117,11 @@ mod tests {
             sqlx::query(
                 "INSERT INTO fits (material_sha256, model, preset, fit_key, params, eps, rmse, \
                  n_pairs, wall_s, evaluations, warnings, created_at) \
-                 VALUES (?, 'ggx', 'paper', ?, '{}', 0.1, 0.1, 1, 0.1, 1, '[]', 0)",
+                 VALUES ($1, 'ggx', 'paper', $2, '{}', 0.1, 0.1, 1, 0.1, 1, '[]', 0)",
             )
             .bind(&sha)
             .bind(key)
-            .execute(&store.pool)
+            .execute(store.sqlite())
             .await
             .unwrap();
             assert_eq!(

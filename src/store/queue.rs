@@ -6,7 +6,7 @@
 //!
 //! Owns: every job state transition but the leases'. Must not touch: what a job computes.
 
-use super::{FitRow, JobRow, NewFit, Store, StoreError, now_ms};
+use super::{BeginWrite, FitRow, JobRow, NewFit, Store, StoreError, now_ms};
 use sqlx::encode::IsNull;
 use sqlx::error::BoxDynError;
 use sqlx::postgres::{PgArgumentBuffer, PgTypeInfo, PgValueRef, Postgres};
@@ -160,16 +160,62 @@ pub struct NewJob {
 /// The identical-request lookup. Its status list is spelt out as the predicate of the partial
 /// index `jobs_dedupe` (migrations/sqlite): SQLite searches a partial index only when the
 /// query's terms match the index's literally, and bound statuses would scan every job.
-const JOB_BY_REQUEST: &str = "SELECT * FROM jobs WHERE request_hash = ? \
+const JOB_BY_REQUEST: &str = "SELECT * FROM jobs WHERE request_hash = $1 \
      AND status IN ('queued', 'running', 'succeeded') ORDER BY id DESC LIMIT 1";
+
+/// Job `id` if `owner` holds its lease and it runs, read in transaction `$tx` (a macro, so
+/// it serves the transaction of either back-end).
+macro_rules! held_job {
+    ($tx:expr, $id:expr, $owner:expr) => {
+        sqlx::query_as::<_, JobRow>(
+            "SELECT * FROM jobs WHERE id = $1 AND lease_owner = $2 AND status = $3",
+        )
+        .bind($id)
+        .bind($owner)
+        .bind(JobStatus::Running)
+        .fetch_optional(&mut *$tx)
+        .await?
+    };
+}
+
+/// Insert `fit` as a fit of `job` in transaction `$tx`; a fit of the same (material, model,
+/// options key) stored earlier is kept. Evaluates to whether a row was written.
+macro_rules! insert_fit {
+    ($tx:expr, $job:expr, $fit:expr, $now:expr) => {
+        sqlx::query(
+            "INSERT INTO fits (material_sha256, model, preset, fit_key, job_id, params, eps, \
+             rmse, n_pairs, wall_s, evaluations, warnings, created_at, owner) \
+             VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11, $12, $13, $14) \
+             ON CONFLICT DO NOTHING",
+        )
+        .bind(&$job.material_sha256)
+        .bind(&$fit.model)
+        .bind(&$job.preset)
+        .bind(&$job.fit_key)
+        .bind($job.id)
+        .bind(&$fit.params)
+        .bind($fit.eps)
+        .bind($fit.rmse)
+        .bind($fit.n_pairs)
+        .bind($fit.wall_s)
+        .bind($fit.evaluations)
+        .bind(&$fit.warnings)
+        .bind($now)
+        .bind(&$job.owner)
+        .execute(&mut *$tx)
+        .await?
+        .rows_affected()
+            == 1
+    };
+}
 
 impl Store {
     /// The live or succeeded job of an identical request, if any.
     pub async fn job_by_request(&self, request_hash: &str) -> Result<Option<JobRow>, StoreError> {
-        Ok(sqlx::query_as(JOB_BY_REQUEST)
+        Ok(on_db!(self, pool => sqlx::query_as(JOB_BY_REQUEST)
             .bind(request_hash)
-            .fetch_optional(&self.pool)
-            .await?)
+            .fetch_optional(pool)
+            .await)?)
     }
 
     /// Insert a job unless an identical request is queued, running or succeeded. Returns the
@@ -191,12 +237,12 @@ impl Store {
         let quota = job
             .max_active_jobs
             .filter(|_| status == JobStatus::Queued && job.owner.is_some());
-        let inserted: Option<JobRow> = sqlx::query_as(
+        let inserted: Option<JobRow> = on_db!(self, pool => sqlx::query_as(
             "INSERT INTO jobs (material_sha256, options, fit_key, request_hash, preset, \
              pending_models, status, max_attempts, run_after, created_at, finished_at, owner) \
-             SELECT ?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12 \
-             WHERE ?13 IS NULL OR (SELECT COUNT(*) FROM jobs \
-               WHERE owner = ?12 AND status IN (?14, ?15)) < ?13 \
+             SELECT $1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11, $12 \
+             WHERE $13 IS NULL OR (SELECT COUNT(*) FROM jobs \
+               WHERE owner = $12 AND status IN ($14, $15)) < $13 \
              ON CONFLICT DO NOTHING RETURNING *",
         )
         .bind(&job.material_sha256)
@@ -214,8 +260,8 @@ impl Store {
         .bind(quota)
         .bind(JobStatus::Queued)
         .bind(JobStatus::Running)
-        .fetch_optional(&self.pool)
-        .await?;
+        .fetch_optional(pool)
+        .await)?;
         match inserted {
             Some(row) => Ok((row, true)),
             None => match self.job_by_request(&job.request_hash).await? {
@@ -230,10 +276,12 @@ impl Store {
 
     /// One job.
     pub async fn get_job(&self, id: i64) -> Result<Option<JobRow>, StoreError> {
-        Ok(sqlx::query_as("SELECT * FROM jobs WHERE id = ?")
+        Ok(
+            on_db!(self, pool => sqlx::query_as("SELECT * FROM jobs WHERE id = $1")
             .bind(id)
-            .fetch_optional(&self.pool)
-            .await?)
+            .fetch_optional(pool)
+            .await)?,
+        )
     }
 
     /// Store the fit of one finished model of job `id` and remove the model from its pending
@@ -249,25 +297,27 @@ impl Store {
         fit: &NewFit,
     ) -> Result<Option<bool>, StoreError> {
         let now = now_ms();
-        let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await?;
-        let Some(job) = held_job(&mut tx, id, owner).await? else {
-            return Ok(None);
-        };
-        let mut pending = pending_of(&job)?;
-        let Some(at) = pending.iter().position(|m| *m == fit.model) else {
-            return Ok(Some(false));
-        };
-        pending.remove(at);
-        let stored = insert_fit(&mut tx, &job, fit, now).await?;
-        let pending =
-            serde_json::to_string(&pending).map_err(|e| StoreError::Conflict(e.to_string()))?;
-        sqlx::query("UPDATE jobs SET pending_models = ? WHERE id = ?")
-            .bind(pending)
-            .bind(id)
-            .execute(&mut *tx)
-            .await?;
-        tx.commit().await?;
-        Ok(Some(stored))
+        on_db!(self, pool => {
+            let mut tx = pool.begin_write().await?;
+            let Some(job) = held_job!(tx, id, owner) else {
+                return Ok(None);
+            };
+            let mut pending = pending_of(&job)?;
+            let Some(at) = pending.iter().position(|m| *m == fit.model) else {
+                return Ok(Some(false));
+            };
+            pending.remove(at);
+            let stored = insert_fit!(tx, &job, fit, now);
+            let pending = serde_json::to_string(&pending)
+                .map_err(|e| StoreError::Conflict(e.to_string()))?;
+            sqlx::query("UPDATE jobs SET pending_models = $1 WHERE id = $2")
+                .bind(pending)
+                .bind(id)
+                .execute(&mut *tx)
+                .await?;
+            tx.commit().await?;
+            Ok(Some(stored))
+        })
     }
 
     /// Store those of `fits` whose model is still pending and mark the job succeeded,
@@ -281,28 +331,30 @@ impl Store {
         fits: &[NewFit],
     ) -> Result<Option<Vec<String>>, StoreError> {
         let now = now_ms();
-        let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await?;
-        let Some(job) = held_job(&mut tx, id, owner).await? else {
-            return Ok(None);
-        };
-        let pending = pending_of(&job)?;
-        let mut stored = Vec::new();
-        for fit in fits.iter().filter(|f| pending.contains(&f.model)) {
-            if insert_fit(&mut tx, &job, fit, now).await? {
-                stored.push(fit.model.clone());
+        on_db!(self, pool => {
+            let mut tx = pool.begin_write().await?;
+            let Some(job) = held_job!(tx, id, owner) else {
+                return Ok(None);
+            };
+            let pending = pending_of(&job)?;
+            let mut stored = Vec::new();
+            for fit in fits.iter().filter(|f| pending.contains(&f.model)) {
+                if insert_fit!(tx, &job, fit, now) {
+                    stored.push(fit.model.clone());
+                }
             }
-        }
-        sqlx::query(
-            "UPDATE jobs SET status = ?, lease_owner = NULL, lease_expires_at = NULL, \
-             pending_models = '[]', finished_at = ? WHERE id = ?",
-        )
-        .bind(JobStatus::Succeeded)
-        .bind(now)
-        .bind(id)
-        .execute(&mut *tx)
-        .await?;
-        tx.commit().await?;
-        Ok(Some(stored))
+            sqlx::query(
+                "UPDATE jobs SET status = $1, lease_owner = NULL, lease_expires_at = NULL, \
+                 pending_models = '[]', finished_at = $2 WHERE id = $3",
+            )
+            .bind(JobStatus::Succeeded)
+            .bind(now)
+            .bind(id)
+            .execute(&mut *tx)
+            .await?;
+            tx.commit().await?;
+            Ok(Some(stored))
+        })
     }
 
     /// Record a failed attempt: back to `queued` after `retry_delay_ms` while attempts remain,
@@ -315,12 +367,12 @@ impl Store {
         retry_delay_ms: i64,
     ) -> Result<Option<JobStatus>, StoreError> {
         let now = now_ms();
-        Ok(sqlx::query_scalar(
+        Ok(on_db!(self, pool => sqlx::query_scalar(
             "UPDATE jobs SET \
-               status = CASE WHEN attempts < max_attempts THEN ?6 ELSE ?7 END, \
-               run_after = ?1, error = ?2, lease_owner = NULL, lease_expires_at = NULL, \
-               finished_at = CASE WHEN attempts < max_attempts THEN NULL ELSE ?3 END \
-             WHERE id = ?4 AND lease_owner = ?5 AND status = ?8 RETURNING status",
+               status = CASE WHEN attempts < max_attempts THEN $6 ELSE $7 END, \
+               run_after = $1, error = $2, lease_owner = NULL, lease_expires_at = NULL, \
+               finished_at = CASE WHEN attempts < max_attempts THEN NULL ELSE $3 END \
+             WHERE id = $4 AND lease_owner = $5 AND status = $8 RETURNING status",
         )
         .bind(now + retry_delay_ms)
         .bind(error)
@@ -330,24 +382,24 @@ impl Store {
         .bind(JobStatus::Queued)
         .bind(JobStatus::Failed)
         .bind(JobStatus::Running)
-        .fetch_optional(&self.pool)
-        .await?)
+        .fetch_optional(pool)
+        .await)?)
     }
 
     /// Mark a running job cancelled (its fit stopped on the cancel flag).
     pub async fn cancel_running(&self, id: i64, owner: &str) -> Result<bool, StoreError> {
-        Ok(sqlx::query(
-            "UPDATE jobs SET status = ?, lease_owner = NULL, lease_expires_at = NULL, \
-             finished_at = ? WHERE id = ? AND lease_owner = ? AND status = ?",
+        Ok(on_db!(self, pool => sqlx::query(
+            "UPDATE jobs SET status = $1, lease_owner = NULL, lease_expires_at = NULL, \
+             finished_at = $2 WHERE id = $3 AND lease_owner = $4 AND status = $5",
         )
         .bind(JobStatus::Cancelled)
         .bind(now_ms())
         .bind(id)
         .bind(owner)
         .bind(JobStatus::Running)
-        .execute(&self.pool)
-        .await?
-        .rows_affected()
+        .execute(pool)
+        .await
+        .map(|r| r.rows_affected()))?
             == 1)
     }
 
@@ -355,36 +407,39 @@ impl Store {
     /// flag its worker reads on the next heartbeat. Returns the job after the change (`None`:
     /// no such job); terminal jobs are returned unchanged.
     pub async fn request_cancel(&self, id: i64) -> Result<Option<JobRow>, StoreError> {
-        let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await?;
-        sqlx::query(
-            "UPDATE jobs SET status = ?, finished_at = ?, cancel_requested = 1 \
-             WHERE id = ? AND status = ?",
-        )
-        .bind(JobStatus::Cancelled)
-        .bind(now_ms())
-        .bind(id)
-        .bind(JobStatus::Queued)
-        .execute(&mut *tx)
-        .await?;
-        sqlx::query("UPDATE jobs SET cancel_requested = 1 WHERE id = ? AND status = ?")
+        on_db!(self, pool => {
+            let mut tx = pool.begin_write().await?;
+            sqlx::query(
+                "UPDATE jobs SET status = $1, finished_at = $2, cancel_requested = TRUE \
+                 WHERE id = $3 AND status = $4",
+            )
+            .bind(JobStatus::Cancelled)
+            .bind(now_ms())
             .bind(id)
-            .bind(JobStatus::Running)
+            .bind(JobStatus::Queued)
             .execute(&mut *tx)
             .await?;
-        let row = sqlx::query_as("SELECT * FROM jobs WHERE id = ?")
-            .bind(id)
-            .fetch_optional(&mut *tx)
-            .await?;
-        tx.commit().await?;
-        Ok(row)
+            sqlx::query("UPDATE jobs SET cancel_requested = TRUE WHERE id = $1 AND status = $2")
+                .bind(id)
+                .bind(JobStatus::Running)
+                .execute(&mut *tx)
+                .await?;
+            let row = sqlx::query_as("SELECT * FROM jobs WHERE id = $1")
+                .bind(id)
+                .fetch_optional(&mut *tx)
+                .await?;
+            tx.commit().await?;
+            Ok(row)
+        })
     }
 
     /// Jobs per status (every status present, zero included).
     pub async fn job_counts(&self) -> Result<Vec<(JobStatus, i64)>, StoreError> {
-        let rows: Vec<(JobStatus, i64)> =
+        let rows: Vec<(JobStatus, i64)> = on_db!(self, pool => {
             sqlx::query_as("SELECT status, COUNT(*) FROM jobs GROUP BY status")
-                .fetch_all(&self.pool)
-                .await?;
+                .fetch_all(pool)
+                .await
+        })?;
         Ok(JobStatus::ALL
             .into_iter()
             .map(|st| {
@@ -411,22 +466,6 @@ impl Store {
     }
 }
 
-/// Job `id` if `owner` holds its lease and it runs.
-async fn held_job(
-    conn: &mut sqlx::SqliteConnection,
-    id: i64,
-    owner: &str,
-) -> Result<Option<JobRow>, StoreError> {
-    Ok(
-        sqlx::query_as("SELECT * FROM jobs WHERE id = ? AND lease_owner = ? AND status = ?")
-            .bind(id)
-            .bind(owner)
-            .bind(JobStatus::Running)
-            .fetch_optional(&mut *conn)
-            .await?,
-    )
-}
-
 /// The models job `job` still has to fit.
 fn pending_of(job: &JobRow) -> Result<Vec<String>, StoreError> {
     serde_json::from_str(&job.pending_models).map_err(|e| {
@@ -435,39 +474,6 @@ fn pending_of(job: &JobRow) -> Result<Vec<String>, StoreError> {
             job.id
         ))
     })
-}
-
-/// Insert `fit` as a fit of `job`; a fit of the same (material, model, options key) stored
-/// earlier is kept. Returns whether a row was written.
-async fn insert_fit(
-    conn: &mut sqlx::SqliteConnection,
-    job: &JobRow,
-    fit: &NewFit,
-    now: i64,
-) -> Result<bool, StoreError> {
-    Ok(sqlx::query(
-        "INSERT INTO fits (material_sha256, model, preset, fit_key, job_id, params, eps, \
-         rmse, n_pairs, wall_s, evaluations, warnings, created_at, owner) \
-         VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?) ON CONFLICT DO NOTHING",
-    )
-    .bind(&job.material_sha256)
-    .bind(&fit.model)
-    .bind(&job.preset)
-    .bind(&job.fit_key)
-    .bind(job.id)
-    .bind(&fit.params)
-    .bind(fit.eps)
-    .bind(fit.rmse)
-    .bind(fit.n_pairs)
-    .bind(fit.wall_s)
-    .bind(fit.evaluations)
-    .bind(&fit.warnings)
-    .bind(now)
-    .bind(&job.owner)
-    .execute(&mut *conn)
-    .await?
-    .rows_affected()
-        == 1)
 }
 
 #[cfg(test)]
@@ -527,7 +533,7 @@ pub(super) mod tests {
         let active: i64 = sqlx::query_scalar(
             "SELECT COUNT(*) FROM jobs WHERE owner = 'alice' AND status = 'queued'",
         )
-        .fetch_one(&store.pool)
+        .fetch_one(store.sqlite())
         .await
         .unwrap();
         assert_eq!(active, 2);
@@ -679,7 +685,7 @@ pub(super) mod tests {
         );
         // the lease is lost (a takeover): the old owner stores nothing
         sqlx::query("UPDATE jobs SET lease_expires_at = 0")
-            .execute(&store.pool)
+            .execute(store.sqlite())
             .await
             .unwrap();
         let again = store.claim_job("w2", 60_000, 20).await.unwrap().unwrap();
@@ -742,7 +748,7 @@ pub(super) mod tests {
             "not claimable during the back-off"
         );
         sqlx::query("UPDATE jobs SET run_after = 0")
-            .execute(&store.pool)
+            .execute(store.sqlite())
             .await
             .unwrap();
         let again = store.claim_job("w", 60_000, 20).await.unwrap().unwrap();
@@ -803,7 +809,7 @@ pub(super) mod tests {
             "EXPLAIN QUERY PLAN {JOB_BY_REQUEST}"
         )))
         .bind("h")
-        .fetch_all(&store.pool)
+        .fetch_all(store.sqlite())
         .await
         .unwrap();
         assert!(

@@ -90,9 +90,9 @@ impl Store {
             )));
         }
         let secret = new_secret()?;
-        let row: Option<TokenRow> = sqlx::query_as(
+        let row: Option<TokenRow> = on_db!(self, pool => sqlx::query_as(
             "INSERT INTO tokens (name, secret_sha256, admin, created_at, max_active_jobs, \
-             max_stored_bytes) VALUES (?, ?, ?, ?, ?, ?) ON CONFLICT (name) DO NOTHING \
+             max_stored_bytes) VALUES ($1, $2, $3, $4, $5, $6) ON CONFLICT (name) DO NOTHING \
              RETURNING id, name, admin, created_at, revoked_at, max_active_jobs, max_stored_bytes",
         )
         .bind(&token.name)
@@ -101,8 +101,8 @@ impl Store {
         .bind(now_ms())
         .bind(token.max_active_jobs)
         .bind(token.max_stored_bytes)
-        .fetch_optional(&self.pool)
-        .await?;
+        .fetch_optional(pool)
+        .await)?;
         match row {
             Some(row) => Ok((row, secret)),
             None => Err(StoreError::Conflict(format!(
@@ -114,52 +114,58 @@ impl Store {
 
     /// Every token, oldest first.
     pub async fn list_tokens(&self) -> Result<Vec<TokenRow>, StoreError> {
-        Ok(sqlx::query_as(
+        Ok(on_db!(self, pool => sqlx::query_as(
             "SELECT id, name, admin, created_at, revoked_at, max_active_jobs, max_stored_bytes \
              FROM tokens ORDER BY id",
         )
-        .fetch_all(&self.pool)
-        .await?)
+        .fetch_all(pool)
+        .await)?)
     }
 
     /// Revoke the token `name`. Returns false when there is no such token; revoking a revoked
     /// token keeps its first revocation time.
     pub async fn revoke_token(&self, name: &str) -> Result<bool, StoreError> {
-        let n =
-            sqlx::query("UPDATE tokens SET revoked_at = COALESCE(revoked_at, ?) WHERE name = ?")
+        let n = on_db!(self, pool => {
+            sqlx::query("UPDATE tokens SET revoked_at = COALESCE(revoked_at, $1) WHERE name = $2")
                 .bind(now_ms())
                 .bind(name)
-                .execute(&self.pool)
-                .await?
-                .rows_affected();
+                .execute(pool)
+                .await
+                .map(|r| r.rows_affected())
+        })?;
         Ok(n == 1)
     }
 
     /// The token whose secret is `secret`, revoked or not (the caller tells the two apart).
     pub async fn token_by_secret(&self, secret: &str) -> Result<Option<TokenRow>, StoreError> {
-        Ok(sqlx::query_as(
+        Ok(on_db!(self, pool => sqlx::query_as(
             "SELECT id, name, admin, created_at, revoked_at, max_active_jobs, max_stored_bytes \
-             FROM tokens WHERE secret_sha256 = ?",
+             FROM tokens WHERE secret_sha256 = $1",
         )
         .bind(secret_hash(secret))
-        .fetch_optional(&self.pool)
-        .await?)
+        .fetch_optional(pool)
+        .await)?)
     }
 
     /// What `owner` uses now: its queued and running jobs and the bytes of its materials.
     pub async fn usage(&self, owner: &str) -> Result<Usage, StoreError> {
-        let active_jobs: i64 =
-            sqlx::query_scalar("SELECT COUNT(*) FROM jobs WHERE owner = ? AND status IN (?, ?)")
+        let active_jobs: i64 = on_db!(self, pool => {
+            sqlx::query_scalar("SELECT COUNT(*) FROM jobs WHERE owner = $1 AND status IN ($2, $3)")
                 .bind(owner)
                 .bind(JobStatus::Queued)
                 .bind(JobStatus::Running)
-                .fetch_one(&self.pool)
-                .await?;
-        let stored_bytes: i64 =
-            sqlx::query_scalar("SELECT COALESCE(SUM(bytes), 0) FROM materials WHERE owner = ?")
-                .bind(owner)
-                .fetch_one(&self.pool)
-                .await?;
+                .fetch_one(pool)
+                .await
+        })?;
+        // SUM of BIGINT is NUMERIC in PostgreSQL: the cast keeps it an integer in both
+        let stored_bytes: i64 = on_db!(self, pool => {
+            sqlx::query_scalar(
+                "SELECT CAST(COALESCE(SUM(bytes), 0) AS BIGINT) FROM materials WHERE owner = $1",
+            )
+            .bind(owner)
+            .fetch_one(pool)
+            .await
+        })?;
         Ok(Usage {
             active_jobs,
             stored_bytes,
@@ -185,7 +191,7 @@ mod tests {
         assert!(secret.starts_with(SECRET_PREFIX));
         assert_eq!(secret.len(), SECRET_PREFIX.len() + 64);
         let stored: String = sqlx::query_scalar("SELECT secret_sha256 FROM tokens")
-            .fetch_one(&store.pool)
+            .fetch_one(store.sqlite())
             .await
             .unwrap();
         assert_eq!(stored, hex::encode(Sha256::digest(secret.as_bytes())));
