@@ -106,6 +106,12 @@ pub struct ServerConfig {
     pub quotas: auth::Quotas,
     /// The largest render (size, samples per pixel) a request may ask for.
     pub render_limits: renders::RenderLimits,
+    /// A shared PostgreSQL store (`postgres://…`) instead of the data directory's SQLite; the
+    /// data directory then holds only caches.
+    pub database_url: Option<String>,
+    /// With `database_url`: how many jobs this process fits at a time (default 0: it only
+    /// serves, and `facetfit worker` processes fit).
+    pub shared_workers: usize,
 }
 
 impl ServerConfig {
@@ -113,6 +119,8 @@ impl ServerConfig {
     pub fn new(data_dir: impl Into<PathBuf>) -> Self {
         Self {
             data_dir: data_dir.into(),
+            database_url: None,
+            shared_workers: 0,
             jobs: JobsConfig::default(),
             max_upload_bytes: 36 * 1024 * 1024,
             upload_deadline: Duration::from_secs(120),
@@ -397,15 +405,30 @@ pub async fn serve(
     let addr = listener.local_addr()?;
     // one process per data directory: taken before the migrations and the recovery, held until
     // this function returns (and released by the kernel if the process dies)
-    let _lock = crate::store::DataDirLock::acquire(&cfg.data_dir, &addr.to_string())?;
-    let store = Store::open(&cfg.data_dir).await?;
+    // (a shared store needs no lock: its processes coordinate through the database)
+    let (store, _lock) = match &cfg.database_url {
+        Some(url) => (Store::connect(url).await?, None),
+        None => {
+            let lock = crate::store::DataDirLock::acquire(&cfg.data_dir, &addr.to_string())?;
+            (Store::open(&cfg.data_dir).await?, Some(lock))
+        }
+    };
     let mut cfg = cfg;
     cfg.jobs.node_id = store.node_id()?;
+    let fits_here = !store.is_shared() || cfg.shared_workers > 0;
+    if store.is_shared() {
+        cfg.jobs.concurrent_jobs = cfg.shared_workers;
+    }
     let metrics = Arc::new(Metrics::default());
     let runner = Runner::new(store.clone(), fitter, cfg.jobs.clone(), metrics.clone())?;
     runner.recover().await?;
     let token = CancellationToken::new();
-    let workers = runner.start(token.clone());
+    let workers = if fits_here {
+        runner.start(token.clone())
+    } else {
+        tracing::info!("no fits in this process (shared store, --workers 0): workers fit the jobs");
+        tokio::spawn(async {})
+    };
     let state = AppState {
         store: store.clone(),
         runner,

@@ -18,6 +18,7 @@ pub mod score;
 pub mod serve;
 pub mod synth;
 pub mod token;
+pub mod worker;
 
 use clap::{Parser, Subcommand};
 
@@ -56,6 +57,8 @@ pub enum Command {
     Serve(serve::ServeArgs),
     /// Manage the API tokens of a data directory (create, list, revoke).
     Token(token::TokenArgs),
+    /// Fit the jobs of a shared PostgreSQL store (`serve --database-url`) on this machine.
+    Worker(worker::WorkerArgs),
 }
 
 /// Run the parsed command line.
@@ -73,5 +76,6 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Report(a) => report::run(a),
         Command::Serve(a) => serve::run(a),
         Command::Token(a) => token::run(a),
+        Command::Worker(a) => worker::run(a),
     }
 }

@@ -16,6 +16,19 @@ pub struct ServeArgs {
     #[arg(long, env = "FACETFIT_DATA_DIR", default_value = "./facetfit-data")]
     pub data_dir: PathBuf,
     /// Address to listen on.
+    /// Keep materials, jobs, fits and tokens in this shared PostgreSQL database
+    /// (`postgres://user@host:port/db`) instead of the data directory's SQLite; the data
+    /// directory then holds only caches. `facetfit worker` processes on any machine fit its jobs.
+    #[arg(long, env = "FACETFIT_DATABASE_URL")]
+    pub database_url: Option<String>,
+    /// With --database-url: fit this many jobs at a time in this process too (default: none,
+    /// the workers fit).
+    #[arg(long, env = "FACETFIT_WORKERS", requires = "database_url")]
+    pub workers: Option<usize>,
+    /// A running job's lease, seconds: a process that stops heartbeating for this long (a
+    /// crash, a lost machine) loses the job to another worker.
+    #[arg(long, env = "FACETFIT_LEASE", default_value_t = 30.0, value_parser = seconds)]
+    pub lease: f64,
     #[arg(long, env = "FACETFIT_LISTEN", default_value = "127.0.0.1:8080")]
     pub listen: String,
     /// Jobs fitted at the same time (they share the fit thread pool).
@@ -141,6 +154,9 @@ pub fn run(args: ServeArgs) -> anyhow::Result<()> {
             n_outgoing: args.max_outgoing,
         };
         cfg.jobs.concurrent_jobs = args.concurrent_jobs;
+        cfg.jobs.lease = lease(args.lease)?;
+        cfg.database_url = args.database_url.clone();
+        cfg.shared_workers = args.workers.unwrap_or(0);
         cfg.jobs.fit_threads = args.fit_threads;
         cfg.jobs.fit_nice = args.fit_nice;
         cfg.demo = args.demo;
@@ -162,7 +178,20 @@ pub fn run(args: ServeArgs) -> anyhow::Result<()> {
 }
 
 /// A number of seconds, above 0 and at most a day.
-fn seconds(s: &str) -> Result<f64, String> {
+/// A lease of `secs`, which must outlast the heartbeat that renews it.
+pub(crate) fn lease(secs: f64) -> anyhow::Result<Duration> {
+    let lease = Duration::from_secs_f64(secs);
+    let heartbeat = crate::jobs::JobsConfig::default().heartbeat;
+    if lease < heartbeat * 2 {
+        anyhow::bail!(
+            "--lease {secs} is too short: give at least {} s, twice the heartbeat",
+            (heartbeat * 2).as_secs_f64()
+        );
+    }
+    Ok(lease)
+}
+
+pub(crate) fn seconds(s: &str) -> Result<f64, String> {
     let v: f64 = s
         .parse()
         .map_err(|_| format!("'{s}' is not a number of seconds"))?;
@@ -201,7 +230,7 @@ fn raise_nofile_limit() {
     }
 }
 
-fn init_logging(json: bool) {
+pub(crate) fn init_logging(json: bool) {
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()
         .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
     let builder = tracing_subscriber::fmt()
@@ -215,7 +244,7 @@ fn init_logging(json: bool) {
 }
 
 /// Completes on SIGINT (Ctrl-C) or SIGTERM.
-async fn shutdown_signal() {
+pub(crate) async fn shutdown_signal() {
     let ctrl_c = async {
         if tokio::signal::ctrl_c().await.is_err() {
             std::future::pending::<()>().await;

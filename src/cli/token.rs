@@ -1,5 +1,6 @@
-//! `facetfit token create|list|revoke`: manage the API tokens of a data directory (the server
-//! may be running; the database is shared through SQLite's locking). A new token's secret is
+//! `facetfit token create|list|revoke`: manage the API tokens of a data directory, or of the
+//! shared PostgreSQL database of `--database-url` (the server may be running; the database is
+//! shared through its locking). A new token's secret is
 //! printed once, alone on stdout so a script can capture it; only its sha256 is stored.
 //!
 //! Owns: the token subcommands' arguments and printing. Must not touch: SQL (it calls
@@ -19,6 +20,9 @@ pub struct TokenArgs {
         global = true
     )]
     pub data_dir: PathBuf,
+    /// The shared PostgreSQL database of a `serve --database-url` (instead of --data-dir).
+    #[arg(long, env = "FACETFIT_DATABASE_URL", global = true)]
+    pub database_url: Option<String>,
     #[command(subcommand)]
     pub command: TokenCommand,
 }
@@ -57,9 +61,16 @@ pub fn run(args: TokenArgs) -> anyhow::Result<()> {
         .build()
         .context("building the async runtime")?;
     rt.block_on(async move {
-        let store = crate::store::Store::open(&args.data_dir)
-            .await
-            .with_context(|| format!("opening the data directory {}", args.data_dir.display()))?;
+        let store = match &args.database_url {
+            Some(url) => crate::store::Store::connect(url)
+                .await
+                .context("connecting to the database of --database-url")?,
+            None => crate::store::Store::open(&args.data_dir)
+                .await
+                .with_context(|| {
+                    format!("opening the data directory {}", args.data_dir.display())
+                })?,
+        };
         let out = command(&store, args.command).await;
         store.close().await;
         out

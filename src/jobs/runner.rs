@@ -208,11 +208,41 @@ impl Runner {
             let token = shutdown.clone();
             set.spawn(async move { inner.slot_loop(slot, token).await });
         }
+        let inner = self.inner.clone();
+        set.spawn(async move { inner.wake_on_queued(shutdown).await });
         tokio::spawn(async move { while set.join_next().await.is_some() {} })
     }
 }
 
 impl Inner {
+    /// On a shared store, wake the idle slots whenever another process queues a job (the
+    /// store's `LISTEN`); they poll as well, so a lost connection only delays a claim.
+    async fn wake_on_queued(&self, shutdown: CancellationToken) {
+        let mut wakeups = match self.store.job_wakeups().await {
+            Ok(Some(w)) => w,
+            Ok(None) => return,
+            Err(e) => {
+                tracing::warn!(error = %e, "cannot listen for queued jobs; polling only");
+                return;
+            }
+        };
+        loop {
+            tokio::select! {
+                next = wakeups.next() => match next {
+                    Ok(_) => self.wake.notify_waiters(),
+                    Err(e) => {
+                        tracing::warn!(error = %e, "listening for queued jobs failed; retrying");
+                        tokio::select! {
+                            _ = tokio::time::sleep(self.cfg.poll) => {}
+                            _ = shutdown.cancelled() => return,
+                        }
+                    }
+                },
+                _ = shutdown.cancelled() => return,
+            }
+        }
+    }
+
     async fn slot_loop(self: Arc<Self>, slot: usize, shutdown: CancellationToken) {
         let owner = format!("{}:{slot}", self.owner_base);
         let lease_ms = self.cfg.lease.as_millis() as i64;

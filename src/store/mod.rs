@@ -27,6 +27,7 @@ mod objects;
 mod option_sets;
 mod queue;
 mod tokens;
+mod wakeups;
 
 pub use job_list::JobFilter;
 pub use leases::Interrupted;
@@ -35,6 +36,7 @@ pub use objects::{ObjectTemp, is_sha256_hex};
 pub use option_sets::{OPTIONS_KEY_DIGITS, OptionSet, is_options_key};
 pub use queue::{JobStatus, NewJob, UnknownJobStatus};
 pub use tokens::{NewToken, SECRET_PREFIX, TokenRow, Usage, is_token_name, secret_hash};
+pub use wakeups::JobWakeups;
 
 use serde::Serialize;
 use sqlx::postgres::{PgPool, PgPoolOptions, Postgres};
