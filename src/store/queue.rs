@@ -164,11 +164,14 @@ const JOB_BY_REQUEST: &str = "SELECT * FROM jobs WHERE request_hash = $1 \
      AND status IN ('queued', 'running', 'succeeded') ORDER BY id DESC LIMIT 1";
 
 /// Job `id` if `owner` holds its lease and it runs, read in transaction `$tx` (a macro, so
-/// it serves the transaction of either back-end).
+/// it serves the transaction of either back-end). The row is read by an update that changes
+/// nothing, so in PostgreSQL it stays locked until the transaction ends: a takeover of the
+/// lease waits for this transaction rather than interleaving with it.
 macro_rules! held_job {
     ($tx:expr, $id:expr, $owner:expr) => {
         sqlx::query_as::<_, JobRow>(
-            "SELECT * FROM jobs WHERE id = $1 AND lease_owner = $2 AND status = $3",
+            "UPDATE jobs SET lease_owner = lease_owner \
+             WHERE id = $1 AND lease_owner = $2 AND status = $3 RETURNING *",
         )
         .bind($id)
         .bind($owner)
