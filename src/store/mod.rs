@@ -581,8 +581,19 @@ impl Store {
     /// Delete a material with its jobs and fits, then its bytes. Refused while a job on it is
     /// queued or running (cancel the job first). Returns false when there is no such material.
     pub async fn delete_material(&self, sha: &str) -> Result<bool, StoreError> {
+        // PostgreSQL: the material's row is locked first, which a job's insert (its foreign
+        // key) waits for, so no job on it can appear between the count and the delete
+        let lock = if self.is_shared() {
+            "SELECT sha256 FROM materials WHERE sha256 = $1 FOR UPDATE"
+        } else {
+            "SELECT sha256 FROM materials WHERE sha256 = $1"
+        };
         let deleted = on_db!(self, pool => {
             let mut tx = pool.begin_write().await?;
+            sqlx::query(sqlx::AssertSqlSafe(lock))
+                .bind(sha)
+                .execute(&mut *tx)
+                .await?;
             let live: i64 = sqlx::query_scalar(
                 "SELECT COUNT(*) FROM jobs WHERE material_sha256 = $1 AND status IN ($2, $3)",
             )
