@@ -5,7 +5,7 @@
 //! Owns: the scenes and scene_materials SQL. Must not touch: which models a scene needs or
 //! which job a material gets (jobs decides, this stores what it decided).
 
-use super::{Store, StoreError, now_ms};
+use super::{BeginWrite, Store, StoreError, now_ms};
 
 /// A stored scene.
 #[derive(Debug, Clone, PartialEq, sqlx::FromRow)]
@@ -69,55 +69,60 @@ impl Store {
         manifest: &str,
         materials: &[NewSceneMaterial],
     ) -> Result<(SceneRow, Vec<SceneMaterialRow>), StoreError> {
-        let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await?;
-        let scene: SceneRow = sqlx::query_as(
-            "INSERT INTO scenes (name, renderer, manifest, created_at) VALUES (?, ?, ?, ?) \
-             RETURNING *",
-        )
-        .bind(name)
-        .bind(renderer)
-        .bind(manifest)
-        .bind(now_ms())
-        .fetch_one(&mut *tx)
-        .await?;
-        let mut rows = Vec::with_capacity(materials.len());
-        for (position, m) in materials.iter().enumerate() {
-            let row: SceneMaterialRow = sqlx::query_as(
-                "INSERT INTO scene_materials (scene_id, position, alias, material_sha256, \
-                 fit_key, models, job_id, queued) VALUES (?, ?, ?, ?, ?, ?, ?, ?) RETURNING *",
+        on_db!(self, pool => {
+            let mut tx = pool.begin_write().await?;
+            let scene: SceneRow = sqlx::query_as(
+                "INSERT INTO scenes (name, renderer, manifest, created_at) \
+                 VALUES ($1, $2, $3, $4) RETURNING *",
             )
-            .bind(scene.id)
-            .bind(position as i64)
-            .bind(&m.alias)
-            .bind(&m.material_sha256)
-            .bind(&m.fit_key)
-            .bind(&m.models)
-            .bind(m.job_id)
-            .bind(m.queued)
+            .bind(name)
+            .bind(renderer)
+            .bind(manifest)
+            .bind(now_ms())
             .fetch_one(&mut *tx)
             .await?;
-            rows.push(row);
-        }
-        tx.commit().await?;
-        Ok((scene, rows))
+            let mut rows = Vec::with_capacity(materials.len());
+            for (position, m) in materials.iter().enumerate() {
+                let row: SceneMaterialRow = sqlx::query_as(
+                    "INSERT INTO scene_materials (scene_id, position, alias, material_sha256, \
+                     fit_key, models, job_id, queued) VALUES ($1, $2, $3, $4, $5, $6, $7, $8) \
+                     RETURNING *",
+                )
+                .bind(scene.id)
+                .bind(position as i64)
+                .bind(&m.alias)
+                .bind(&m.material_sha256)
+                .bind(&m.fit_key)
+                .bind(&m.models)
+                .bind(m.job_id)
+                .bind(m.queued)
+                .fetch_one(&mut *tx)
+                .await?;
+                rows.push(row);
+            }
+            tx.commit().await?;
+            Ok((scene, rows))
+        })
     }
 
     /// One scene.
     pub async fn get_scene(&self, id: i64) -> Result<Option<SceneRow>, StoreError> {
-        Ok(sqlx::query_as("SELECT * FROM scenes WHERE id = ?")
+        Ok(
+            on_db!(self, pool => sqlx::query_as("SELECT * FROM scenes WHERE id = $1")
             .bind(id)
-            .fetch_optional(&self.pool)
-            .await?)
+            .fetch_optional(pool)
+            .await?),
+        )
     }
 
     /// The materials of scene `id`, in manifest order.
     pub async fn scene_materials(&self, id: i64) -> Result<Vec<SceneMaterialRow>, StoreError> {
-        Ok(
-            sqlx::query_as("SELECT * FROM scene_materials WHERE scene_id = ? ORDER BY position")
-                .bind(id)
-                .fetch_all(&self.pool)
-                .await?,
+        Ok(on_db!(self, pool => sqlx::query_as(
+            "SELECT * FROM scene_materials WHERE scene_id = $1 ORDER BY position",
         )
+        .bind(id)
+        .fetch_all(pool)
+        .await?))
     }
 
     /// Up to `limit` scenes with ids below `before` (all, when `None`), newest first, and the
@@ -127,13 +132,14 @@ impl Store {
         limit: i64,
         before: Option<i64>,
     ) -> Result<(Vec<SceneRow>, Option<i64>), StoreError> {
-        let mut rows: Vec<SceneRow> = sqlx::query_as(
-            "SELECT * FROM scenes WHERE (?1 IS NULL OR id < ?1) ORDER BY id DESC LIMIT ?2",
+        let mut rows: Vec<SceneRow> = on_db!(self, pool => sqlx::query_as(
+            "SELECT * FROM scenes WHERE ($1 IS NULL OR id < $1) ORDER BY id DESC \
+             LIMIT $2",
         )
         .bind(before)
         .bind(limit.saturating_add(1))
-        .fetch_all(&self.pool)
-        .await?;
+        .fetch_all(pool)
+        .await?);
         let next = if rows.len() as i64 > limit {
             rows.truncate(limit.max(0) as usize);
             rows.last().map(|r| r.id)
