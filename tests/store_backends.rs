@@ -732,7 +732,7 @@ async fn scenes_round_trip_and_page(store: Store) {
         .unwrap()
         .0;
     let (page, next) = store.list_scenes(1, None).await.unwrap();
-    assert_eq!(page, [second.clone()]);
+    assert_eq!(page, [second]);
     let (page, next) = store.list_scenes(1, next).await.unwrap();
     assert_eq!(page, [scene]);
     assert_eq!(next, None);
