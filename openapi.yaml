@@ -2030,10 +2030,14 @@ components:
           type: number
           format: double
           description: Largest incidence angle, degrees, in (0, 90).
+          exclusiveMaximum: 90
+          exclusiveMinimum: 0
         theta_o_max_deg:
           type: number
           format: double
           description: Largest outgoing angle, degrees, in (0, 90].
+          maximum: 90
+          exclusiveMinimum: 0
       additionalProperties: false
     Fit:
       type: object
@@ -2560,6 +2564,8 @@ components:
           items:
             $ref: '#/components/schemas/SceneMaterial'
           description: The materials, 1–500, each with a distinct alias.
+          maxItems: 500
+          minItems: 1
         models:
           type:
           - array
@@ -2569,9 +2575,13 @@ components:
           description: |-
             The models to fit instead of the renderer's (STD and Löw are fitted only when listed
             here or with `any`); with a renderer other than `any`, at least one it expresses.
+          minItems: 1
         name:
           type: string
-          description: The scene's name (1–64 characters).
+          description: The scene's name (1–64 characters, not only spaces).
+          maxLength: 64
+          minLength: 1
+          pattern: \S
         options:
           type:
           - object
@@ -2598,6 +2608,7 @@ components:
           - 'null'
           format: int64
           description: The seed (default 0).
+          maximum: 18446744073709551615
           minimum: 0
       additionalProperties: false
     Material:
@@ -2899,11 +2910,13 @@ components:
           description: |-
             Its name in the scene and in exported files: a letter or `_`, then letters, digits and
             `_`, at most 64 characters (an identifier in every format).
+          pattern: ^[A-Za-z_][A-Za-z0-9_]{0,63}$
         material:
           type: string
           description: |-
             The material: its sha256 in the service, a path to a MERL file (relative to the
             manifest) on the command line.
+          pattern: ^[0-9a-f]{64}$
       additionalProperties: false
     SceneMaterialLinks:
       type: object

@@ -13,7 +13,8 @@
 //!    tables, 35 MB as every MERL file), job submissions and polls while real fits run: 5xx
 //!    count and p50/p99 per route. It runs `target/release/facetfit`: build it first.
 //!
-//! `cargo run --release --example queue_bench [-- --load]`. The load average at start and end
+//! `cargo run --release --example queue_bench [-- [--load] [--jobs N]]` (`--jobs`: jobs per claim
+//! run, default 200). The load average at start and end
 //! is printed: other work on the machine moves these numbers more than anything here.
 
 #[path = "../tests/pg_support/mod.rs"]
@@ -22,6 +23,7 @@ mod pg_support;
 use facetfit::store::{NewJob, Store};
 use std::time::{Duration, Instant};
 
+/// Jobs per claim run, unless `--jobs N` says otherwise.
 const JOBS: usize = 200;
 const WAKEUPS: usize = 100;
 
@@ -48,12 +50,12 @@ fn empty_job(sha: &str, n: usize) -> NewJob {
     }
 }
 
-/// Insert `JOBS` queued jobs, then claim and complete them with `claimers` stores; claims/s.
-async fn claim_run(url: &str, sha: &str, claimers: usize, run: usize) -> f64 {
+/// Insert `jobs` queued jobs, then claim and complete them with `claimers` stores; claims/s.
+async fn claim_run(url: &str, sha: &str, claimers: usize, run: usize, jobs: usize) -> f64 {
     let store = Store::connect(url).await.expect("connect");
-    for n in 0..JOBS {
+    for n in 0..jobs {
         store
-            .insert_job(&empty_job(sha, run * JOBS + n))
+            .insert_job(&empty_job(sha, run * jobs + n))
             .await
             .expect("insert");
     }
@@ -79,7 +81,7 @@ async fn claim_run(url: &str, sha: &str, claimers: usize, run: usize) -> f64 {
         total += n.expect("claimer");
     }
     let secs = t0.elapsed().as_secs_f64();
-    assert_eq!(total, JOBS, "every job claimed once");
+    assert_eq!(total, jobs, "every job claimed once");
     total as f64 / secs
 }
 
@@ -117,7 +119,14 @@ async fn wakeup_latency(url: &str, sha: &str) -> (Vec<f64>, Vec<f64>) {
 
 #[tokio::main]
 async fn main() {
-    let with_load = std::env::args().any(|a| a == "--load");
+    let args: Vec<String> = std::env::args().collect();
+    let with_load = args.iter().any(|a| a == "--load");
+    let jobs = args
+        .iter()
+        .position(|a| a == "--jobs")
+        .and_then(|k| args.get(k + 1))
+        .map(|n| n.parse::<usize>().expect("--jobs takes a number"))
+        .unwrap_or(JOBS);
     println!("load average at start: {}", load().trim());
     let cluster = pg_support::PgCluster::start().expect("PostgreSQL is installed");
     let url = cluster.url();
@@ -128,14 +137,14 @@ async fn main() {
         .await
         .expect("material");
 
-    println!("\n## claim rate, {JOBS} empty jobs, claim + complete");
+    println!("\n## claim rate, {jobs} empty jobs, claim + complete");
     println!("| claimers | runs (claims/s) | median |");
     println!("|---|---|---|");
     let mut run = 0;
     for claimers in [1, 2, 8] {
         let mut rates = Vec::new();
         for _ in 0..3 {
-            rates.push(claim_run(&url, &sha, claimers, run).await);
+            rates.push(claim_run(&url, &sha, claimers, run, jobs).await);
             run += 1;
         }
         let shown: Vec<String> = rates.iter().map(|r| format!("{r:.0}")).collect();

@@ -88,7 +88,7 @@ pub struct JobRequest {
     #[serde(default)]
     pub preset: Option<Preset>,
     /// Seed of every random stream (default 0): the same seed gives the same fit.
-    #[serde(default, deserialize_with = "de_seed")]
+    #[serde(default, deserialize_with = "crate::jobs::de_seed")]
     #[schema(minimum = 0, maximum = 18446744073709551615_u64)]
     pub seed: Option<u64>,
     /// Further fitting options (sample counts, budgets, …) by name; unknown names are
@@ -111,24 +111,6 @@ impl From<JobRequest> for crate::jobs::Request {
             options: r.options,
             ..crate::jobs::Request::default()
         }
-    }
-}
-
-/// A seed: a JSON integer from 0 to 2⁶⁴ − 1; an integral float such as `7.0` (JSON Schema's
-/// integers include them) is accepted up to 2⁵³, where floats stop being exact.
-fn de_seed<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<u64>, D::Error> {
-    let n: Option<serde_json::Number> = Option::deserialize(d)?;
-    let Some(n) = n else { return Ok(None) };
-    if let Some(u) = n.as_u64() {
-        return Ok(Some(u));
-    }
-    match n.as_f64() {
-        Some(f) if f.fract() == 0.0 && (0.0..=9_007_199_254_740_992.0).contains(&f) => {
-            Ok(Some(f as u64))
-        }
-        _ => Err(serde::de::Error::custom(format!(
-            "seed must be an integer from 0 to 18446744073709551615; got {n}"
-        ))),
     }
 }
 

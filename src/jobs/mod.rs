@@ -17,7 +17,9 @@ mod submit;
 pub use bounds::{JobBounds, OutOfBounds};
 pub use metrics::{BUCKETS_S, Histogram, Metrics};
 pub use runner::Runner;
-pub use submit::{JobsError, NormaliseError, Normalised, Request, Submitted, normalise, submit};
+pub use submit::{
+    JobsError, NormaliseError, Normalised, Request, Submitted, de_seed, normalise, submit,
+};
 
 use crate::fit::{FitError, FitOptions, ModelFit, Progress};
 use std::sync::atomic::AtomicBool;

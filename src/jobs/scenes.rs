@@ -117,8 +117,10 @@ pub enum Output {
 #[serde(deny_unknown_fields)]
 pub struct Domain {
     /// Largest incidence angle, degrees, in (0, 90).
+    #[schema(exclusive_minimum = 0, exclusive_maximum = 90)]
     pub theta_i_max_deg: f64,
     /// Largest outgoing angle, degrees, in (0, 90].
+    #[schema(exclusive_minimum = 0, maximum = 90)]
     pub theta_o_max_deg: f64,
 }
 
@@ -128,10 +130,12 @@ pub struct Domain {
 pub struct SceneMaterial {
     /// The material: its sha256 in the service, a path to a MERL file (relative to the
     /// manifest) on the command line.
+    #[schema(pattern = "^[0-9a-f]{64}$")]
     pub material: String,
     /// Its name in the scene and in exported files: a letter or `_`, then letters, digits and
     /// `_`, at most 64 characters (an identifier in every format).
     #[serde(rename = "as")]
+    #[schema(pattern = "^[A-Za-z_][A-Za-z0-9_]{0,63}$")]
     pub alias: String,
 }
 
@@ -139,15 +143,18 @@ pub struct SceneMaterial {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Manifest {
-    /// The scene's name (1–64 characters).
+    /// The scene's name (1–64 characters, not only spaces).
+    #[schema(min_length = 1, max_length = 64, pattern = "\\S")]
     pub name: String,
     /// The renderer: decides the models fitted and the default export format.
     pub renderer: Renderer,
     /// The materials, 1–500, each with a distinct alias.
+    #[schema(min_items = 1, max_items = 500)]
     pub materials: Vec<SceneMaterial>,
     /// The models to fit instead of the renderer's (STD and Löw are fitted only when listed
     /// here or with `any`); with a renderer other than `any`, at least one it expresses.
     #[serde(default)]
+    #[schema(min_items = 1)]
     pub models: Option<Vec<ModelKind>>,
     /// The angles the scene needs: the sample set is restricted to them (part of the options
     /// key, so a domain fit is a fit of its own). Default: the whole hemisphere.
@@ -160,8 +167,8 @@ pub struct Manifest {
     #[serde(default)]
     pub preset: Option<Preset>,
     /// The seed (default 0).
-    #[serde(default)]
-    #[schema(minimum = 0)]
+    #[serde(default, deserialize_with = "super::de_seed")]
+    #[schema(minimum = 0, maximum = 18446744073709551615_u64)]
     pub seed: Option<u64>,
     /// What to make: `export` (the default: nothing but the fits), `renders`, `report`.
     #[serde(default)]
@@ -413,8 +420,14 @@ pub async fn submit_scene(
     owner: Option<String>,
     max_active_jobs: Option<i64>,
 ) -> Result<SubmittedScene, SceneError> {
-    let plan = plan(&m)?;
-    let mut normalised = Vec::with_capacity(m.materials.len());
+    // the materials first (after their count): a manifest naming a material this store does
+    // not have is 404 whatever else it says
+    if m.materials.is_empty() {
+        return Err(SceneError::NoMaterials);
+    }
+    if m.materials.len() > MAX_SCENE_MATERIALS {
+        return Err(SceneError::TooManyMaterials(m.materials.len()));
+    }
     for (index, sm) in m.materials.iter().enumerate() {
         let sha = &sm.material;
         if !crate::store::is_sha256_hex(sha) {
@@ -429,7 +442,11 @@ pub async fn submit_scene(
                 source: JobsError::NoSuchMaterial(sha.clone()),
             });
         }
-        normalised.push(normalise_material(&m, &plan, sha)?);
+    }
+    let plan = plan(&m)?;
+    let mut normalised = Vec::with_capacity(m.materials.len());
+    for sm in &m.materials {
+        normalised.push(normalise_material(&m, &plan, &sm.material)?);
     }
     let names: Vec<&str> = plan.models.iter().map(|k| k.name()).collect();
     let models_json = serde_json::to_string(&names).map_err(NormaliseError::Encode)?;

@@ -327,6 +327,24 @@ fn unknown_key(
     None
 }
 
+/// Deserialise a request's seed: a JSON integer from 0 to 2⁶⁴ − 1; an integral float such as `7.0` (JSON Schema's
+/// integers include them) is accepted up to 2⁵³, where floats stop being exact.
+pub fn de_seed<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<u64>, D::Error> {
+    let n: Option<serde_json::Number> = serde::Deserialize::deserialize(d)?;
+    let Some(n) = n else { return Ok(None) };
+    if let Some(u) = n.as_u64() {
+        return Ok(Some(u));
+    }
+    match n.as_f64() {
+        Some(f) if f.fract() == 0.0 && (0.0..=9_007_199_254_740_992.0).contains(&f) => {
+            Ok(Some(f as u64))
+        }
+        _ => Err(serde::de::Error::custom(format!(
+            "seed must be an integer from 0 to 18446744073709551615; got {n}"
+        ))),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

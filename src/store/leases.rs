@@ -69,16 +69,22 @@ macro_rules! interrupt_stopped {
 }
 
 /// The claim's choice of a queued job, fair across owners (see [`Store::claim_job`]); `$4` is
-/// `running`, `$5` `queued`, `$3` now.
+/// `running`, `$5` `queued`, `$3` now. The owners' standing (jobs running, last start) is
+/// computed once per owner with a due job, not once per queued job: per queued job it made a
+/// claim quadratic in one owner's backlog.
 macro_rules! claim_choice {
     () => {
-        "SELECT q.id FROM jobs q WHERE q.status = $5 AND q.run_after <= $3 \
-         ORDER BY \
-           (SELECT COUNT(*) FROM jobs r \
-             WHERE r.owner IS NOT DISTINCT FROM q.owner AND r.status = $4), \
-           (SELECT COALESCE(MAX(c.started_at), 0) FROM jobs c \
-             WHERE c.owner IS NOT DISTINCT FROM q.owner AND c.started_at IS NOT NULL), \
-           q.run_after, q.id LIMIT 1"
+        "SELECT q.id FROM jobs q JOIN \
+           (SELECT w.owner, \
+              (SELECT COUNT(*) FROM jobs r \
+                WHERE r.owner IS NOT DISTINCT FROM w.owner AND r.status = $4) AS running, \
+              (SELECT COALESCE(MAX(c.started_at), 0) FROM jobs c \
+                WHERE c.owner IS NOT DISTINCT FROM w.owner AND c.started_at IS NOT NULL) \
+                AS last_start \
+            FROM (SELECT DISTINCT owner FROM jobs WHERE status = $5 AND run_after <= $3) w) o \
+           ON o.owner IS NOT DISTINCT FROM q.owner \
+         WHERE q.status = $5 AND q.run_after <= $3 \
+         ORDER BY o.running, o.last_start, q.run_after, q.id LIMIT 1"
     };
 }
 
